@@ -1,0 +1,106 @@
+cmake_minimum_required(VERSION 3.20)
+project(staplesim VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+# -O2 everywhere (never -O3/-Ofast): the state path must not depend on optimisation tricks.
+set(CMAKE_CXX_FLAGS_RELEASE "-O2")
+
+option(STAPLESIM_ONLY_SIM "build only the sim library and the replay verifier (second determinism build)" OFF)
+option(STAPLESIM_BUILD_TESTS "build the GoogleTest suites" ON)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+# Determinism rules (DESIGN.md section 3): no contraction into FMA, no fast-math, baseline ISA,
+# Eigen without SIMD or threads so reductions have one fixed order.
+add_library(staplesim_flags INTERFACE)
+target_compile_options(staplesim_flags INTERFACE
+  -ffp-contract=off -fno-fast-math -fno-associative-math -Wall -Wextra -Wpedantic -Wshadow
+  -Wno-missing-field-initializers)
+target_compile_definitions(staplesim_flags INTERFACE EIGEN_DONT_VECTORIZE EIGEN_DONT_PARALLELIZE
+  EIGEN_MPL2_ONLY STAPLESIM_VERSION="${PROJECT_VERSION}")
+target_include_directories(staplesim_flags INTERFACE ${PROJECT_SOURCE_DIR})
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(assimp REQUIRED)
+
+# Build fingerprint: what a session records so that replay can tell whether this build reproduces it.
+string(TOUPPER "${CMAKE_BUILD_TYPE}" _bt)
+set(STAPLESIM_FLAGS_STRING "${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${_bt}} -ffp-contract=off -fno-fast-math")
+configure_file(sim/build_info.hpp.in ${PROJECT_BINARY_DIR}/generated/sim/build_info_gen.hpp @ONLY)
+
+function(staplesim_library name folder)
+  file(GLOB _src CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/${folder}/*.cpp)
+  add_library(${name} STATIC ${_src})
+  target_link_libraries(${name} PUBLIC staplesim_flags)
+  target_include_directories(${name} PUBLIC ${PROJECT_BINARY_DIR}/generated)
+endfunction()
+
+staplesim_library(staplesim_sim sim)
+target_link_libraries(staplesim_sim PUBLIC nlohmann_json::nlohmann_json PRIVATE Eigen3::Eigen assimp::assimp)
+
+if(NOT STAPLESIM_ONLY_SIM)
+  find_package(SQLite3 REQUIRED)
+  find_package(PNG REQUIRED)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+  pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)
+  pkg_check_modules(GL REQUIRED IMPORTED_TARGET gl)
+  find_package(CLI11 CONFIG QUIET)
+
+  staplesim_library(staplesim_record record)
+  target_link_libraries(staplesim_record PUBLIC staplesim_sim SQLite::SQLite3)
+
+  staplesim_library(staplesim_replay replay)
+  target_link_libraries(staplesim_replay PUBLIC staplesim_record PRIVATE PkgConfig::OSMESA PkgConfig::EGL PNG::PNG)
+
+  staplesim_library(staplesim_scoring scoring)
+  target_link_libraries(staplesim_scoring PUBLIC staplesim_replay)
+
+  # Commands and benchmark suites register themselves from static objects, so their sources are
+  # compiled straight into the executable (a static library would drop them).
+  file(GLOB _cli CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/cli/*.cpp ${PROJECT_SOURCE_DIR}/bench/*.cpp)
+  add_executable(staplesim ${_cli})
+  target_link_libraries(staplesim PRIVATE staplesim_scoring staplesim_replay staplesim_record
+                        staplesim_sim Eigen3::Eigen)
+  if(CLI11_FOUND)
+    target_link_libraries(staplesim PRIVATE CLI11::CLI11)
+  endif()
+  find_package(Bullet QUIET)
+  if(BULLET_FOUND)
+    target_include_directories(staplesim PRIVATE ${BULLET_INCLUDE_DIRS})
+    target_link_libraries(staplesim PRIVATE ${BULLET_LIBRARIES})
+    target_compile_definitions(staplesim PRIVATE STAPLESIM_HAVE_BULLET=1)
+  endif()
+  set_target_properties(staplesim PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+else()
+  # Second, independent build of the simulator for the cross-build determinism test: only what
+  # verifying a session's hash sequence needs.
+  add_subdirectory(tests/determinism_peer)
+endif()
+
+if(STAPLESIM_BUILD_TESTS AND NOT STAPLESIM_ONLY_SIM)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  foreach(suite sim record replay scoring cli)
+    file(GLOB _t CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/${suite}/*.cpp)
+    if(_t)
+      add_executable(test_${suite} ${_t})
+      target_link_libraries(test_${suite} PRIVATE staplesim_scoring staplesim_replay staplesim_record
+                            staplesim_sim GTest::gtest GTest::gtest_main Eigen3::Eigen)
+      target_compile_definitions(test_${suite} PRIVATE
+        STAPLESIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" STAPLESIM_BINARY_DIR="${PROJECT_BINARY_DIR}")
+      gtest_discover_tests(test_${suite} WORKING_DIRECTORY ${PROJECT_BINARY_DIR}
+                           DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+    endif()
+  endforeach()
+endif()

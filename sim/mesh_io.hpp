@@ -1,0 +1,27 @@
+// Mesh files through assimp: OBJ, STL and PLY in (only those importers registered), triangulated
+// and welded; OBJ and PLY out. Coordinates are converted by `scale` (file units -> metres on load,
+// metres -> file units on save).
+#pragma once
+#include <string>
+#include <vector>
+
+#include "sim/mesh.hpp"
+
+namespace sim {
+
+// Throws InputError naming the file on a missing, unreadable, empty or non-triangle mesh.
+TriMesh load_mesh(const std::string& path, double scale = 1.0);
+// The same from bytes already in memory; `name` (its extension picks the format) is used in errors.
+TriMesh load_mesh_from_memory(const std::string& bytes, const std::string& name, double scale = 1.0);
+
+// Writes one or more meshes (one assimp mesh each, named) to .obj or .ply, chosen by extension.
+struct NamedMesh {
+  std::string name;
+  const TriMesh* mesh = nullptr;
+};
+void save_mesh(const std::string& path, const std::vector<NamedMesh>& meshes, double scale = 1.0);
+
+// Merges vertices closer than tol (exact duplicates with tol = 0), drops degenerate triangles.
+TriMesh weld(const TriMesh& m, double tol);
+
+}  // namespace sim

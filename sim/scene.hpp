@@ -1,0 +1,122 @@
+// The scene: everything fixed for a session (DESIGN.md section 1). Loaded from scene JSON
+// (schemas/scene.schema.json is the single source of truth for the format). Person-facing units
+// in the file (mm, g, s, degrees); SI inside (m, kg, s, rad).
+#pragma once
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "sim/mesh.hpp"
+#include "sim/tube.hpp"
+#include "sim/vec3.hpp"
+
+namespace sim {
+
+enum class IntegratorKind : uint8_t { SymplecticEuler = 0, ImplicitEuler = 1, Xpbd = 2 };
+const char* integrator_name(IntegratorKind k);
+
+struct IntegratorParams {
+  IntegratorKind kind = IntegratorKind::ImplicitEuler;
+  // implicit Euler (one Newton step, Eigen conjugate gradient)
+  double cg_tolerance = 1e-6;   // relative residual
+  int cg_max_iterations = 100;
+  // XPBD
+  int substeps = 10;
+  int iterations = 1;           // Gauss-Seidel sweeps per substep
+};
+
+struct SpringMaterial {
+  double stiffness = 0;  // N/m
+  double damping = 0;    // N s/m
+};
+
+struct LimbSpec {
+  std::string name;
+  std::string mesh_file;   // absolute or relative to the scene file; empty when generated
+  double mesh_scale = 1e-3;  // file units -> m (files are in mm by default)
+  bool generated = false;
+  TubeParams tube;         // when generated
+  Vec3 position;           // m: where the mesh's local origin goes
+  Quat orientation;        // local z axis = limb axis
+  int layers = 20;         // L
+  int per_layer = 20;      // C
+  int rings = 2;           // K
+  double mass = 0.04;      // kg, whole limb, spread evenly on the particles
+  SpringMaterial stretch;  // ring 1 links
+  SpringMaterial bend;     // ring >= 2 links
+  std::vector<int> pinned_layers;
+  int antimesenteric = 0;  // particle index j on the antimesenteric border
+  double particle_radius = 0.002;  // m, for contact
+};
+
+struct TableSpec {
+  bool present = false;
+  double height = 0;      // m, plane z = height
+  double friction = 0.5;  // Coulomb coefficient, particles on the table
+};
+
+// Tools (issue 3) and cameras (issue 6) are declared here so the scene stays one struct.
+enum class ToolKind : uint8_t { Forceps = 0, StaplerAnvil = 1, StaplerCartridge = 2 };
+struct ToolSpec {
+  std::string name;
+  ToolKind kind = ToolKind::Forceps;
+  double length = 0.06;       // m: jaw length (forceps) or fork length (stapler)
+  double width = 0.006;       // m: fork width / jaw width
+  double thickness = 0.004;   // m
+  double grasp_stiffness = 200;  // N/m per grasped particle
+  double grasp_damping = 0.5;
+  std::string limb;           // stapler forks: the limb the fork is meant for (may be empty)
+  Vec3 start_position;        // m
+  Quat start_orientation;
+};
+
+struct CameraSpec {
+  std::string name;
+  Vec3 eye, target, up{0, 0, 1};  // m
+  double fov_y_deg = 45;
+};
+
+struct WorkspaceSpec {
+  bool present = false;
+  Vec3 min, max;  // m, where a device sample may put a tool
+};
+
+struct StabilitySpec {
+  double max_speed = 20.0;       // m/s: any particle faster than this is a runaway
+  double max_stretch = 20.0;     // link length / rest length beyond which the run is unstable
+};
+
+struct MeshBlob {
+  std::string path;   // as written in the scene
+  std::string bytes;
+};
+
+struct Scene {
+  std::string path;       // file it came from ("" when parsed from a string)
+  std::string json_text;  // the exact bytes that were parsed (stored in sessions)
+  std::string name;
+  double dt = 1e-3;       // s
+  uint64_t seed = 1;
+  IntegratorParams integrator;
+  Vec3 gravity{0, 0, -9.81};  // m/s^2
+  TableSpec table;
+  std::vector<LimbSpec> limbs;
+  std::vector<TriMesh> rest_meshes;  // per limb, placed in the world, m
+  std::vector<ToolSpec> tools;
+  std::vector<CameraSpec> cameras;
+  WorkspaceSpec workspace;
+  StabilitySpec stability;
+  double device_rate_hz = 1000;  // rate trajectories are sampled at
+  // The bytes of every mesh file the scene names, keyed by the path as written in the scene, so a
+  // session can embed them and be rebuilt elsewhere exactly.
+  std::vector<MeshBlob> mesh_blobs;
+};
+
+// Parses and validates a scene; meshes are loaded or generated. Throws InputError naming the file
+// and the JSON path. `file_for_errors` and `base_dir` (for mesh paths) default to path's.
+// With `blobs`, mesh files are taken from them (a session's embedded copies) instead of the disk.
+Scene load_scene(const std::string& path);
+Scene parse_scene(const std::string& json_text, const std::string& file_for_errors,
+                  const std::string& base_dir, const std::vector<MeshBlob>* blobs = nullptr);
+
+}  // namespace sim

@@ -1,0 +1,23 @@
+// Binary serialisation of the whole state (checkpoints, excerpts, the repro of a bug report) and
+// the layout hash that tells whether two builds agree on that format.
+#pragma once
+#include <cstdint>
+#include <string>
+
+#include "sim/state.hpp"
+
+namespace sim {
+
+// Little-endian, fixed-width fields, a format tag and version up front.
+std::string serialize_state(const State& s);
+// Throws InputError (file = `what`) on a truncated, foreign or corrupt blob.
+State deserialize_state(const std::string& bytes, const std::string& what = "checkpoint");
+
+// Digest of the serialisation format and the determinism-relevant build facts (struct layout,
+// format version): recorded in sessions, compared on replay.
+uint64_t layout_hash();
+
+// Digest of the canonical state (DESIGN.md section 3, rule 6).
+uint64_t state_hash(const State& s);
+
+}  // namespace sim

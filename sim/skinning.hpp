@@ -1,0 +1,25 @@
+// Visual mesh skinning (paper 3.3, Algorithm 1) with a normal offset: every mesh vertex is bound to
+// the particle-quad that contains its projection and is closest, as (quad, u, v, h); its position is
+// the Algorithm 1 interpolation plus h along the unit normal of the interpolating triangle, so at
+// rest the skinned mesh reproduces the input mesh instead of collapsing onto the particle surface.
+// Skinning is not part of the step: it runs only when something asks for vertex positions.
+#pragma once
+#include <vector>
+
+#include "sim/grid.hpp"
+#include "sim/mesh.hpp"
+#include "sim/state.hpp"
+
+namespace sim {
+
+// Binds `world_mesh` (rest mesh in the world frame, the state at rest) to the quads of `limb`.
+// Candidate quads are those whose span along the limb axis contains the vertex (paper 3.3.1).
+SkinnedMesh bind_mesh(const TriMesh& world_mesh, const State& s, const LimbLayout& limb);
+
+// Position of one bound vertex in the current state.
+Vec3 skin_vertex(const State& s, const Binding& b);
+
+// All vertex positions of a skinned mesh (out is resized).
+void skin(const State& s, const SkinnedMesh& m, std::vector<Vec3>& out);
+
+}  // namespace sim
