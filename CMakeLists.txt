@@ -37,15 +37,23 @@ string(TOUPPER "${CMAKE_BUILD_TYPE}" _bt)
 set(STAPLESIM_FLAGS_STRING "${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${_bt}} -ffp-contract=off -fno-fast-math")
 configure_file(sim/build_info.hpp.in ${PROJECT_BINARY_DIR}/generated/sim/build_info_gen.hpp @ONLY)
 
+# One static library per folder, sources globbed so a new file needs no CMake edit. A folder whose
+# issue has not landed yet has no sources: it is an interface library until then.
 function(staplesim_library name folder)
+  cmake_parse_arguments(A "" "" "PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
   file(GLOB _src CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/${folder}/*.cpp)
-  add_library(${name} STATIC ${_src})
-  target_link_libraries(${name} PUBLIC staplesim_flags)
-  target_include_directories(${name} PUBLIC ${PROJECT_BINARY_DIR}/generated)
+  if(_src)
+    add_library(${name} STATIC ${_src})
+    target_link_libraries(${name} PUBLIC staplesim_flags ${A_PUBLIC_DEPS} PRIVATE ${A_PRIVATE_DEPS})
+    target_include_directories(${name} PUBLIC ${PROJECT_BINARY_DIR}/generated)
+  else()
+    add_library(${name} INTERFACE)
+    target_link_libraries(${name} INTERFACE staplesim_flags ${A_PUBLIC_DEPS})
+  endif()
 endfunction()
 
-staplesim_library(staplesim_sim sim)
-target_link_libraries(staplesim_sim PUBLIC nlohmann_json::nlohmann_json PRIVATE Eigen3::Eigen assimp::assimp)
+staplesim_library(staplesim_sim sim PUBLIC_DEPS nlohmann_json::nlohmann_json
+                  PRIVATE_DEPS Eigen3::Eigen assimp::assimp)
 
 if(NOT STAPLESIM_ONLY_SIM)
   find_package(SQLite3 REQUIRED)
@@ -56,14 +64,11 @@ if(NOT STAPLESIM_ONLY_SIM)
   pkg_check_modules(GL REQUIRED IMPORTED_TARGET gl)
   find_package(CLI11 CONFIG QUIET)
 
-  staplesim_library(staplesim_record record)
-  target_link_libraries(staplesim_record PUBLIC staplesim_sim SQLite::SQLite3)
-
-  staplesim_library(staplesim_replay replay)
-  target_link_libraries(staplesim_replay PUBLIC staplesim_record PRIVATE PkgConfig::OSMESA PkgConfig::EGL PNG::PNG)
-
-  staplesim_library(staplesim_scoring scoring)
-  target_link_libraries(staplesim_scoring PUBLIC staplesim_replay)
+  find_package(ZLIB REQUIRED)
+  staplesim_library(staplesim_record record PUBLIC_DEPS staplesim_sim SQLite::SQLite3 PRIVATE_DEPS ZLIB::ZLIB)
+  staplesim_library(staplesim_replay replay PUBLIC_DEPS staplesim_record
+                    PRIVATE_DEPS PkgConfig::OSMESA PkgConfig::EGL PNG::PNG)
+  staplesim_library(staplesim_scoring scoring PUBLIC_DEPS staplesim_replay)
 
   # Commands and benchmark suites register themselves from static objects, so their sources are
   # compiled straight into the executable (a static library would drop them).

@@ -101,7 +101,8 @@ struct Scene {
   Vec3 gravity{0, 0, -9.81};  // m/s^2
   TableSpec table;
   std::vector<LimbSpec> limbs;
-  std::vector<TriMesh> rest_meshes;  // per limb, placed in the world, m
+  std::vector<TriMesh> local_meshes;  // per limb, in the limb's frame (axis = z), m
+  std::vector<TriMesh> rest_meshes;   // per limb, placed in the world, m
   std::vector<ToolSpec> tools;
   std::vector<CameraSpec> cameras;
   WorkspaceSpec workspace;

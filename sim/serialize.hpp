@@ -17,7 +17,12 @@ State deserialize_state(const std::string& bytes, const std::string& what = "che
 // format version): recorded in sessions, compared on replay.
 uint64_t layout_hash();
 
-// Digest of the canonical state (DESIGN.md section 3, rule 6).
+// Digest of the canonical state (DESIGN.md section 3, rule 6): the dynamic part (step, particles,
+// anchors, tools, warm start) every time, and the topology part (links, quads, cubes, meshes)
+// cached per State::topology_version. Whoever changes topology bumps topology_version.
 uint64_t state_hash(const State& s);
+uint64_t topology_hash(const State& s);
+// Recomputes the topology digest ignoring the cache (tests check the cache never goes stale).
+uint64_t topology_hash_uncached(const State& s);
 
 }  // namespace sim

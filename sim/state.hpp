@@ -106,6 +106,14 @@ struct State {
   std::vector<Vec3> warm_dv;
 
   uint64_t topology_version = 0;  // bumped by every change to links, quads, cubes or bindings
+
+  // Cache of topology_hash() (not state: derived from the fields above, keyed by the version).
+  struct TopologyHashCache {
+    bool valid = false;
+    uint64_t version = 0;
+    uint64_t hash = 0;
+  };
+  mutable TopologyHashCache topology_hash_cache;
 };
 
 }  // namespace sim

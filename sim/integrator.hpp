@@ -1,0 +1,33 @@
+// Time integrators (selected per scene, IntegratorParams). Each advances particle positions and
+// velocities by exactly one dt under sim/forces.hpp's model; pinned particles (inv_mass 0) stay.
+//  - symplectic Euler: v += dt M^-1 f(x, v); x += dt v. Explicit: stable only for dt < 2 / omega_max.
+//  - implicit Euler: one Newton step of backward Euler, linearised (Baraff & Witkin 1998), solved by
+//    Eigen's conjugate gradient; compressed springs use a clamped (positive semi-definite) Hessian.
+//  - XPBD: substeps with compliant distance constraints (Macklin et al. 2016, 2019).
+#pragma once
+#include <memory>
+
+#include "sim/scene.hpp"
+#include "sim/state.hpp"
+
+namespace sim {
+
+struct IntegratorStats {
+  int iterations = 0;     // CG iterations (implicit) or constraint sweeps (XPBD)
+  double residual = 0;    // relative CG residual reached (implicit)
+};
+
+class Integrator {
+ public:
+  virtual ~Integrator() = default;
+  virtual void advance(const Scene& sc, State& s, IntegratorStats* stats) = 0;
+};
+
+std::unique_ptr<Integrator> make_integrator(const IntegratorParams& p);
+
+// Individual constructors (integrator_*.cpp).
+std::unique_ptr<Integrator> make_symplectic_euler();
+std::unique_ptr<Integrator> make_implicit_euler(const IntegratorParams& p);
+std::unique_ptr<Integrator> make_xpbd(const IntegratorParams& p);
+
+}  // namespace sim

@@ -1,0 +1,247 @@
+#include "sim/scene.hpp"
+
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "sim/json_read.hpp"
+#include "sim/mesh_io.hpp"
+
+namespace sim {
+
+const char* integrator_name(IntegratorKind k) {
+  switch (k) {
+    case IntegratorKind::SymplecticEuler: return "symplectic_euler";
+    case IntegratorKind::ImplicitEuler: return "implicit_euler";
+    case IntegratorKind::Xpbd: return "xpbd";
+  }
+  return "?";
+}
+
+namespace {
+
+constexpr double kMm = 1e-3;
+constexpr double kBig = 1e6;  // mm: one kilometre bounds any sane coordinate
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, "", "cannot open the file");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::string dir_of(const std::string& path) {
+  const size_t k = path.find_last_of('/');
+  return k == std::string::npos ? "." : path.substr(0, k);
+}
+
+IntegratorParams parse_integrator(const jr::Node& n) {
+  IntegratorParams p;
+  n.only({"type", "cg_tolerance", "cg_max_iterations", "substeps", "iterations"});
+  const std::string t = n.at("type").string();
+  if (t == "symplectic_euler") p.kind = IntegratorKind::SymplecticEuler;
+  else if (t == "implicit_euler") p.kind = IntegratorKind::ImplicitEuler;
+  else if (t == "xpbd") p.kind = IntegratorKind::Xpbd;
+  else n.at("type").fail("expected \"symplectic_euler\", \"implicit_euler\" or \"xpbd\", found \"" + t + "\"");
+  p.cg_tolerance = jr::opt_number(n, "cg_tolerance", p.cg_tolerance, 1e-16, 1.0);
+  p.cg_max_iterations = static_cast<int>(jr::opt_integer(n, "cg_max_iterations", p.cg_max_iterations, 1, 100000));
+  p.substeps = static_cast<int>(jr::opt_integer(n, "substeps", p.substeps, 1, 10000));
+  p.iterations = static_cast<int>(jr::opt_integer(n, "iterations", p.iterations, 1, 10000));
+  return p;
+}
+
+SpringMaterial parse_material(const jr::Node& n) {
+  n.only({"stiffness_N_per_m", "damping_N_s_per_m"});
+  return {n.at("stiffness_N_per_m").number(0, 1e9), jr::opt_number(n, "damping_N_s_per_m", 0, 0, 1e6)};
+}
+
+TubeParams parse_tube(const jr::Node& n) {
+  n.only({"length_mm", "diameter_mm", "around", "along", "irregularity", "radius_noise", "seed", "capped"});
+  TubeParams t;
+  t.length = n.at("length_mm").number(1, 1e4) * kMm;
+  t.diameter = n.at("diameter_mm").number(1, 1e3) * kMm;
+  t.segments_around = static_cast<int>(jr::opt_integer(n, "around", t.segments_around, 3, 4096));
+  t.segments_along = static_cast<int>(jr::opt_integer(n, "along", t.segments_along, 1, 4096));
+  t.irregularity = jr::opt_number(n, "irregularity", 0, 0, 1);
+  t.radius_noise = jr::opt_number(n, "radius_noise", 0, 0, 0.5);
+  t.seed = static_cast<uint64_t>(jr::opt_integer(n, "seed", 1, 0, INT64_MAX));
+  t.capped = jr::opt_bool(n, "capped", false);
+  return t;
+}
+
+LimbSpec parse_limb(const jr::Node& n, Scene& sc, const std::string& base_dir, const std::vector<MeshBlob>* blobs,
+                    TriMesh* local_mesh) {
+  n.only({"name", "mesh", "position_mm", "orientation_wxyz", "grid", "mass_g", "stretch", "bend", "pinned_layers",
+          "antimesenteric_index", "particle_radius_mm"});
+  LimbSpec l;
+  l.name = n.at("name").string();
+  const jr::Node mesh = n.at("mesh");
+  mesh.only({"file", "units_mm", "tube"});
+  if (mesh.has("file") == mesh.has("tube")) mesh.fail("expected exactly one of \"file\" or \"tube\"");
+  if (mesh.has("tube")) {
+    l.generated = true;
+    l.tube = parse_tube(mesh.at("tube"));
+    *local_mesh = make_tube(l.tube);
+  } else {
+    l.mesh_file = mesh.at("file").string();
+    l.mesh_scale = jr::opt_number(mesh, "units_mm", 1, 1e-6, 1e6) * kMm;
+    const std::string full = !l.mesh_file.empty() && l.mesh_file[0] == '/' ? l.mesh_file : base_dir + "/" + l.mesh_file;
+    std::string bytes;
+    bool found = false;
+    if (blobs) {
+      for (const MeshBlob& b : *blobs)
+        if (b.path == l.mesh_file) { bytes = b.bytes; found = true; break; }
+      if (!found) mesh.at("file").fail("the session holds no copy of mesh \"" + l.mesh_file + "\"");
+    } else {
+      try {
+        bytes = read_file(full);
+      } catch (const InputError&) {
+        mesh.at("file").fail("cannot open mesh file \"" + full + "\"");
+      }
+    }
+    bool have = false;
+    for (const MeshBlob& b : sc.mesh_blobs) have = have || b.path == l.mesh_file;
+    if (!have) sc.mesh_blobs.push_back({l.mesh_file, bytes});
+    *local_mesh = load_mesh_from_memory(bytes, full, l.mesh_scale);
+  }
+  l.position = n.at("position_mm").vec3(-kBig, kBig) * kMm;
+  l.orientation = n.has("orientation_wxyz") ? n.at("orientation_wxyz").quat() : Quat{};
+  const jr::Node g = n.at("grid");
+  g.only({"layers", "particles_per_layer", "rings"});
+  l.layers = static_cast<int>(g.at("layers").integer(2, 1000));
+  l.per_layer = static_cast<int>(g.at("particles_per_layer").integer(3, 1000));
+  l.rings = static_cast<int>(jr::opt_integer(g, "rings", 2, 1, 16));
+  if (2 * l.rings > l.per_layer)
+    g.at("rings").fail("expected rings <= particles_per_layer / 2 (" + std::to_string(l.per_layer / 2) + ")");
+  if (l.rings >= l.layers) g.at("rings").fail("expected rings < layers (" + std::to_string(l.layers) + ")");
+  l.mass = n.at("mass_g").number(1e-6, 1e6) * 1e-3;
+  l.stretch = parse_material(n.at("stretch"));
+  l.bend = n.has("bend") ? parse_material(n.at("bend")) : SpringMaterial{};
+  if (n.has("pinned_layers")) {
+    const jr::Node pl = n.at("pinned_layers");
+    std::set<int> seen;
+    for (size_t i = 0; i < pl.size(); ++i) {
+      const int layer = static_cast<int>(pl.at(i).integer(0, l.layers - 1));
+      if (!seen.insert(layer).second) pl.at(i).fail("layer listed twice");
+      l.pinned_layers.push_back(layer);
+    }
+  }
+  l.antimesenteric = static_cast<int>(jr::opt_integer(n, "antimesenteric_index", 0, 0, l.per_layer - 1));
+  l.particle_radius = jr::opt_number(n, "particle_radius_mm", 2, 0, 1e3) * kMm;
+  return l;
+}
+
+ToolSpec parse_tool(const jr::Node& n) {
+  n.only({"name", "kind", "length_mm", "width_mm", "thickness_mm", "grasp_stiffness_N_per_m",
+          "grasp_damping_N_s_per_m", "limb", "start_position_mm", "start_orientation_wxyz"});
+  ToolSpec t;
+  t.name = n.at("name").string();
+  const std::string k = n.at("kind").string();
+  if (k == "forceps") t.kind = ToolKind::Forceps;
+  else if (k == "stapler_anvil") t.kind = ToolKind::StaplerAnvil;
+  else if (k == "stapler_cartridge") t.kind = ToolKind::StaplerCartridge;
+  else n.at("kind").fail("expected \"forceps\", \"stapler_anvil\" or \"stapler_cartridge\", found \"" + k + "\"");
+  const double def_len = t.kind == ToolKind::Forceps ? 20 : 60;
+  t.length = jr::opt_number(n, "length_mm", def_len, 1, 1000) * kMm;
+  t.width = jr::opt_number(n, "width_mm", t.kind == ToolKind::Forceps ? 4 : 6, 0.1, 100) * kMm;
+  t.thickness = jr::opt_number(n, "thickness_mm", 4, 0.1, 100) * kMm;
+  t.grasp_stiffness = jr::opt_number(n, "grasp_stiffness_N_per_m", t.grasp_stiffness, 0, 1e9);
+  t.grasp_damping = jr::opt_number(n, "grasp_damping_N_s_per_m", t.grasp_damping, 0, 1e6);
+  t.limb = jr::opt_string(n, "limb", "");
+  t.start_position = n.at("start_position_mm").vec3(-kBig, kBig) * kMm;
+  t.start_orientation = n.has("start_orientation_wxyz") ? n.at("start_orientation_wxyz").quat() : Quat{};
+  return t;
+}
+
+CameraSpec parse_camera(const jr::Node& n) {
+  n.only({"name", "eye_mm", "target_mm", "up", "fov_y_deg"});
+  CameraSpec c;
+  c.name = n.at("name").string();
+  c.eye = n.at("eye_mm").vec3(-kBig, kBig) * kMm;
+  c.target = n.at("target_mm").vec3(-kBig, kBig) * kMm;
+  if (n.has("up")) c.up = n.at("up").vec3(-1e3, 1e3);
+  if (norm2(c.up) == 0) n.at("up").fail("expected a non-zero up vector");
+  if (c.eye == c.target) n.at("target_mm").fail("target equals eye");
+  c.fov_y_deg = jr::opt_number(n, "fov_y_deg", 45, 1, 170);
+  return c;
+}
+
+}  // namespace
+
+Scene parse_scene(const std::string& json_text, const std::string& file, const std::string& base_dir,
+                  const std::vector<MeshBlob>* blobs) {
+  const jr::json doc = jr::parse(json_text, file);
+  const jr::Node r = jr::root(doc, file);
+  r.only({"staplesim_scene", "name", "description", "seed", "dt_s", "integrator", "gravity_mm_s2", "table",
+          "stability", "device", "limbs", "tools", "cameras"});
+  Scene sc;
+  sc.path = file;
+  sc.json_text = json_text;
+  if (r.at("staplesim_scene").integer(1, 1) != 1) r.fail("unsupported scene version");
+  sc.name = r.at("name").string();
+  sc.seed = static_cast<uint64_t>(jr::opt_integer(r, "seed", 1, 0, INT64_MAX));
+  sc.dt = r.at("dt_s").number(1e-7, 0.1);
+  sc.integrator = parse_integrator(r.at("integrator"));
+  if (r.has("gravity_mm_s2")) sc.gravity = r.at("gravity_mm_s2").vec3(-1e6, 1e6) * kMm;
+  if (r.has("table")) {
+    const jr::Node t = r.at("table");
+    t.only({"height_mm", "friction"});
+    sc.table.present = true;
+    sc.table.height = t.at("height_mm").number(-kBig, kBig) * kMm;
+    sc.table.friction = jr::opt_number(t, "friction", 0.5, 0, 10);
+  }
+  if (r.has("stability")) {
+    const jr::Node s = r.at("stability");
+    s.only({"max_speed_mm_s", "max_stretch"});
+    sc.stability.max_speed = jr::opt_number(s, "max_speed_mm_s", sc.stability.max_speed / kMm, 1, 1e9) * kMm;
+    sc.stability.max_stretch = jr::opt_number(s, "max_stretch", sc.stability.max_stretch, 1.01, 1e6);
+  }
+  if (r.has("device")) {
+    const jr::Node d = r.at("device");
+    d.only({"rate_hz", "workspace_mm"});
+    sc.device_rate_hz = jr::opt_number(d, "rate_hz", 1000, 1, 100000);
+    if (d.has("workspace_mm")) {
+      const jr::Node w = d.at("workspace_mm");
+      w.only({"min", "max"});
+      sc.workspace.present = true;
+      sc.workspace.min = w.at("min").vec3(-kBig, kBig) * kMm;
+      sc.workspace.max = w.at("max").vec3(-kBig, kBig) * kMm;
+      for (int k = 0; k < 3; ++k)
+        if (!(sc.workspace.min[k] < sc.workspace.max[k])) w.at("max").fail("expected max > min on every axis");
+    }
+  }
+  const jr::Node limbs = r.at("limbs");
+  if (limbs.size() == 0) limbs.fail("expected at least one limb");
+  std::set<std::string> names;
+  for (size_t i = 0; i < limbs.size(); ++i) {
+    TriMesh local;
+    LimbSpec l = parse_limb(limbs.at(i), sc, base_dir, blobs, &local);
+    if (!names.insert(l.name).second) limbs.at(i).at("name").fail("limb name \"" + l.name + "\" used twice");
+    // Place the mesh in the world once; the grid is built from the local mesh (axis = z).
+    TriMesh world = local;
+    for (Vec3& p : world.vertices) p = l.position + rotate(l.orientation, p);
+    sc.rest_meshes.push_back(std::move(world));
+    sc.local_meshes.push_back(std::move(local));
+    sc.limbs.push_back(std::move(l));
+  }
+  if (r.has("tools")) {
+    const jr::Node tools = r.at("tools");
+    std::set<std::string> tnames;
+    for (size_t i = 0; i < tools.size(); ++i) {
+      ToolSpec t = parse_tool(tools.at(i));
+      if (!tnames.insert(t.name).second) tools.at(i).at("name").fail("tool name \"" + t.name + "\" used twice");
+      if (!t.limb.empty() && !names.count(t.limb)) tools.at(i).at("limb").fail("no limb named \"" + t.limb + "\"");
+      sc.tools.push_back(std::move(t));
+    }
+  }
+  if (r.has("cameras")) {
+    const jr::Node cams = r.at("cameras");
+    for (size_t i = 0; i < cams.size(); ++i) sc.cameras.push_back(parse_camera(cams.at(i)));
+  }
+  return sc;
+}
+
+Scene load_scene(const std::string& path) { return parse_scene(read_file(path), path, dir_of(path)); }
+
+}  // namespace sim

@@ -1,0 +1,9 @@
+// Tool behaviour (grasp, stapler) and tool contact: the tools issue replaces these.
+#include "sim/tools.hpp"
+
+namespace sim {
+
+bool update_tools(const ToolContext&, State&, Events&) { return false; }
+void resolve_tool_contacts(const ToolContext&, State&) {}
+
+}  // namespace sim

@@ -1,0 +1,88 @@
+#include "sim/world.hpp"
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "sim/contact.hpp"
+#include "sim/error.hpp"
+#include "sim/serialize.hpp"
+#include "sim/skinning.hpp"
+
+namespace sim {
+
+int64_t step_end_time_us(double dt, int64_t k) {
+  double dt_us = dt * 1e6;
+  const double r = std::nearbyint(dt_us);
+  if (std::fabs(dt_us - r) < 1e-6) dt_us = r;  // 1e-3 s is 1000 us exactly, not 1000.0000000000001
+  return static_cast<int64_t>(std::floor(static_cast<double>(k + 1) * dt_us));
+}
+
+World::World(std::shared_ptr<const Scene> scene) : scene_(std::move(scene)) {
+  const Scene& sc = *scene_;
+  for (size_t l = 0; l < sc.limbs.size(); ++l)
+    limbs_.push_back(build_limb(sc.limbs[l], sc.local_meshes[l], static_cast<uint16_t>(l), state_));
+  for (size_t l = 0; l < sc.limbs.size(); ++l)
+    state_.meshes.push_back(bind_mesh(sc.rest_meshes[l], state_, limbs_[l]));
+  init_tools(sc, state_);
+  state_.warm_dv.assign(state_.x.size(), Vec3{});
+  build_static();
+}
+
+World::World(std::shared_ptr<const Scene> scene, State restored) : scene_(std::move(scene)) {
+  // Rebuild the layouts from the scene on a scratch state, then take the restored state whole.
+  State scratch;
+  const Scene& sc = *scene_;
+  for (size_t l = 0; l < sc.limbs.size(); ++l)
+    limbs_.push_back(build_limb(sc.limbs[l], sc.local_meshes[l], static_cast<uint16_t>(l), scratch));
+  if (scratch.x.size() != restored.x.size() || restored.tools.size() != sc.tools.size())
+    throw InputError(sc.path, "checkpoint", "the restored state does not belong to this scene (" +
+                                                std::to_string(restored.x.size()) + " particles, scene has " +
+                                                std::to_string(scratch.x.size()) + ")");
+  state_ = std::move(restored);
+  build_static();
+}
+
+void World::build_static() {
+  radius_.assign(state_.x.size(), 0);
+  particle_limb_.assign(state_.x.size(), 0);
+  for (size_t l = 0; l < limbs_.size(); ++l)
+    for (uint32_t p = 0; p < limbs_[l].particle_count(); ++p) {
+      radius_[limbs_[l].first_particle + p] = scene_->limbs[l].particle_radius;
+      particle_limb_[limbs_[l].first_particle + p] = static_cast<uint16_t>(l);
+    }
+  integrator_ = make_integrator(scene_->integrator);
+}
+
+StepResult World::step(const InputFrame& frame) {
+  StepResult r;
+  if (stopped_) {
+    r.stable = false;
+    r.stability.stable = false;
+    r.stability.reason = "the simulation was stopped by an earlier instability";
+    return r;
+  }
+  const ToolContext ctx = tool_context();
+  r.samples = apply_input(ctx, state_, frame, r.events);
+  update_tools(ctx, state_, r.events);
+  integrator_->advance(*scene_, state_, &r.integrator);
+  resolve_table_contact(*scene_, radius_, state_);
+  resolve_tool_contacts(ctx, state_);
+  r.stability = check_stability(*scene_, state_);
+  ++state_.step;
+  if (!r.stability.stable) {
+    stopped_ = true;
+    r.stable = false;
+    nlohmann::json p;
+    p["reason"] = r.stability.reason;
+    p["particles"] = r.stability.particles;
+    p["value"] = r.stability.value;
+    r.events.push_back({state_.step - 1, "instability", p.dump()});
+  }
+  return r;
+}
+
+uint64_t World::hash() const { return state_hash(state_); }
+
+void World::skinned_vertices(size_t limb, std::vector<Vec3>& out) const { skin(state_, state_.meshes.at(limb), out); }
+
+}  // namespace sim

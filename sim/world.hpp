@@ -1,0 +1,68 @@
+// sim::World: one scene, its evolving state, and step(frame) advancing exactly one fixed dt.
+#pragma once
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "sim/event.hpp"
+#include "sim/grid.hpp"
+#include "sim/input.hpp"
+#include "sim/integrator.hpp"
+#include "sim/scene.hpp"
+#include "sim/stability.hpp"
+#include "sim/state.hpp"
+#include "sim/tools.hpp"
+
+namespace sim {
+
+struct StepResult {
+  bool stable = true;
+  std::vector<SampleOutcome> samples;  // one per frame sample, same order
+  Events events;                       // everything that happened in this step, in order
+  StabilityReport stability;
+  IntegratorStats integrator;
+};
+
+class World {
+ public:
+  explicit World(std::shared_ptr<const Scene> scene);
+  // Resumes from a restored state (checkpoint); the scene must be the one it was made with.
+  World(std::shared_ptr<const Scene> scene, State restored);
+  World(const World&) = delete;
+  World& operator=(const World&) = delete;
+
+  const Scene& scene() const { return *scene_; }
+  std::shared_ptr<const Scene> scene_ptr() const { return scene_; }
+  const State& state() const { return state_; }
+  State& mutable_state() { return state_; }  // for split/join and tests; bump topology_version
+  const std::vector<LimbLayout>& limbs() const { return limbs_; }
+  const std::vector<double>& particle_radius() const { return radius_; }
+  const std::vector<uint16_t>& particle_limb() const { return particle_limb_; }
+  ToolContext tool_context() const { return {*scene_, limbs_, radius_, particle_limb_}; }
+
+  // Advances one dt. After an unstable step the world refuses to step again (returns stable=false).
+  StepResult step(const InputFrame& frame);
+  uint64_t hash() const;
+  int64_t step_count() const { return state_.step; }
+  double time() const { return static_cast<double>(state_.step) * scene_->dt; }
+  bool stopped() const { return stopped_; }
+
+  // Skinned vertex positions of limb `limb` (computed on demand, not part of the step).
+  void skinned_vertices(size_t limb, std::vector<Vec3>& out) const;
+
+ private:
+  void build_static();
+  std::shared_ptr<const Scene> scene_;
+  State state_;
+  std::vector<LimbLayout> limbs_;
+  std::vector<double> radius_;
+  std::vector<uint16_t> particle_limb_;
+  std::unique_ptr<Integrator> integrator_;
+  bool stopped_ = false;
+};
+
+// Device time (us) at the end of step k: the frame of step k holds the samples with device time in
+// (step_end_time_us(k - 1), step_end_time_us(k)] (step 0: everything up to step_end_time_us(0)).
+int64_t step_end_time_us(double dt, int64_t k);
+
+}  // namespace sim
