@@ -80,6 +80,7 @@ LimbSpec parse_limb(const jr::Node& n, Scene& sc, const std::string& base_dir, c
   mesh.only({"file", "units_mm", "tube"});
   if (mesh.has("file") == mesh.has("tube")) mesh.fail("expected exactly one of \"file\" or \"tube\"");
   if (mesh.has("tube")) {
+    if (mesh.has("units_mm")) mesh.at("units_mm").fail("units_mm goes with \"file\", not with \"tube\"");
     l.generated = true;
     l.tube = parse_tube(mesh.at("tube"));
     *local_mesh = make_tube(l.tube);

@@ -3,7 +3,7 @@
 
 namespace sim {
 
-bool update_tools(const ToolContext&, State&, Events&) { return false; }
+bool update_tools(const ToolContext&, State&, Events&, FireRequest*) { return false; }
 void resolve_tool_contacts(const ToolContext&, State&) {}
 
 }  // namespace sim

@@ -36,8 +36,17 @@ std::vector<SampleOutcome> apply_input(const ToolContext& ctx, State& s, const I
 // Tool states are created from the scene's start poses.
 void init_tools(const Scene& sc, State& s);
 
-// Returns true when a fire event was produced this step (split and join then run in the same step).
-bool update_tools(const ToolContext& ctx, State& s, Events& ev);
+// What the stapler hands to split and join when it fires (paper 4.1.1): the two limbs, the number
+// of cut layers L_c (layers covered by both forks) and, per limb, the cut link (j_c, j_c + 1).
+struct FireRequest {
+  int limb_a = 0, limb_b = 1;  // limb_a holds the anvil fork, limb_b the cartridge fork
+  int layers_cut = 0;          // L_c
+  int jc_a = 0, jc_b = 0;      // cut in-layer link (j_c, j_c + 1 mod C) of each limb
+};
+
+// Returns true when the stapler fired this step; *fire then says where (split and join run in the
+// same step, after this call and before the integrator).
+bool update_tools(const ToolContext& ctx, State& s, Events& ev, FireRequest* fire);
 
 void resolve_tool_contacts(const ToolContext& ctx, State& s);
 

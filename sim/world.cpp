@@ -63,7 +63,8 @@ StepResult World::step(const InputFrame& frame) {
   }
   const ToolContext ctx = tool_context();
   r.samples = apply_input(ctx, state_, frame, r.events);
-  update_tools(ctx, state_, r.events);
+  FireRequest fire;
+  if (update_tools(ctx, state_, r.events, &fire)) on_fire(fire, r.events);
   integrator_->advance(*scene_, state_, &r.integrator);
   resolve_table_contact(*scene_, radius_, state_);
   resolve_tool_contacts(ctx, state_);
@@ -79,6 +80,10 @@ StepResult World::step(const InputFrame& frame) {
     r.events.push_back({state_.step - 1, "instability", p.dump()});
   }
   return r;
+}
+
+void World::on_fire(const FireRequest&, Events&) {
+  // Split and join (issue 4) plugs in here.
 }
 
 uint64_t World::hash() const { return state_hash(state_); }

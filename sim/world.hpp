@@ -52,6 +52,7 @@ class World {
 
  private:
   void build_static();
+  void on_fire(const FireRequest& fire, Events& ev);
   std::shared_ptr<const Scene> scene_;
   State state_;
   std::vector<LimbLayout> limbs_;
