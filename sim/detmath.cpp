@@ -63,6 +63,29 @@ void sincos(double x, double* s, double* c) {
     default: *s = -cr; *c = sr; break;
   }
 }
+void sincos_turn(long long num, long long den, double* s, double* c) {
+  if (den < 0) { den = -den; num = -num; }
+  num %= den;
+  if (num < 0) num += den;
+  // 8 num = oct * den + rem: angle = (oct + rem / den) * pi / 4, rem in [0, den).
+  const long long oct = (8 * num) / den, rem = (8 * num) % den;
+  // Within an octant use the distance to the nearer octant edge that has a simple identity.
+  double a, sa, ca;
+  const bool odd = oct & 1;
+  const long long r = odd ? den - rem : rem;  // odd octants: measure back from the next edge
+  a = (kPi / 4) * static_cast<double>(r) / static_cast<double>(den);
+  sa = sin_kernel(a);
+  ca = cos_kernel(a);
+  // Angle = q * pi/2 + t with t = a (even octant) or pi/2 - a (odd octant).
+  double st = odd ? ca : sa, ct = odd ? sa : ca;
+  switch ((oct / 2) & 3) {
+    case 0: *s = st; *c = ct; break;
+    case 1: *s = ct; *c = -st; break;
+    case 2: *s = -st; *c = -ct; break;
+    default: *s = -ct; *c = st; break;
+  }
+}
+
 double sin(double x) { double s, c; sincos(x, &s, &c); return s; }
 double cos(double x) { double s, c; sincos(x, &s, &c); return c; }
 

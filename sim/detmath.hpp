@@ -11,6 +11,9 @@ inline constexpr double kPi = 3.141592653589793238462643383279502884;
 double sin(double x);
 double cos(double x);
 void sincos(double x, double* s, double* c);
+// sin and cos of the fraction num/den of a full turn (2 pi num / den), reduced with integers to
+// the first octant, so the symmetries of a sampled circle (j and den - j, quadrants) hold exactly.
+void sincos_turn(long long num, long long den, double* s, double* c);
 double atan(double x);
 double atan2(double y, double x);
 double acos(double x);  // x clamped to [-1, 1]

@@ -70,7 +70,7 @@ LimbLayout build_limb(const LimbSpec& spec, const TriMesh& local_mesh, uint16_t 
   for (int i : spec.pinned_layers)
     if (i >= 0 && i < L) pinned[i] = true;
   std::vector<double> sn(C), cs(C);
-  for (int j = 0; j < C; ++j) det::sincos(2.0 * det::kPi * j / C, &sn[j], &cs[j]);
+  for (int j = 0; j < C; ++j) det::sincos_turn(j, C, &sn[j], &cs[j]);
   for (int i = 0; i < L; ++i) {
     for (int j = 0; j < C; ++j) {
       const Vec3 local{cx + r * sn[j], cy - r * cs[j], lo.z + dz * i};

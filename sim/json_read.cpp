@@ -38,6 +38,22 @@ json parse(const std::string& text, const std::string& file) {
     }
     throw InputError(file, "line " + std::to_string(line) + ", column " + std::to_string(col),
                      std::string("not valid JSON (") + e.what() + ")");
+  } catch (const json::exception& e) {
+    // e.g. "number overflow parsing '1e400'": point at the first occurrence of the token.
+    std::string where;
+    const std::string msg = e.what();
+    const size_t a = msg.find('\''), b = msg.rfind('\'');
+    if (a != std::string::npos && b > a) {
+      const size_t at = text.find(msg.substr(a + 1, b - a - 1));
+      if (at != std::string::npos) {
+        size_t line = 1, col = 1;
+        for (size_t i = 0; i < at; ++i) {
+          if (text[i] == '\n') { ++line; col = 1; } else { ++col; }
+        }
+        where = "line " + std::to_string(line) + ", column " + std::to_string(col);
+      }
+    }
+    throw InputError(file, where, std::string("not usable JSON (") + e.what() + ")");
   }
 }
 

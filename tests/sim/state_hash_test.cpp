@@ -1,0 +1,117 @@
+// State hash and serialisation: round trip, sensitivity to one ulp, the topology cache.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "sim/error.hpp"
+#include "sim/grid.hpp"
+#include "sim/serialize.hpp"
+
+namespace {
+
+sim::State grid_state() {
+  sim::TriMesh box;
+  for (double x : {-0.015, 0.015})
+    for (double y : {-0.015, 0.015})
+      for (double z : {0.0, 0.12}) box.vertices.push_back({x, y, z});
+  sim::LimbSpec sp;
+  sp.layers = 8;
+  sp.per_layer = 10;
+  sp.rings = 2;
+  sp.mass = 0.01;
+  sp.stretch = {10, 0.01};
+  sp.bend = {2, 0.001};
+  sim::State s;
+  sim::build_limb(sp, box, 0, s);
+  sim::SkinnedMesh m;
+  m.bindings.push_back({sim::BindKind::Quad, 3, 0.25, 0.5, 1e-4});
+  m.bindings.push_back({sim::BindKind::Quad, 4, 0.5, 0.5, 0});
+  m.bindings.push_back({sim::BindKind::Quad, 5, 0.75, 0.5, 0});
+  m.triangles.push_back({0, 1, 2});
+  s.meshes.push_back(m);
+  s.tools.push_back({});
+  s.tools[0].extra = {1.5, 2.5};
+  s.anchors.push_back({7, 0, {0.001, 0, 0}, 20, 0.02});
+  return s;
+}
+
+}  // namespace
+
+TEST(StateHash, SerialisationRoundTripIsExact) {
+  sim::State s = grid_state();
+  s.v[3] = {1e-3, -2e-3, 3e-3};
+  s.step = 1234;
+  const std::string bytes = sim::serialize_state(s);
+  const sim::State r = sim::deserialize_state(bytes);
+  EXPECT_EQ(sim::serialize_state(r), bytes);
+  EXPECT_EQ(sim::state_hash(r), sim::state_hash(s));
+  EXPECT_EQ(r.links.size(), s.links.size());
+  EXPECT_EQ(r.tools[0].extra, s.tools[0].extra);
+}
+
+TEST(StateHash, OneUlpAnywhereChangesTheHash) {
+  const sim::State base = grid_state();
+  const uint64_t h0 = sim::state_hash(base);
+  {
+    sim::State s = base;
+    s.x[17].y = std::nextafter(s.x[17].y, 1.0);
+    EXPECT_NE(sim::state_hash(s), h0);
+  }
+  {
+    sim::State s = base;
+    s.v[0].z = std::nextafter(0.0, 1.0);
+    EXPECT_NE(sim::state_hash(s), h0);
+  }
+  {
+    sim::State s = base;
+    s.tools[0].position.x = std::nextafter(0.0, -1.0);
+    EXPECT_NE(sim::state_hash(s), h0);
+  }
+  {
+    sim::State s = base;
+    s.warm_dv[5].x = std::nextafter(0.0, 1.0);
+    EXPECT_NE(sim::state_hash(s), h0);
+  }
+  {  // topology: a link's rest length, bumped version as the rule says
+    sim::State s = base;
+    s.links[11].rest = std::nextafter(s.links[11].rest, 1.0);
+    ++s.topology_version;
+    EXPECT_NE(sim::state_hash(s), h0);
+  }
+  {  // a mesh binding
+    sim::State s = base;
+    s.meshes[0].bindings[1].u = std::nextafter(0.5, 1.0);
+    ++s.topology_version;
+    EXPECT_NE(sim::state_hash(s), h0);
+  }
+  {  // -0.0 and +0.0 are different bits
+    sim::State s = base;
+    s.v[1].x = -0.0;
+    EXPECT_NE(sim::state_hash(s), h0);
+  }
+}
+
+TEST(StateHash, TopologyCacheFollowsTheVersion) {
+  sim::State s = grid_state();
+  const uint64_t before = sim::topology_hash(s);
+  EXPECT_EQ(before, sim::topology_hash_uncached(s));
+  s.links[0].alive = false;
+  ++s.topology_version;
+  EXPECT_NE(sim::topology_hash(s), before);
+  EXPECT_EQ(sim::topology_hash(s), sim::topology_hash_uncached(s));
+}
+
+TEST(StateHash, CorruptBlobsAreRefusedWithAReason) {
+  const std::string bytes = sim::serialize_state(grid_state());
+  EXPECT_THROW(sim::deserialize_state(bytes.substr(0, bytes.size() / 2), "x"), sim::InputError);
+  EXPECT_THROW(sim::deserialize_state(bytes + "z", "x"), sim::InputError);
+  std::string bad = bytes;
+  bad[0] ^= 0x55;
+  try {
+    sim::deserialize_state(bad, "ckpt@1000");
+    FAIL();
+  } catch (const sim::InputError& e) {
+    EXPECT_EQ(e.file(), "ckpt@1000");
+    EXPECT_NE(std::string(e.what()).find("magic"), std::string::npos);
+  }
+}
