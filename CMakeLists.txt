@@ -74,6 +74,8 @@ if(NOT STAPLESIM_ONLY_SIM)
   # compiled straight into the executable (a static library would drop them).
   file(GLOB _cli CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/cli/*.cpp ${PROJECT_SOURCE_DIR}/bench/*.cpp)
   add_executable(staplesim ${_cli})
+  # Where the shipped scenes and trajectories are (overridable at run time with STAPLESIM_DATA).
+  target_compile_definitions(staplesim PRIVATE STAPLESIM_DATA_DIR="${PROJECT_SOURCE_DIR}/sessions")
   target_link_libraries(staplesim PRIVATE staplesim_scoring staplesim_replay staplesim_record
                         staplesim_sim Eigen3::Eigen)
   if(CLI11_FOUND)
