@@ -24,4 +24,8 @@ void save_mesh(const std::string& path, const std::vector<NamedMesh>& meshes, do
 // Merges vertices closer than tol (exact duplicates with tol = 0), drops degenerate triangles.
 TriMesh weld(const TriMesh& m, double tol);
 
+// File extensions the restricted importer accepts, lower case, sorted (lets tests prove that only
+// the OBJ, STL and PLY readers are registered).
+std::vector<std::string> mesh_import_extensions();
+
 }  // namespace sim
