@@ -7,7 +7,8 @@
 
 namespace cli {
 
-RunSummary run_world(sim::World& world, sim::InputSource* src, double seconds, const StepObserver& obs) {
+RunSummary run_world(sim::World& world, sim::InputSource* src, double seconds, const StepObserver& obs,
+                     const std::function<bool()>& stop) {
   RunSummary sum;
   const double dt = world.scene().dt;
   int64_t max_steps = -1;
@@ -17,6 +18,7 @@ RunSummary run_world(sim::World& world, sim::InputSource* src, double seconds, c
   sim::InputFrame frame;
   for (;;) {
     if (max_steps >= 0 && world.step_count() >= max_steps) break;
+    if (stop && stop()) break;
     frame.samples.clear();
     if (src && !src->next(world.step_count(), frame) && max_steps < 0) break;
     const sim::StepResult r = world.step(frame);

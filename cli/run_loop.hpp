@@ -25,7 +25,9 @@ using StepObserver = std::function<void(const sim::World&, const sim::InputFrame
 
 // Runs until `seconds` of simulated time (or, if seconds < 0, until the source ends; 1 s without a
 // source) or an instability.
-RunSummary run_world(sim::World& world, sim::InputSource* src, double seconds, const StepObserver& obs);
+// `stop` (optional) is asked before every step, e.g. after SIGINT.
+RunSummary run_world(sim::World& world, sim::InputSource* src, double seconds, const StepObserver& obs,
+                     const std::function<bool()>& stop = {});
 
 // Writes the skinned meshes of every limb (one named mesh each) to .obj or .ply.
 void export_meshes(const sim::World& world, const std::string& path);

@@ -1,0 +1,88 @@
+// staplesim record: a scripted (--input) or live (--stdin) session into a session database.
+#include <CLI/CLI.hpp>
+
+#include <cinttypes>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#include "cli/command.hpp"
+#include "cli/progress.hpp"
+#include "cli/run_loop.hpp"
+#include "record/recorder.hpp"
+
+namespace {
+
+volatile std::sig_atomic_t g_stop = 0;
+void on_signal(int) { g_stop = 1; }
+
+struct RecordOptions {
+  std::string scene, input, out, participant, cohort;
+  bool use_stdin = false, overwrite = false;
+  int64_t attempt = 1, checkpoint_every = 0;
+  double seconds = -1;
+};
+
+int run(const RecordOptions& o) {
+  if (o.input.empty() == !o.use_stdin) {
+    std::fprintf(stderr, "staplesim record: give exactly one of --input FILE or --stdin\n");
+    return cli::kUsage;
+  }
+  auto scene = std::make_shared<const sim::Scene>(sim::load_scene(o.scene));
+  std::unique_ptr<sim::InputSource> src =
+      o.use_stdin ? sim::open_sample_stream(std::cin, *scene, "<stdin>") : sim::open_trajectory(o.input, *scene);
+  sim::World world(scene);
+  record::RecorderOptions ro;
+  ro.participant = o.participant;
+  ro.cohort = o.cohort;
+  ro.attempt = o.attempt;
+  ro.checkpoint_interval = o.checkpoint_every;
+  ro.writer.overwrite = o.overwrite;
+  record::Recorder rec(o.out, world, ro);
+
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  const int64_t total = src->end_time_us() > 0 ? static_cast<int64_t>(src->end_time_us() * 1e-6 / scene->dt) : 0;
+  cli::Progress progress("record", total);
+  const cli::RunSummary sum = cli::run_world(
+      world, src.get(), o.seconds,
+      [&](const sim::World& w, const sim::InputFrame& f, const sim::StepResult& r) {
+        rec.on_step(w, f, r, src->take_malformed());
+        progress.update(w.step_count());
+      },
+      [] { return g_stop != 0; });
+  progress.done();
+  std::string status = "completed";
+  if (!sum.stable) status = "failed:instability at step " + std::to_string(sum.unstable_step);
+  else if (g_stop) status = "failed:interrupted";
+  rec.finish(world, status);
+  std::printf("recorded %s: %" PRId64 " steps (%.3f s), %" PRId64 " samples, %" PRId64 " rejected, %zu events, status %s\n",
+              o.out.c_str(), sum.steps, world.time(), rec.samples(), rec.rejected(), sum.events.size(),
+              status.c_str());
+  if (!sum.stable) {
+    std::fprintf(stderr, "staplesim: simulation stopped for instability at step %" PRId64 ": %s (session kept)\n",
+                 sum.unstable_step, sum.instability_payload.c_str());
+    return cli::kUnstable;
+  }
+  return cli::kOk;
+}
+
+cli::Registrar reg({"record", "record a session (scripted trajectory or live NDJSON samples) to SQLite",
+                    [](CLI::App& app) {
+                      auto o = std::make_shared<RecordOptions>();
+                      app.add_option("--scene", o->scene, "scene JSON file")->required()->check(CLI::ExistingFile);
+                      app.add_option("--input", o->input, "trajectory JSON file")->check(CLI::ExistingFile);
+                      app.add_flag("--stdin", o->use_stdin, "read live NDJSON samples from standard input");
+                      app.add_option("--out", o->out, "session database to create")->required();
+                      app.add_option("--participant", o->participant, "participant id");
+                      app.add_option("--cohort", o->cohort, "cohort (e.g. novice, intermediate, expert)");
+                      app.add_option("--attempt", o->attempt, "attempt number")->check(CLI::PositiveNumber);
+                      app.add_option("--seconds", o->seconds, "stop after this much simulated time");
+                      app.add_option("--checkpoint-every", o->checkpoint_every,
+                                     "steps between checkpoints (default: one simulated second)");
+                      app.add_flag("--overwrite", o->overwrite, "replace an existing file");
+                      return [o] { return run(*o); };
+                    }});
+
+}  // namespace

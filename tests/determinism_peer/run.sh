@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# Cross-build determinism test (DESIGN.md section 3, rule 8; issue "Session recording to SQLite and
+# bit-for-bit replay"): the main build (g++ -O2) records the shipped expert session; a second build
+# (clang++ -O0, only sim/, record/ and the verifier) replays it and must reproduce the state hash of
+# every step and every event.   usage: run.sh MAIN_BUILD_DIR
+set -euo pipefail
+main_build=$(cd "$1" && pwd)
+src=$(cd "$(dirname "$0")/../.." && pwd)
+peer="$main_build/peer"
+cxx=$(command -v clang++ || true)
+opt="-O0"
+if [ -z "$cxx" ]; then cxx=$(command -v g++); fi   # still a different -O level
+cmake -S "$src" -B "$peer" -DSTAPLESIM_ONLY_SIM=ON -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_COMPILER="$cxx" \
+      -DCMAKE_CXX_FLAGS_DEBUG="$opt" >/dev/null
+cmake --build "$peer" --target staplesim-peer-verify -j"$(nproc)" >/dev/null
+db="$main_build/determinism_expert.db"
+rm -f "$db" "$db-wal" "$db-shm"
+"$main_build/staplesim" record --scene "$src/sessions/side_to_side.json" \
+    --input "$src/sessions/expert.trajectory.json" --out "$db" >/dev/null
+"$main_build/staplesim" replay "$db"
+"$peer/staplesim-peer-verify" "$db"
