@@ -1,0 +1,31 @@
+// What a replay frame shows: both skinned intestine meshes (tissue material, normals recomputed per
+// frame by the renderer), the tools at their recorded poses (metal), the table, and after the join
+// the staple line highlighted. Only called for frames that are written: skinning happens here.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "replay/render.hpp"
+#include "sim/world.hpp"
+
+namespace replay {
+
+// Geometry of one frame; owns the arrays the Frame points into.
+struct FrameGeometry {
+  std::vector<std::vector<sim::Vec3>> positions;
+  std::vector<std::vector<sim::Tri>> triangles;
+  std::vector<std::vector<sim::Vec3>> lines;
+  Frame frame;
+};
+
+// The named camera of the scene, or (empty name) the scene's first camera, or a default view that
+// frames the limbs. Throws sim::InputError naming the camera if `name` is not in the scene.
+Camera camera_for(const sim::Scene& sc, const std::string& name);
+
+// Builds the frame for the world's current state; `overlay` is drawn top-left.
+void build_frame(const sim::World& w, const Camera& cam, const std::string& overlay, FrameGeometry* out);
+
+// "idle", "grasping", "inserting", "locked", "fired" from the tool states.
+std::string phase_of(const sim::World& w);
+
+}  // namespace replay
