@@ -51,10 +51,12 @@ TEST_P(WorldPerIntegrator, OneUlpOfOneInputChangesTheHash) {
     const auto h = hash_sequence(std::make_shared<const sim::Scene>(sc), 5);
     EXPECT_NE(h[4], ref[4]);
   }
-  {
+  // (Not gravity: with XPBD's h = dt / substeps, h * g for g and g one ulp off can round to the same
+  // double, and then nothing downstream differs - no value changes, so no hash can.)
+  {  // placement of a limb: changes particle positions, so the very first hash
     sim::Scene sc = *base;
-    sc.gravity.z = std::nextafter(sc.gravity.z, 0.0);
-    const auto h = hash_sequence(std::make_shared<const sim::Scene>(sc), 5);
+    sc.limbs[0].position.y = std::nextafter(sc.limbs[0].position.y, 1.0);
+    const auto h = hash_sequence(std::make_shared<const sim::Scene>(sc), 1);
     EXPECT_NE(h[0], ref[0]);
   }
 }
@@ -63,10 +65,10 @@ TEST_P(WorldPerIntegrator, DefaultSceneStaysStableForTwoSeconds) {
   sim::World w(default_scene(GetParam()));
   const sim::InputFrame none;
   for (int i = 0; i < 2000; ++i) ASSERT_TRUE(w.step(none).stable) << "step " << i;
-  // Resting on the table, nothing falls through it.
+  // Resting on the table, nothing falls through it (pinned particles are held off it).
   const sim::Scene& sc = w.scene();
   for (size_t p = 0; p < w.state().x.size(); ++p)
-    EXPECT_GE(w.state().x[p].z, sc.table.height + w.particle_radius()[p] - 1e-12);
+    if (w.state().inv_mass[p] > 0) EXPECT_GE(w.state().x[p].z, sc.table.height + w.particle_radius()[p] - 1e-12);
   // Settling: kinetic energy after 2 s is small against the potential energy released.
   EXPECT_LT(sim::kinetic_energy(w.state()), 1e-5);
 }
