@@ -106,6 +106,9 @@ if(STAPLESIM_BUILD_TESTS AND NOT STAPLESIM_ONLY_SIM)
                             staplesim_sim GTest::gtest GTest::gtest_main Eigen3::Eigen)
       target_compile_definitions(test_${suite} PRIVATE
         STAPLESIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" STAPLESIM_BINARY_DIR="${PROJECT_BINARY_DIR}")
+      if(suite STREQUAL "cli" OR suite STREQUAL "replay")
+        add_dependencies(test_${suite} staplesim)  # they run the executable
+      endif()
       gtest_discover_tests(test_${suite} WORKING_DIRECTORY ${PROJECT_BINARY_DIR}
                            DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
     endif()
