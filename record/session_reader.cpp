@@ -1,0 +1,540 @@
+#include "record/session_reader.hpp"
+
+#include <charconv>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <set>
+
+#include "record/checkpoint_codec.hpp"
+#include "record/schema.hpp"
+#include "record/sqlite_db.hpp"
+#include "sim/error.hpp"
+
+namespace record {
+
+using detail::Db;
+using detail::ErrorKind;
+using detail::Stmt;
+using sim::InputError;
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct ExpectedTable {
+  std::string name;
+  std::vector<std::string> columns;
+};
+
+// The tables and columns a valid file has, learnt by applying the embedded schema to an in-memory
+// database: schemas/session.sql stays the only place that lists them.
+const std::vector<ExpectedTable>& expected_tables() {
+  static const std::vector<ExpectedTable> tables = [] {
+    Db mem(":memory:", SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, ErrorKind::Runtime, "schemas/session.sql");
+    mem.exec(std::string(session_schema_sql()));
+    std::vector<ExpectedTable> out;
+    Stmt names = mem.prepare("SELECT name FROM sqlite_schema WHERE type = 'table' ORDER BY rowid");
+    while (names.step()) out.push_back({names.text(0), {}});
+    for (ExpectedTable& t : out) {
+      Stmt cols = mem.prepare("SELECT name FROM pragma_table_info(?1) ORDER BY cid");
+      cols.bind_text(1, t.name);
+      while (cols.step()) t.columns.push_back(cols.text(0));
+    }
+    return out;
+  }();
+  return tables;
+}
+
+std::string hex32(uint32_t v) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "0x%08X", v);
+  std::string s = buf;
+  std::string ascii;
+  for (int sh = 24; sh >= 0; sh -= 8) {
+    const char c = static_cast<char>((v >> sh) & 0xff);
+    if (c < 0x20 || c > 0x7e) return s;
+    ascii += c;
+  }
+  return s + " ('" + ascii + "')";
+}
+
+}  // namespace
+
+struct SessionReader::Impl {
+  std::string path;
+  Db db;
+  int version = 0;
+  // The last base checkpoint decoded (deltas of one keyframe share it).
+  mutable std::optional<std::pair<int64_t, std::string>> base_cache;
+
+  [[noreturn]] void fail(const std::string& field, const std::string& what) const {
+    throw InputError(path, field, what);
+  }
+
+  int64_t get_int(const Stmt& s, int col, const char* table, const char* column, int64_t step) const {
+    if (s.type(col) != SQLITE_INTEGER)
+      fail(std::string(table) + "." + column,
+           "expected an INTEGER at step " + std::to_string(step) + ", found " +
+               (s.is_null(col) ? std::string("NULL") : "'" + s.text(col) + "'"));
+    return s.i64(col);
+  }
+  template <class T>
+  T get_ranged(const Stmt& s, int col, const char* table, const char* column, int64_t step) const {
+    const int64_t v = get_int(s, col, table, column, step);
+    if (v < static_cast<int64_t>(std::numeric_limits<T>::min()) || v > static_cast<int64_t>(std::numeric_limits<T>::max()))
+      fail(std::string(table) + "." + column, "value " + std::to_string(v) + " at step " + std::to_string(step) +
+                                                  " is out of range");
+    return static_cast<T>(v);
+  }
+
+  std::string table_of_quick_check_message(const std::string& msg) const {
+    // quick_check names b-trees by root page ("Tree 7 page 12 ..."): map that back to a table.
+    const size_t at = msg.find("Tree ");
+    if (at == std::string::npos) return "database";
+    int64_t root = 0;
+    const char* b = msg.c_str() + at + 5;
+    if (std::from_chars(b, msg.c_str() + msg.size(), root).ec != std::errc()) return "database";
+    try {
+      Stmt s = db.prepare("SELECT tbl_name FROM sqlite_schema WHERE rootpage = ?1");
+      s.bind(1, root);
+      if (s.step()) return s.text(0);
+    } catch (const std::exception&) {
+    }
+    return "database";
+  }
+
+  // PRAGMA quick_check (of one table when `table` is not empty). False when it reports a problem
+  // (rows other than "ok", in `problems`) or fails outright (the SQLite error, in `error`).
+  bool quick_check(const std::string& table, std::vector<std::string>& problems, std::string& error) const {
+    const std::string sql = table.empty() ? "PRAGMA quick_check(5)" : "PRAGMA quick_check(" + detail::sql_quote(table) + ")";
+    sqlite3_stmt* st = nullptr;
+    int rc = sqlite3_prepare_v2(db.get(), sql.c_str(), -1, &st, nullptr);
+    if (rc == SQLITE_OK) {
+      while ((rc = sqlite3_step(st)) == SQLITE_ROW)
+        problems.emplace_back(reinterpret_cast<const char*>(sqlite3_column_text(st, 0)));
+    }
+    if (rc != SQLITE_DONE) error = sqlite3_errmsg(db.get());
+    sqlite3_finalize(st);
+    if (!error.empty()) return false;
+    return !problems.empty() && problems.front() == "ok" && problems.size() == 1;
+  }
+
+  void validate() {
+    // Identification first: it gives the most useful message for a file that is not a session.
+    const int64_t app = db.query_i64("PRAGMA application_id", "header");
+    if (app != kApplicationId) {
+      if (app == 0)
+        fail("application_id", "a foreign SQLite database (application_id 0), not a staplesim session (expected " +
+                                   hex32(static_cast<uint32_t>(kApplicationId)) + ")");
+      fail("application_id", "wrong application_id " + hex32(static_cast<uint32_t>(app)) + ", expected " +
+                                 hex32(static_cast<uint32_t>(kApplicationId)) + " (a staplesim session)");
+    }
+    version = static_cast<int>(db.query_i64("PRAGMA user_version", "header"));
+    if (version > kFormatVersion)
+      fail("user_version", "session format version " + std::to_string(version) +
+                               " is newer than this build supports (" + std::to_string(kFormatVersion) +
+                               "); open it with a newer staplesim");
+    if (version < 1) fail("user_version", "session format version " + std::to_string(version) + " is not valid");
+
+    {
+      std::vector<std::string> problems;
+      std::string error;
+      if (!quick_check("", problems, error)) {
+        // quick_check may stop at the first unreadable page (SQLITE_CORRUPT) instead of reporting
+        // it: then check table by table (PRAGMA quick_check(table)) to name the damaged one.
+        std::string table = "database";
+        for (const std::string& p : problems)
+          if (table == "database") table = table_of_quick_check_message(p);
+        if (table == "database") {
+          for (const ExpectedTable& t : expected_tables()) {
+            std::vector<std::string> tp;
+            std::string te;
+            if (!quick_check(t.name, tp, te)) {
+              table = t.name;
+              break;
+            }
+          }
+        }
+        std::string msg = error;
+        for (const std::string& p : problems) msg += (msg.empty() ? "" : "; ") + p;
+        fail(table, "corrupt database (PRAGMA quick_check): " + msg);
+      }
+    }
+
+    std::set<std::string> present;
+    {
+      Stmt s = db.prepare("SELECT name FROM sqlite_schema WHERE type = 'table'", "sqlite_schema");
+      while (s.step()) present.insert(s.text(0));
+    }
+    for (const ExpectedTable& t : expected_tables()) {
+      if (!present.count(t.name)) fail(t.name, "missing table: not a complete staplesim session");
+      std::set<std::string> cols;
+      Stmt s = db.prepare("SELECT name FROM pragma_table_info(?1)", t.name);
+      s.bind_text(1, t.name);
+      while (s.step()) cols.insert(s.text(0));
+      for (const std::string& c : t.columns)
+        if (!cols.count(c)) fail(t.name + "." + c, "missing column");
+    }
+    std::string format;
+    {
+      Stmt s = db.prepare("SELECT value FROM meta WHERE key = 'format'", "meta");
+      if (!s.step()) fail("meta.format", "missing (expected '" + std::string(kFormatName) + "')");
+      format = s.text(0);
+    }
+    if (format != kFormatName) fail("meta.format", "is '" + format + "', expected '" + std::string(kFormatName) + "'");
+  }
+
+  std::string load(int64_t step, int depth) const {
+    if (base_cache && base_cache->first == step) return base_cache->second;
+    const std::string field = "checkpoints (step " + std::to_string(step) + ")";
+    if (depth > 64) fail(field, "chain of delta checkpoints is too long");
+    Stmt s = db.prepare("SELECT encoding, base_step, size, digest, state FROM checkpoints WHERE step = ?1", "checkpoints");
+    s.bind(1, step);
+    if (!s.step()) fail("checkpoints", "no checkpoint at step " + std::to_string(step));
+    const std::string enc = s.text(0);
+    const bool has_base = !s.is_null(1);
+    const int64_t base_step = has_base ? get_int(s, 1, "checkpoints", "base_step", step) : 0;
+    const int64_t size = get_int(s, 2, "checkpoints", "size", step);
+    const auto digest = static_cast<uint64_t>(get_int(s, 3, "checkpoints", "digest", step));
+    if (s.type(4) != SQLITE_BLOB) fail(field, "state is not a BLOB");
+    const std::string stored = s.blob(4);
+    s = {};
+    if (size < 0) fail(field, "negative size");
+    std::optional<std::string> base;
+    if (has_base) {
+      if (base_step >= step) fail(field, "base_step " + std::to_string(base_step) + " is not before the checkpoint");
+      base = load(base_step, depth + 1);
+      base_cache = std::make_pair(base_step, *base);
+    }
+    std::string bytes =
+        decode_checkpoint(enc, stored, static_cast<uint64_t>(size), base ? &*base : nullptr, path, field);
+    if (bytes_digest(bytes) != digest)
+      fail(field, "decoded state does not match its recorded digest (corrupt checkpoint)");
+    return bytes;
+  }
+
+  std::map<int64_t, std::string> tool_names() const {
+    std::map<int64_t, std::string> out;
+    Stmt s = db.prepare("SELECT id, name FROM tools", "tools");
+    while (s.step()) out[get_int(s, 0, "tools", "id", 0)] = s.text(1);
+    return out;
+  }
+};
+
+SessionReader::SessionReader(const std::string& path) : impl_(std::make_unique<Impl>()) {
+  Impl& r = *impl_;
+  r.path = path;
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (!fs::exists(st)) throw InputError(path, "", "no such file");
+  if (fs::is_directory(st)) throw InputError(path, "", "is a directory, not a session file");
+  const uintmax_t size = fs::file_size(path, ec);
+  if (ec) throw InputError(path, "", "cannot read: " + ec.message());
+  if (size == 0) throw InputError(path, "header", "empty file, not a staplesim session");
+  unsigned char hdr[100] = {};
+  {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw InputError(path, "", "cannot open for reading");
+    in.read(reinterpret_cast<char*>(hdr), sizeof hdr);
+    if (in.gcount() < static_cast<std::streamsize>(sizeof hdr) || std::memcmp(hdr, "SQLite format 3", 16) != 0)
+      throw InputError(path, "header", "not an SQLite database (bad header), not a staplesim session");
+  }
+  // Truncation, told plainly (SQLite would only say "malformed"): the header's page size (bytes
+  // 16-17, 1 = 65536) and database size in pages (bytes 28-31, valid when the change counter at 24
+  // equals the version-valid-for number at 92). A -wal file may legitimately hold further pages.
+  auto be32 = [&](int at) {
+    return uint32_t{hdr[at]} << 24 | uint32_t{hdr[at + 1]} << 16 | uint32_t{hdr[at + 2]} << 8 | uint32_t{hdr[at + 3]};
+  };
+  const uint32_t page_size = hdr[16] == 0 && hdr[17] == 1 ? 65536u : (uint32_t{hdr[16]} << 8 | hdr[17]);
+  const uint32_t pages = be32(28);
+  if (!fs::exists(path + "-wal", ec) && page_size >= 512 && (page_size & (page_size - 1)) == 0 && pages > 0 &&
+      be32(24) == be32(92)) {
+    const uintmax_t expected = uintmax_t{page_size} * pages;
+    if (size < expected || size % page_size != 0)
+      throw InputError(path, "header",
+                       "truncated file: the header declares " + std::to_string(pages) + " pages of " +
+                           std::to_string(page_size) + " bytes (" + std::to_string(expected) + " bytes), the file has " +
+                           std::to_string(size) + " bytes");
+  }
+  // Bytes 18/19 of the header are 2 for a WAL-mode database. Without its -wal file there is nothing
+  // beyond the main file, so open it immutable: SQLite then creates no -wal/-shm files, which a
+  // read-only open of a WAL database would otherwise do (and fail to do in a read-only directory).
+  const bool wal_mode = hdr[18] == 2 || hdr[19] == 2;
+  const bool has_wal_file = fs::exists(path + "-wal", ec);
+  std::string query = "mode=ro";
+  if (wal_mode && !has_wal_file) query += "&immutable=1";
+  r.db = Db(detail::file_uri(fs::absolute(path).string(), query), SQLITE_OPEN_READONLY, ErrorKind::Input, path);
+  // An untrusted file: no functions from its schema (views, triggers), no writes of any kind.
+  sqlite3_db_config(r.db.get(), SQLITE_DBCONFIG_DEFENSIVE, 1, nullptr);
+  sqlite3_db_config(r.db.get(), SQLITE_DBCONFIG_TRUSTED_SCHEMA, 0, nullptr);
+  r.db.exec("PRAGMA query_only = ON");
+  r.validate();
+}
+
+SessionReader::~SessionReader() = default;
+SessionReader::SessionReader(SessionReader&&) noexcept = default;
+SessionReader& SessionReader::operator=(SessionReader&&) noexcept = default;
+
+const std::string& SessionReader::path() const { return impl_->path; }
+int SessionReader::format_version() const { return impl_->version; }
+
+std::map<std::string, std::string> SessionReader::meta() const {
+  std::map<std::string, std::string> out;
+  Stmt s = impl_->db.prepare("SELECT key, value FROM meta", "meta");
+  while (s.step()) out[s.text(0)] = s.text(1);
+  return out;
+}
+
+std::string SessionReader::meta_value(const std::string& key) const {
+  Stmt s = impl_->db.prepare("SELECT value FROM meta WHERE key = ?1", "meta");
+  s.bind_text(1, key);
+  if (!s.step()) impl_->fail("meta." + key, "missing");
+  return s.text(0);
+}
+
+namespace {
+
+template <class T>
+T parse_number(const std::string& text, const std::string& file, const std::string& key, int base = 10) {
+  T v{};
+  const char* b = text.data();
+  const char* e = b + text.size();
+  if (base == 16) {
+    if (text.size() < 3 || text[0] != '0' || (text[1] != 'x' && text[1] != 'X'))
+      throw InputError(file, "meta." + key, "'" + text + "' is not a 0x-prefixed hexadecimal number");
+    b += 2;
+  }
+  std::from_chars_result r;
+  if constexpr (std::is_floating_point_v<T>) r = std::from_chars(b, e, v);
+  else r = std::from_chars(b, e, v, base);
+  if (r.ec != std::errc() || r.ptr != e || b == e)
+    throw InputError(file, "meta." + key, "'" + text + "' is not a valid number");
+  return v;
+}
+
+}  // namespace
+
+SessionMeta SessionReader::session_meta() const {
+  const auto m = meta();
+  auto get = [&](const std::string& k) -> const std::string& {
+    auto it = m.find(k);
+    if (it == m.end()) impl_->fail("meta." + k, "missing");
+    return it->second;
+  };
+  SessionMeta out;
+  out.scene_name = get("scene_name");
+  out.scene_json = get("scene_json");
+  out.meshes = mesh_blobs();
+  out.seed = parse_number<uint64_t>(get("seed"), impl_->path, "seed");
+  out.dt = parse_number<double>(get("dt"), impl_->path, "dt");
+  if (!(out.dt > 0)) impl_->fail("meta.dt", "time step must be positive, is " + get("dt"));
+  out.integrator = get("integrator");
+  out.layout_hash = parse_number<uint64_t>(get("layout_hash"), impl_->path, "layout_hash", 16);
+  out.participant = get("participant");
+  out.cohort = get("cohort");
+  out.attempt = parse_number<int64_t>(get("attempt"), impl_->path, "attempt");
+  out.checkpoint_interval = parse_number<int64_t>(get("checkpoint_interval"), impl_->path, "checkpoint_interval");
+  return out;
+}
+
+BuildFingerprint SessionReader::fingerprint() const {
+  BuildFingerprint f;
+  f.version = meta_value("build_version");
+  f.compiler = meta_value("build_compiler");
+  f.flags = meta_value("build_flags");
+  f.build_type = meta_value("build_type");
+  f.system = meta_value("build_system");
+  f.cpu_features = meta_value("build_cpu_features");
+  return f;
+}
+
+std::string SessionReader::status() const { return meta_value("status"); }
+
+int64_t SessionReader::steps_recorded() const {
+  return parse_number<int64_t>(meta_value("steps"), impl_->path, "steps");
+}
+
+std::string SessionReader::scene_json() const { return meta_value("scene_json"); }
+
+std::vector<sim::MeshBlob> SessionReader::mesh_blobs() const {
+  std::vector<sim::MeshBlob> out;
+  Stmt s = impl_->db.prepare("SELECT path, size, digest, bytes FROM meshes ORDER BY path", "meshes");
+  while (s.step()) {
+    sim::MeshBlob b;
+    b.path = s.text(0);
+    const std::string field = "meshes (" + b.path + ")";
+    if (s.type(1) != SQLITE_INTEGER || s.type(2) != SQLITE_INTEGER) impl_->fail(field, "size or digest is not an INTEGER");
+    b.bytes = s.blob(3);
+    if (static_cast<int64_t>(b.bytes.size()) != s.i64(1))
+      impl_->fail(field, "has " + std::to_string(b.bytes.size()) + " bytes, recorded size is " + std::to_string(s.i64(1)));
+    if (bytes_digest(b.bytes) != static_cast<uint64_t>(s.i64(2)))
+      impl_->fail(field, "bytes do not match the recorded digest (corrupt mesh)");
+    out.push_back(std::move(b));
+  }
+  return out;
+}
+
+std::vector<std::string> SessionReader::tools() const {
+  std::vector<std::string> out;
+  for (auto& [id, name] : impl_->tool_names()) out.push_back(name);
+  return out;
+}
+
+void SessionReader::for_each_sample(int64_t from, int64_t to, const std::function<void(const SampleRow&)>& fn) const {
+  const Impl& r = *impl_;
+  const auto names = r.tool_names();
+  Stmt s = r.db.prepare(
+      "SELECT step, seq, tool, device_time_us, pos_x_um, pos_y_um, pos_z_um, quat_w, quat_x, quat_y, quat_z, jaw,"
+      " buttons, applied FROM samples WHERE step >= ?1 AND step < ?2 ORDER BY step, seq",
+      "samples");
+  s.bind(1, from).bind(2, to);
+  SampleRow row;
+  static const char* kQuat[4] = {"quat_w", "quat_x", "quat_y", "quat_z"};
+  static const char* kPos[3] = {"pos_x_um", "pos_y_um", "pos_z_um"};
+  while (s.step()) {
+    row.step = r.get_int(s, 0, "samples", "step", 0);
+    row.seq = r.get_ranged<int32_t>(s, 1, "samples", "seq", row.step);
+    const int64_t tid = r.get_int(s, 2, "samples", "tool", row.step);
+    auto it = names.find(tid);
+    if (it == names.end())
+      r.fail("samples.tool", "tool id " + std::to_string(tid) + " at step " + std::to_string(row.step) +
+                                 " is not in table tools");
+    row.tool = it->second;
+    row.q.device_time_us = r.get_int(s, 3, "samples", "device_time_us", row.step);
+    for (int k = 0; k < 3; ++k) row.q.pos_um[k] = r.get_int(s, 4 + k, "samples", kPos[k], row.step);
+    for (int k = 0; k < 4; ++k) row.q.quat[k] = r.get_ranged<int32_t>(s, 7 + k, "samples", kQuat[k], row.step);
+    row.q.jaw = r.get_ranged<int32_t>(s, 11, "samples", "jaw", row.step);
+    row.q.buttons = r.get_ranged<uint32_t>(s, 12, "samples", "buttons", row.step);
+    const int64_t applied = r.get_int(s, 13, "samples", "applied", row.step);
+    if (applied != 0 && applied != 1)
+      r.fail("samples.applied", "value " + std::to_string(applied) + " at step " + std::to_string(row.step) +
+                                    " is not 0 or 1");
+    row.applied = applied == 1;
+    fn(row);
+  }
+}
+
+std::vector<SampleRow> SessionReader::samples(int64_t from, int64_t to) const {
+  std::vector<SampleRow> out;
+  for_each_sample(from, to, [&](const SampleRow& r) { out.push_back(r); });
+  return out;
+}
+
+std::vector<RejectedRow> SessionReader::rejected_samples(int64_t from, int64_t to) const {
+  const Impl& r = *impl_;
+  std::vector<RejectedRow> out;
+  Stmt s = r.db.prepare(
+      "SELECT step, seq, tool, raw, reason FROM rejected_samples WHERE step >= ?1 AND step < ?2 ORDER BY step, seq",
+      "rejected_samples");
+  s.bind(1, from).bind(2, to);
+  while (s.step()) {
+    RejectedRow row;
+    row.step = r.get_int(s, 0, "rejected_samples", "step", 0);
+    row.seq = r.get_ranged<int32_t>(s, 1, "rejected_samples", "seq", row.step);
+    row.tool = s.text(2);
+    row.raw = s.text(3);
+    row.reason = s.text(4);
+    out.push_back(std::move(row));
+  }
+  return out;
+}
+
+sim::Events SessionReader::events(int64_t from, int64_t to) const {
+  const Impl& r = *impl_;
+  sim::Events out;
+  Stmt s = r.db.prepare(
+      "SELECT step, kind, payload FROM events WHERE step >= ?1 AND step < ?2 ORDER BY step, seq", "events");
+  s.bind(1, from).bind(2, to);
+  while (s.step()) {
+    sim::Event e;
+    e.step = r.get_int(s, 0, "events", "step", 0);
+    e.kind = s.text(1);
+    e.payload = s.text(2);
+    out.push_back(std::move(e));
+  }
+  return out;
+}
+
+std::vector<HashRow> SessionReader::hashes(int64_t from, int64_t to) const {
+  const Impl& r = *impl_;
+  std::vector<HashRow> out;
+  Stmt s = r.db.prepare("SELECT step, hash FROM hashes WHERE step >= ?1 AND step < ?2 ORDER BY step", "hashes");
+  s.bind(1, from).bind(2, to);
+  while (s.step()) {
+    const int64_t step = r.get_int(s, 0, "hashes", "step", 0);
+    out.push_back({step, static_cast<uint64_t>(r.get_int(s, 1, "hashes", "hash", step))});
+  }
+  return out;
+}
+
+std::optional<uint64_t> SessionReader::hash_at(int64_t step) const {
+  const Impl& r = *impl_;
+  Stmt s = r.db.prepare("SELECT hash FROM hashes WHERE step = ?1", "hashes");
+  s.bind(1, step);
+  if (!s.step()) return std::nullopt;
+  return static_cast<uint64_t>(r.get_int(s, 0, "hashes", "hash", step));
+}
+
+std::vector<CheckpointInfo> SessionReader::checkpoints() const {
+  const Impl& r = *impl_;
+  std::vector<CheckpointInfo> out;
+  Stmt s = r.db.prepare(
+      "SELECT step, encoding, base_step, size, length(state), digest FROM checkpoints ORDER BY step", "checkpoints");
+  while (s.step()) {
+    CheckpointInfo c;
+    c.step = r.get_int(s, 0, "checkpoints", "step", 0);
+    c.encoding = s.text(1);
+    if (!s.is_null(2)) c.base_step = r.get_int(s, 2, "checkpoints", "base_step", c.step);
+    c.size = r.get_int(s, 3, "checkpoints", "size", c.step);
+    c.stored_bytes = s.i64(4);
+    c.digest = static_cast<uint64_t>(r.get_int(s, 5, "checkpoints", "digest", c.step));
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
+std::optional<int64_t> SessionReader::checkpoint_at_or_before(int64_t step) const {
+  Stmt s = impl_->db.prepare("SELECT max(step) FROM checkpoints WHERE step <= ?1", "checkpoints");
+  s.bind(1, step);
+  if (!s.step() || s.is_null(0)) return std::nullopt;
+  return s.i64(0);
+}
+
+std::string SessionReader::load_checkpoint(int64_t step) const { return impl_->load(step, 0); }
+
+std::vector<QuestionnaireAnswer> SessionReader::questionnaire() const {
+  const Impl& r = *impl_;
+  std::vector<QuestionnaireAnswer> out;
+  Stmt s = r.db.prepare(
+      "SELECT participant, item, scale, answer, free_text FROM questionnaire ORDER BY participant, item",
+      "questionnaire");
+  while (s.step()) {
+    QuestionnaireAnswer a;
+    a.participant = s.text(0);
+    a.item = s.text(1);
+    a.scale = r.get_ranged<int>(s, 2, "questionnaire", "scale", 0);
+    if (!s.is_null(3)) a.answer = r.get_ranged<int>(s, 3, "questionnaire", "answer", 0);
+    a.free_text = s.text(4);
+    out.push_back(std::move(a));
+  }
+  return out;
+}
+
+TableCounts SessionReader::counts() const {
+  const Db& db = impl_->db;
+  auto n = [&](const char* t) { return db.query_i64(std::string("SELECT count(*) FROM ") + t, t); };
+  TableCounts c;
+  c.meshes = n("meshes");
+  c.tools = n("tools");
+  c.samples = n("samples");
+  c.rejected_samples = n("rejected_samples");
+  c.events = n("events");
+  c.hashes = n("hashes");
+  c.checkpoints = n("checkpoints");
+  c.questionnaire = n("questionnaire");
+  return c;
+}
+
+}  // namespace record

@@ -1,0 +1,165 @@
+// The session schema, embedded verbatim from schemas/session.sql (the single source of the format).
+// tests/record/schema_test.cpp asserts that this literal equals the file byte for byte: edit the
+// .sql file and paste it here between the delimiters.
+#include "record/schema.hpp"
+
+namespace record {
+
+std::string_view session_schema_sql() {
+  static constexpr std::string_view kSql = R"sql(-- staplesim session database, format version 1 (DESIGN.md section 4).
+--
+-- One SQLite file per recorded session. It is the unit of exchange: it embeds the scene JSON and
+-- the bytes of every mesh the scene names, so the file alone rebuilds the run bit for bit. The
+-- stock `sqlite3` shell reads it, e.g.
+--   sqlite3 -readonly session.db "SELECT key, value FROM meta"
+--   sqlite3 -readonly session.db "SELECT count(*) FROM samples"
+--
+-- This text is the single source of the format: record/session_schema.cpp embeds it verbatim (a
+-- test keeps the two byte-identical) and the writer executes it to create a session. The reader
+-- applies it to an in-memory database to learn which tables and columns a valid file must have.
+--
+-- Identification: application_id 0x5354504C (ASCII 'STPL'); user_version = format version. A
+-- reader refuses a file with another application_id or a newer user_version.
+--
+-- Writing (record::SessionWriter): WAL journal, synchronous = NORMAL, batched transactions (by
+-- default one commit per 100 steps = 100 ms of simulated time at dt = 1 ms, and one after every
+-- checkpoint and at the end). meta.status = 'recording' is committed before the first step.
+--   * The writer process killed (SIGKILL, crash): nothing committed is lost. The file and its -wal
+--     hold every batch up to the last commit and meta.status stays 'recording'.
+--   * Power loss or OS crash: WAL + NORMAL does not fsync at each commit, so the last committed
+--     batches (since the last WAL checkpoint) may be lost, but the database is never corrupt.
+--   (synchronous = FULL would fsync every batch: ~10 fsyncs per simulated second for a guarantee
+--   a training session does not need.)
+-- When the session finishes, the writer checkpoints the WAL into the main file and switches the
+-- file to journal_mode = DELETE, so a finished session is one self-contained file that opens
+-- read-only without creating -wal/-shm files.
+--
+-- Conventions: integers are SQLite INTEGER (variable length, 0..8 bytes). 64-bit hashes and
+-- digests are unsigned 64-bit values stored as the signed int64 with the same bits. Steps are the
+-- simulator's integer step counts (t = step * dt). Tables keyed by step are written in key order.
+
+PRAGMA application_id = 1398034508;  -- 0x5354504C, 'STPL'
+PRAGMA user_version = 1;             -- format version
+
+-- Everything about the session as key/value pairs (values TEXT or INTEGER, see each key).
+--   format               'staplesim-session'
+--   format_version       1 (INTEGER; equals user_version)
+--   build_version        staplesim version of the recording build
+--   build_compiler       compiler id and version
+--   build_flags          compile flags of the determinism-relevant code
+--   build_type           CMake build type
+--   build_system         OS and processor of the build
+--   build_cpu_features   CPU features of the recording machine, read at run time, space separated
+--   layout_hash          state serialisation/layout digest, '0x' + 16 hex digits
+--   scene_name           scene name
+--   scene_json           the exact scene JSON text the session was run with
+--   seed                 session seed, unsigned decimal TEXT (may exceed int64)
+--   dt                   time step in seconds, shortest round-trip decimal TEXT
+--   integrator           integrator name
+--   participant          participant id (may be empty)
+--   cohort               cohort label, e.g. novice / intermediate / expert / synthetic (may be empty)
+--   attempt              attempt number (INTEGER)
+--   checkpoint_interval  steps between checkpoints (INTEGER)
+--   batch_steps          steps per committed batch (INTEGER)
+--   status               'recording' | 'completed' | 'failed:<reason>'
+--   started_utc          wall clock at creation, ISO 8601 UTC (not part of the simulated state)
+--   finished_utc         wall clock at finish, ISO 8601 UTC (absent while recording)
+--   steps                number of steps fully recorded (INTEGER; updated at every commit)
+--   count_samples, count_rejected_samples, count_events, count_hashes, count_checkpoints
+--                        row counts at finish (INTEGER; absent while recording)
+CREATE TABLE meta (
+  key   TEXT PRIMARY KEY NOT NULL,  -- one of the keys above
+  value                             -- TEXT or INTEGER
+) WITHOUT ROWID;
+
+-- Mesh files the scene names, embedded so the session rebuilds anywhere.
+CREATE TABLE meshes (
+  path   TEXT PRIMARY KEY NOT NULL,  -- path as written in the scene JSON
+  size   INTEGER NOT NULL,           -- length of bytes
+  digest INTEGER NOT NULL,           -- sim::Hasher digest of bytes (64-bit); the shell's sha3(bytes) also works
+  bytes  BLOB NOT NULL               -- the file's exact bytes
+);
+
+-- Tool names, numbered in order of first appearance in samples (keeps samples rows small).
+CREATE TABLE tools (
+  id   INTEGER PRIMARY KEY,  -- 0, 1, 2 ...
+  name TEXT NOT NULL UNIQUE  -- tool name as declared in the scene
+);
+
+-- Every haptic sample the simulator consumed, on the integer grid of sim::QuantizedSample, so the
+-- stored values are exactly the ones the simulator used.
+CREATE TABLE samples (
+  step           INTEGER NOT NULL,  -- step whose input frame held the sample
+  seq            INTEGER NOT NULL,  -- arrival order within the step (shared with rejected_samples)
+  tool           INTEGER NOT NULL REFERENCES tools(id),  -- tools.id of the tool it drives
+  device_time_us INTEGER NOT NULL,  -- device clock, microseconds
+  pos_x_um       INTEGER NOT NULL,  -- position x, micrometres, world frame
+  pos_y_um       INTEGER NOT NULL,  -- position y, micrometres
+  pos_z_um       INTEGER NOT NULL,  -- position z, micrometres
+  quat_w         INTEGER NOT NULL,  -- orientation (unit quaternion) w, units of 1e-7
+  quat_x         INTEGER NOT NULL,  -- quaternion x, units of 1e-7
+  quat_y         INTEGER NOT NULL,  -- quaternion y, units of 1e-7
+  quat_z         INTEGER NOT NULL,  -- quaternion z, units of 1e-7
+  jaw            INTEGER NOT NULL,  -- jaw opening, units of 1e-4 (0 closed, 10000 open)
+  buttons        INTEGER NOT NULL,  -- button bits (bit 0 = fire)
+  applied        INTEGER NOT NULL,  -- 1 for the last sample of its tool in its step (the one applied), else 0
+  PRIMARY KEY (step, seq)
+) WITHOUT ROWID;
+
+-- Every sample that was received and rejected, as received.
+CREATE TABLE rejected_samples (
+  step   INTEGER NOT NULL,  -- step during which it arrived
+  seq    INTEGER NOT NULL,  -- arrival order within the step (shared with samples)
+  tool   TEXT NOT NULL,     -- tool name as received ('' when absent)
+  raw    TEXT NOT NULL,     -- the sample as received (e.g. its NDJSON line)
+  reason TEXT NOT NULL,     -- why it was rejected
+  PRIMARY KEY (step, seq)
+);
+
+-- What happened during the steps: grasp, insert, lock, fire, split, join, instability ...
+CREATE TABLE events (
+  step    INTEGER NOT NULL,  -- step during which it happened
+  seq     INTEGER NOT NULL,  -- order within the step
+  kind    TEXT NOT NULL,     -- event kind
+  payload TEXT NOT NULL,     -- JSON object text (keys sorted)
+  PRIMARY KEY (step, seq)
+);
+
+-- The state hash after every recorded step (sim::state_hash).
+CREATE TABLE hashes (
+  step INTEGER PRIMARY KEY,  -- step
+  hash INTEGER NOT NULL      -- 64-bit state hash, as signed int64 bits
+);
+
+-- Serialised states (sim::serialize_state) for seeking and for locating a divergence.
+-- Encodings (the pipeline that turns the serialised bytes into `state`):
+--   'raw'                 the bytes themselves
+--   'zlib'                zlib stream of the bytes
+--   'shuffle8+zlib'       bytes regrouped by position within 8-byte words (all first bytes, then all
+--                         second bytes, ...; a trailing partial word stays last), then zlib
+--   'xor+shuffle8+zlib'   the bytes XOR the decoded checkpoint at base_step (same length), then
+--                         shuffle8 + zlib: parts of the state that did not change cost almost nothing
+CREATE TABLE checkpoints (
+  step      INTEGER PRIMARY KEY,  -- state after this step
+  encoding  TEXT NOT NULL,        -- one of the encodings above
+  base_step INTEGER REFERENCES checkpoints(step),  -- checkpoint the delta is against ('xor+...'), else NULL
+  size      INTEGER NOT NULL,     -- length of the decoded serialised state, bytes
+  digest    INTEGER NOT NULL,     -- sim::Hasher digest of the decoded bytes (64-bit)
+  state     BLOB NOT NULL,        -- encoded bytes
+  CHECK (base_step IS NULL OR base_step < step)  -- a delta refers to an earlier checkpoint
+);
+
+-- Optional answers to a questionnaire (face-validity studies), attached after the session.
+CREATE TABLE questionnaire (
+  participant TEXT NOT NULL,     -- who answered (usually meta.participant)
+  item        TEXT NOT NULL,     -- questionnaire item id
+  scale       INTEGER NOT NULL CHECK (scale IN (5, 7)),  -- Likert scale points
+  answer      INTEGER CHECK (answer IS NULL OR answer BETWEEN 1 AND scale),  -- NULL = free text only
+  free_text   TEXT NOT NULL DEFAULT '',  -- optional comment
+  PRIMARY KEY (participant, item)
+);
+)sql";
+  return kSql;
+}
+
+}  // namespace record

@@ -1,0 +1,91 @@
+// Writes one session database (DESIGN.md section 4; format: schemas/session.sql).
+//
+// Durability: WAL journal, synchronous = NORMAL, rows accumulate in one open transaction that is
+// committed when it covers `batch_steps` ended steps, right after every checkpoint, and at finish.
+// meta.status = 'recording' is committed at creation. A killed process therefore leaves a valid
+// database holding every committed batch, marked 'recording' (not completed); a power loss may
+// also lose the last batches since the last WAL checkpoint, but never corrupts the file.
+//
+// One writer per file; not thread-safe. SQLite errors while writing (disk full, I/O) and misuse
+// (a duplicate (step, seq), a step after it ended) throw std::runtime_error / std::logic_error.
+#pragma once
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "record/session_types.hpp"
+#include "sim/event.hpp"
+#include "sim/input.hpp"
+
+namespace record {
+
+struct WriterOptions {
+  bool overwrite = false;       // replace an existing file (and its -wal/-shm) instead of refusing
+  int64_t batch_steps = 100;    // ended steps per committed transaction (100 = 0.1 s at dt = 1 ms)
+  CheckpointEncoding checkpoint_encoding = CheckpointEncoding::Compact;
+  // Compact: a self-contained checkpoint (keyframe) at least every this many checkpoints; the ones
+  // between are deltas against it (decoding any checkpoint costs at most two inflates).
+  int keyframe_every = 30;
+  // finish(): VACUUM the file, repacking b-tree pages that in-order appends leave ~88 % full
+  // (~10 % smaller file; ~0.15 s per simulated minute of session).
+  bool vacuum_on_finish = true;
+};
+
+class SessionWriter {
+ public:
+  // Creates `path` (refusing an existing file unless options.overwrite, or a path that cannot be
+  // created: sim::InputError) with the
+  // schema, meta (including the build fingerprint of this build, status 'recording') and the
+  // meshes, all committed before returning.
+  static SessionWriter create(const std::string& path, const SessionMeta& meta, const WriterOptions& options = {});
+
+  // Without finish(): commits what was added and closes; meta.status stays 'recording'.
+  ~SessionWriter();
+  SessionWriter(SessionWriter&&) noexcept;
+  SessionWriter& operator=(SessionWriter&&) noexcept;
+
+  // Rows of step `step`; a step must not have ended yet (end_step). (step, seq) is unique per
+  // table; seq is the arrival order within the step, shared by samples and rejected samples.
+  void add_sample(int64_t step, int32_t seq, const std::string& tool, const sim::QuantizedSample& q, bool applied);
+  void add_rejected(int64_t step, int32_t seq, const std::string& tool, const std::string& raw,
+                    const std::string& reason);
+  void add_event(const sim::Event& e, int32_t seq);
+  void add_hash(int64_t step, uint64_t hash);
+  // Stores the serialised state after `step` (opaque bytes, e.g. sim::serialize_state) and commits.
+  void add_checkpoint(int64_t step, const std::string& state);
+  void add_checkpoint(int64_t step, const std::string& state, CheckpointEncoding encoding);
+  // Answers may also be attached to a finished file: attach_questionnaire below.
+  void add_questionnaire(const QuestionnaireAnswer& a);
+
+  // Marks `step` as fully recorded (steps end in increasing order); commits when the batch is due.
+  void end_step(int64_t step);
+  // Commits now.
+  void commit();
+  // Sets meta.status ('completed', or 'failed:<reason>'), finished_utc, steps and the row counts,
+  // commits, then (best effort) VACUUMs, folds the WAL into the file, leaves it in rollback-journal
+  // mode and closes.
+  void finish(const std::string& status = "completed");
+
+  const std::string& path() const;
+  int64_t commits() const;        // transactions committed so far, creation included
+  int64_t steps_recorded() const;  // end_step calls so far
+  bool finished() const;
+
+ private:
+  struct Impl;
+  explicit SessionWriter(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+// Adds questionnaire answers to an existing session file (validated like SessionReader does), in
+// one transaction: all or nothing. Bad answers (scale not 5 or 7, answer outside 1..scale, empty
+// participant or item, an answer already recorded) throw sim::InputError naming `answers_file`
+// (or `path` when empty) and nothing is written.
+void attach_questionnaire(const std::string& path, const std::vector<QuestionnaireAnswer>& answers,
+                          const std::string& answers_file = "");
+
+// Throws sim::InputError(file, "questionnaire", ...) if `a` is not a valid answer.
+void validate_answer(const QuestionnaireAnswer& a, const std::string& file);
+
+}  // namespace record
