@@ -37,6 +37,12 @@ std::string_view session_schema_sql() {
 -- Conventions: integers are SQLite INTEGER (variable length, 0..8 bytes). 64-bit hashes and
 -- digests are unsigned 64-bit values stored as the signed int64 with the same bits. Steps are the
 -- simulator's integer step counts (t = step * dt). Tables keyed by step are written in key order.
+--
+-- Step numbering (as record::Recorder writes it): step k is the k-th call of World::step, from 0.
+-- The samples, rejected_samples, events and hashes rows of step k are what that call consumed and
+-- produced (hashes: the state after it). checkpoints.step is State::step of the stored state, i.e.
+-- the number of steps taken: checkpoint s is the state after step s - 1 (0 = the initial state),
+-- and a replay from it continues with step s.
 
 PRAGMA application_id = 1398034508;  -- 0x5354504C, 'STPL'
 PRAGMA user_version = 1;             -- format version
@@ -64,7 +70,8 @@ PRAGMA user_version = 1;             -- format version
 --   status               'recording' | 'completed' | 'failed:<reason>'
 --   started_utc          wall clock at creation, ISO 8601 UTC (not part of the simulated state)
 --   finished_utc         wall clock at finish, ISO 8601 UTC (absent while recording)
---   steps                number of steps fully recorded (INTEGER; updated at every commit)
+--   steps                number of steps fully recorded, i.e. ended by the writer (INTEGER; updated
+--                        at every commit)
 --   count_samples, count_rejected_samples, count_events, count_hashes, count_checkpoints
 --                        row counts at finish (INTEGER; absent while recording)
 CREATE TABLE meta (
@@ -127,7 +134,7 @@ CREATE TABLE events (
 
 -- The state hash after every recorded step (sim::state_hash).
 CREATE TABLE hashes (
-  step INTEGER PRIMARY KEY,  -- step
+  step INTEGER PRIMARY KEY,  -- step k (the hash is of the state after it)
   hash INTEGER NOT NULL      -- 64-bit state hash, as signed int64 bits
 );
 
@@ -140,7 +147,7 @@ CREATE TABLE hashes (
 --   'xor+shuffle8+zlib'   the bytes XOR the decoded checkpoint at base_step (same length), then
 --                         shuffle8 + zlib: parts of the state that did not change cost almost nothing
 CREATE TABLE checkpoints (
-  step      INTEGER PRIMARY KEY,  -- state after this step
+  step      INTEGER PRIMARY KEY,  -- State::step of the stored state (steps taken; 0 = initial state)
   encoding  TEXT NOT NULL,        -- one of the encodings above
   base_step INTEGER REFERENCES checkpoints(step),  -- checkpoint the delta is against ('xor+...'), else NULL
   size      INTEGER NOT NULL,     -- length of the decoded serialised state, bytes
