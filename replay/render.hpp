@@ -12,7 +12,10 @@
 //
 // Determinism: the same Frame on the same build and Mesa gives the same bytes (tested), for any
 // LP_NUM_THREADS: llvmpipe bins each screen tile to one thread, so the order of blending inside a
-// pixel does not depend on scheduling. Rendering is not part of the state path; it never feeds back.
+// pixel does not depend on scheduling. On Mesa 22.3 OSMesa and EGL give byte-identical images.
+// On a machine with a GPU render node, surfaceless EGL loads the hardware driver and its pictures
+// differ from llvmpipe's; set LIBGL_ALWAYS_SOFTWARE=1 to force llvmpipe there (gl_description()
+// names the renderer in use). Rendering is not part of the state path; it never feeds back.
 //
 // A Renderer owns one GL context and may be used from one thread at a time. Several renderers may
 // coexist in one process (each call to render() makes its own context current).

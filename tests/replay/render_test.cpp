@@ -355,6 +355,28 @@ TEST_F(RenderTest, OverlayTextStaysInItsBand) {
   EXPECT_EQ(n, 63);
 }
 
+// Segment mode (e.g. particle-grid lines): pairs of points, nothing drawn between the pairs.
+TEST_F(RenderTest, SegmentModeDrawsOnlyThePairs) {
+  // Two short segments on the top of the tube with a 30 mm gap between them, always on top.
+  const std::vector<Vec3> seg{{-0.04, 0.0, kR}, {-0.015, 0.0, kR}, {0.015, 0.0, kR}, {0.04, 0.0, kR}};
+  replay::Frame f0 = frame(), f1 = frame();
+  f1.lines.push_back({&seg, false, {0.2f, 0.9f, 1.0f}, 2.0f, false});
+  auto r = replay::Renderer::create(Backend::Auto, kW, kH);
+  const Image i0 = r->render(f0), i1 = r->render(f1);
+  const Projector proj(f0.camera, kW, kH);
+  const auto changed_near = [&](const Vec3& p) {
+    const P2 c = proj(p);
+    return max_channel_diff(i0.px(static_cast<int>(c[0]), static_cast<int>(c[1])),
+                            i1.px(static_cast<int>(c[0]), static_cast<int>(c[1]))) > 3;
+  };
+  EXPECT_TRUE(changed_near({-0.0275, 0.0, kR}));  // middle of the first segment
+  EXPECT_TRUE(changed_near({0.0275, 0.0, kR}));   // middle of the second
+  EXPECT_FALSE(changed_near({0.0, 0.0, kR}));     // middle of the gap
+  std::vector<Vec3> odd{{0, 0, 0}, {0.01, 0, 0}, {0.02, 0, 0}};
+  f1.lines[0].points = &odd;
+  EXPECT_THROW(r->render(f1), std::invalid_argument);
+}
+
 // Two-sided lighting: looking into the open end from slightly above, the far inside wall (a back
 // face whose flipped normal points up, toward the key light) is lit, a little darker than the
 // outside (cavity factor), and far from the ambient-only level a one-sided shader would give.
