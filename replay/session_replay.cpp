@@ -43,16 +43,10 @@ bool replayable(const sim::Event& e) { return e.kind != "rejected-sample"; }
 
 Compatibility check_compatibility(const record::SessionReader& r) {
   Compatibility c;
-  const auto meta = r.meta();
-  auto get = [&](const char* k) {
-    auto it = meta.find(k);
-    return it == meta.end() ? std::string() : it->second;
-  };
-  const std::string lh = get("layout_hash");
-  const std::string mine = std::to_string(static_cast<int64_t>(sim::layout_hash()));
-  if (lh != mine && lh != std::to_string(sim::layout_hash()) && lh != hex(sim::layout_hash()))
-    c.problems.push_back("state layout hash differs: recorded " + lh + ", this build " + mine +
-                         " (a different state format or floating-point model)");
+  const uint64_t recorded = r.session_meta().layout_hash;
+  if (recorded != sim::layout_hash())
+    c.problems.push_back("state layout hash differs: recorded " + hex(recorded) + ", this build " +
+                         hex(sim::layout_hash()) + " (a different state format or floating-point model)");
   const record::BuildFingerprint rec = r.fingerprint(), now = record::current_build();
   if (has_unsafe_flags(rec.flags))
     c.problems.push_back("the recording build used determinism-breaking flags: " + rec.flags);
