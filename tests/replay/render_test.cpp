@@ -185,6 +185,30 @@ TEST_F(RenderTest, SameFrameGivesIdenticalPngBytes) {
   }
 }
 
+// Several renderers may live side by side, also of different backends, and be used in turn on one
+// thread: each render() makes its own context current.
+TEST_F(RenderTest, InterleavedRenderersStayIndependent) {
+  const replay::Frame f = frame();
+  replay::Frame g = frame();
+  g.camera.eye = {0.0, -0.12, 0.20};
+  auto egl = replay::Renderer::create(Backend::Egl, kW, kH);
+  auto egl2 = replay::Renderer::create(Backend::Egl, 160, 120);
+  auto osm = replay::Renderer::create(Backend::OSMesa, kW, kH);
+  const std::string e1 = replay::encode_png(egl->render(f));
+  const std::string o1 = replay::encode_png(osm->render(g));
+  const std::string s1 = replay::encode_png(egl2->render(g));
+  const std::string e2 = replay::encode_png(egl->render(f));
+  const std::string s2 = replay::encode_png(egl2->render(g));
+  const std::string o2 = replay::encode_png(osm->render(g));
+  EXPECT_EQ(e1, e2);
+  EXPECT_EQ(o1, o2);
+  EXPECT_EQ(s1, s2);
+  EXPECT_NE(e1, o1);  // different cameras
+  EXPECT_EQ(replay::decode_png(s1).w, 160);
+  osm.reset();  // destroying one leaves the others working
+  EXPECT_EQ(replay::encode_png(egl->render(f)), e1);
+}
+
 // (b) OSMesa and EGL run the same GL code on the same rasteriser. Stated tolerance: mean absolute
 // difference per channel < 1.0 and >= 99 % of pixels within 8 levels in every channel. (Measured
 // on Mesa 22.3.6 llvmpipe: the images are byte-identical; the tolerance leaves room for Mesa
