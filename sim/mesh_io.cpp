@@ -271,7 +271,8 @@ void save_mesh(const std::string& path, const std::vector<NamedMesh>& meshes, do
   for (unsigned i = 0; i < count; ++i) {
     const std::string field = "meshes[" + std::to_string(i) + "]";
     const TriMesh* m = meshes[i].mesh;
-    if (!m || m->vertices.empty() || m->triangles.empty()) throw InputError(path, field, "empty mesh");
+    const size_t nlines = meshes[i].lines ? meshes[i].lines->size() : 0;
+    if (!m || m->vertices.empty() || (m->triangles.empty() && nlines == 0)) throw InputError(path, field, "empty mesh");
     // OBJ group names end at white space.
     std::string name = meshes[i].name.empty() ? "mesh" + std::to_string(i) : meshes[i].name;
     for (char& c : name)
@@ -281,7 +282,8 @@ void save_mesh(const std::string& path, const std::vector<NamedMesh>& meshes, do
     scene->mMeshes[i] = am;
     am->mName = aiString(name);
     am->mMaterialIndex = 0;
-    am->mPrimitiveTypes = aiPrimitiveType_TRIANGLE;
+    am->mPrimitiveTypes = (m->triangles.empty() ? 0u : static_cast<unsigned>(aiPrimitiveType_TRIANGLE)) |
+                          (nlines ? static_cast<unsigned>(aiPrimitiveType_LINE) : 0u);
     am->mNumVertices = static_cast<unsigned>(m->vertices.size());
     am->mVertices = new aiVector3D[am->mNumVertices];
     for (size_t v = 0; v < m->vertices.size(); ++v) {
@@ -290,8 +292,18 @@ void save_mesh(const std::string& path, const std::vector<NamedMesh>& meshes, do
         throw InputError(path, field + ".vertices[" + std::to_string(v) + "]", "coordinate not representable");
       am->mVertices[v] = aiVector3D(static_cast<float>(p.x), static_cast<float>(p.y), static_cast<float>(p.z));
     }
-    am->mNumFaces = static_cast<unsigned>(m->triangles.size());
+    am->mNumFaces = static_cast<unsigned>(m->triangles.size() + nlines);
     am->mFaces = new aiFace[am->mNumFaces];
+    for (size_t e = 0; e < nlines; ++e) {
+      aiFace& face = am->mFaces[m->triangles.size() + e];
+      face.mNumIndices = 2;
+      face.mIndices = new unsigned[2];
+      for (int k = 0; k < 2; ++k) {
+        if ((*meshes[i].lines)[e][k] >= am->mNumVertices)
+          throw InputError(path, field + ".lines[" + std::to_string(e) + "]", "vertex index out of range");
+        face.mIndices[k] = (*meshes[i].lines)[e][k];
+      }
+    }
     for (size_t f = 0; f < m->triangles.size(); ++f) {
       aiFace& face = am->mFaces[f];
       face.mNumIndices = 3;

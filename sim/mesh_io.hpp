@@ -18,6 +18,9 @@ TriMesh load_mesh_from_memory(const std::string& bytes, const std::string& name,
 struct NamedMesh {
   std::string name;
   const TriMesh* mesh = nullptr;
+  // Optional line segments (vertex index pairs into mesh->vertices), written as line primitives
+  // (OBJ "l"); a mesh may then have no triangles (e.g. the particle grid).
+  const std::vector<std::array<uint32_t, 2>>* lines = nullptr;
 };
 void save_mesh(const std::string& path, const std::vector<NamedMesh>& meshes, double scale = 1.0);
 
