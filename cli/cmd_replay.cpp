@@ -52,6 +52,8 @@ int run_replay(const ReplayOptions& o) {
     std::fprintf(stderr, "(--force replays anyway and reports what happens)\n");
     return cli::kBadInput;
   }
+  for (const auto& p : rep.compatibility.problems)  // --force: say what was overridden
+    std::fprintf(stderr, "staplesim replay: --force: replaying despite: %s\n", p.c_str());
   if (rep.ok) {
     if (!o.json)
       std::printf("bit-for-bit: %" PRId64 " steps (from step %" PRId64 ") and %" PRId64

@@ -1,6 +1,7 @@
 #include "record/recorder.hpp"
 
 #include <cmath>
+#include <stdexcept>
 #include <nlohmann/json.hpp>
 
 #include "sim/serialize.hpp"
@@ -23,6 +24,14 @@ SessionMeta meta_for(const sim::World& world, const RecorderOptions& o, int64_t 
   m.attempt = o.attempt;
   m.checkpoint_interval = interval;
   return m;
+}
+
+// A blown-up state (NaN/inf after an instability) is never stored as a checkpoint: the last good
+// checkpoint stands for seeking, and the hashes still record every step.
+bool state_finite(const sim::State& s) {
+  for (size_t i = 0; i < s.x.size(); ++i)
+    if (!sim::finite(s.x[i]) || !sim::finite(s.v[i])) return false;
+  return true;
 }
 
 int64_t interval_for(const sim::World& world, const RecorderOptions& o) {
@@ -57,6 +66,10 @@ Recorder::Recorder(const std::string& path, const sim::World& world, const Recor
 void Recorder::on_step(const sim::World& world, const sim::InputFrame& frame, const sim::StepResult& r,
                        const std::vector<sim::MalformedLine>& malformed) {
   const int64_t k = world.state().step - 1;
+  // One outcome per frame sample (a stopped world returns none: nothing was consumed).
+  if (r.samples.size() != frame.samples.size())
+    throw std::logic_error("Recorder::on_step: " + std::to_string(frame.samples.size()) + " samples in the frame, " +
+                           std::to_string(r.samples.size()) + " outcomes (a step of a stopped world?)");
   int32_t seq = 0;
   for (size_t i = 0; i < frame.samples.size(); ++i, ++seq) {
     const sim::HapticSample& s = frame.samples[i];
@@ -75,7 +88,7 @@ void Recorder::on_step(const sim::World& world, const sim::InputFrame& frame, co
   }
   for (size_t e = 0; e < r.events.size(); ++e) writer_.add_event(r.events[e], static_cast<int32_t>(e));
   writer_.add_hash(k, world.hash());
-  if (world.state().step % interval_ == 0) {
+  if (world.state().step % interval_ == 0 && state_finite(world.state())) {
     writer_.add_checkpoint(world.state().step, sim::serialize_state(world.state()));
     last_checkpoint_ = world.state().step;
   }
@@ -84,10 +97,7 @@ void Recorder::on_step(const sim::World& world, const sim::InputFrame& frame, co
 
 void Recorder::finish(const sim::World& world, const std::string& status) {
   // Never a non-finite state in the file: after a blow-up the last good checkpoint stands.
-  bool finite = true;
-  for (size_t i = 0; i < world.state().x.size() && finite; ++i)
-    finite = sim::finite(world.state().x[i]) && sim::finite(world.state().v[i]);
-  if (finite && last_checkpoint_ != world.state().step)
+  if (state_finite(world.state()) && last_checkpoint_ != world.state().step)
     writer_.add_checkpoint(world.state().step, sim::serialize_state(world.state()));
   writer_.finish(status);
 }

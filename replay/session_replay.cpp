@@ -92,6 +92,11 @@ std::unique_ptr<sim::World> Replayer::world_at(int64_t step) {
   if (c) w = std::make_unique<sim::World>(scene_, sim::deserialize_state(reader_.load_checkpoint(*c),
                                                                          reader_.path() + ":checkpoints@" +
                                                                              std::to_string(*c)));
+  else if (const auto cps = reader_.checkpoints(); !cps.empty())
+    // An excerpt (record/excerpt.hpp) starts at its first checkpoint: nothing before it is recorded.
+    throw sim::InputError(reader_.path(), "checkpoints",
+                          "the session starts at step " + std::to_string(cps.front().step) + " (an excerpt); step " +
+                              std::to_string(step) + " is before it");
   else w = std::make_unique<sim::World>(scene_);
   while (w->step_count() < step) {
     const sim::StepResult r = this->step(*w);
@@ -138,8 +143,21 @@ VerifyReport verify(const std::string& path, const VerifyOptions& o) {
     return rep;
   }
   std::unique_ptr<sim::World> w;
-  if (o.from_step > 0) {
-    w = rp.world_at(rd.checkpoint_at_or_before(o.from_step).value_or(0));
+  // A session without a checkpoint at step 0 (an excerpt) starts at its earliest checkpoint.
+  const std::vector<record::CheckpointInfo> cps = rd.checkpoints();
+  const bool from_scene = cps.empty() || cps.front().step == 0;
+  if (o.from_step > 0 || !from_scene) {
+    int64_t s = cps.empty() ? 0 : cps.front().step;
+    if (const auto c = rd.checkpoint_at_or_before(std::max<int64_t>(o.from_step, 0))) s = *c;
+    w = rp.world_at(s);
+    // The restored state must be the recorded one: its hash is that of step s - 1 (when recorded).
+    if (const auto h = s > 0 ? rd.hash_at(s - 1) : std::nullopt; h && *h != w->hash()) {
+      rep.start_step = s;
+      rep.first_divergent_step = s - 1;
+      rep.divergence = "restored checkpoint " + std::to_string(s) + ": state hash " + hex(w->hash()) +
+                       ", recorded hash of step " + std::to_string(s - 1) + " " + hex(*h);
+      return rep;
+    }
   } else {
     w = std::make_unique<sim::World>(rp.scene());
     // The state built from the stored scene must be the recorded initial state.

@@ -1,0 +1,235 @@
+#include "record/excerpt.hpp"
+
+#include <unistd.h>
+
+#include <cinttypes>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <sstream>
+#include <vector>
+
+#include "record/checkpoint_codec.hpp"
+#include "record/sqlite_db.hpp"
+#include "sim/error.hpp"
+
+namespace record {
+
+using detail::Db;
+using detail::ErrorKind;
+using detail::Stmt;
+
+namespace {
+
+namespace fs = std::filesystem;
+
+// A read-only connection to a session file, opened like SessionReader does (mode=ro; immutable for a
+// WAL-mode file without its -wal, so that no side files are created). Without PRAGMA query_only:
+// VACUUM INTO, which only reads this database, is refused under query_only.
+Db open_read_only(const std::string& path) {
+  unsigned char hdr[20] = {};
+  {
+    std::ifstream in(path, std::ios::binary);
+    in.read(reinterpret_cast<char*>(hdr), sizeof hdr);
+  }
+  std::error_code ec;
+  const bool wal_mode = hdr[18] == 2 || hdr[19] == 2;
+  std::string query = "mode=ro";
+  if (wal_mode && !fs::exists(path + "-wal", ec)) query += "&immutable=1";
+  Db db(detail::file_uri(fs::absolute(path).string(), query), SQLITE_OPEN_READONLY, ErrorKind::Input, path);
+  sqlite3_db_config(db.get(), SQLITE_DBCONFIG_DEFENSIVE, 1, nullptr);
+  sqlite3_db_config(db.get(), SQLITE_DBCONFIG_TRUSTED_SCHEMA, 0, nullptr);
+  return db;
+}
+
+std::optional<int64_t> query_opt(const Db& db, const std::string& sql, const std::string& table) {
+  Stmt s = db.prepare(sql, table);
+  if (!s.step() || s.is_null(0)) return std::nullopt;
+  return s.i64(0);
+}
+
+SessionSpan span_of(const Db& db) {
+  SessionSpan sp;
+  sp.first_step = query_opt(db, "SELECT min(step) FROM checkpoints", "checkpoints").value_or(0);
+  const std::optional<int64_t> last = query_opt(db, "SELECT max(step) FROM hashes", "hashes");
+  sp.end_step = last ? *last + 1 : sp.first_step;
+  return sp;
+}
+
+std::string hex64(uint64_t v) {
+  char b[24];
+  std::snprintf(b, sizeof b, "0x%016" PRIx64, v);
+  return b;
+}
+
+std::string read_all(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw sim::InputError(path, "", "cannot open for reading");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+void remove_files(const std::string& path) {
+  std::error_code ec;
+  for (const char* suffix : {"", "-wal", "-shm", "-journal"}) fs::remove(path + suffix, ec);
+}
+
+// Removes the temporary file unless released (the excerpt was renamed into place).
+struct TempFile {
+  std::string path;
+  bool keep = false;
+  ~TempFile() {
+    if (!keep) remove_files(path);
+  }
+};
+
+}  // namespace
+
+SessionSpan session_span(const SessionReader& r) { return span_of(open_read_only(r.path())); }
+
+ExcerptResult write_excerpt(const std::string& source, const std::string& out, const ExcerptOptions& o) {
+  const SessionReader src(source);  // validates the source (header, application id, version, schema, quick_check)
+  std::error_code ec;
+  if (fs::exists(out, ec)) {
+    if (fs::equivalent(source, out, ec)) throw sim::InputError(out, "", "is the source session itself");
+    if (!o.overwrite) throw sim::InputError(out, "", "file exists; refusing to overwrite it (--overwrite replaces it)");
+  }
+  Db in = open_read_only(source);
+  const SessionSpan span = span_of(in);
+  const std::string range = "steps " + std::to_string(o.from_step) + " .. " + std::to_string(o.to_step);
+  const std::string holds = source + " holds steps " + std::to_string(span.first_step) + " .. " +
+                            std::to_string(span.end_step) + " (exclusive)";
+  if (o.from_step < 0 || o.to_step < 0) throw ExcerptRangeError("excerpt " + range + ": negative step");
+  if (o.from_step >= o.to_step)
+    throw ExcerptRangeError("excerpt " + range + ": the start must be before the end");
+  if (o.from_step < span.first_step || o.to_step > span.end_step)
+    throw ExcerptRangeError("excerpt " + range + " is outside the session: " + holds);
+
+  // The checkpoint to start from. A session without any checkpoint replays from the scene (step 0).
+  const std::vector<CheckpointInfo> cps = src.checkpoints();
+  int64_t start = 0;
+  if (const auto c = src.checkpoint_at_or_before(o.from_step)) start = *c;
+  else if (!cps.empty())
+    throw ExcerptRangeError("excerpt " + range + ": no checkpoint at or before step " + std::to_string(o.from_step));
+
+  ExcerptResult res;
+  res.start_step = start;
+  res.end_step = o.to_step;
+  {
+    const std::string bytes = read_all(source);
+    res.source_bytes = bytes.size();
+    res.source_digest = bytes_digest(bytes);
+  }
+
+  // 1. A consistent copy of the source (VACUUM INTO only reads the source connection).
+  TempFile tmp{out + ".excerpt-tmp-" + std::to_string(::getpid())};
+  remove_files(tmp.path);
+  in.exec("VACUUM INTO " + detail::sql_quote(tmp.path), "database");
+  in.close();
+
+  {
+    Db db(tmp.path, SQLITE_OPEN_READWRITE, ErrorKind::Runtime, out);
+    db.exec("PRAGMA journal_mode = DELETE");
+    db.exec("BEGIN IMMEDIATE");
+
+    // 2. Checkpoints in the window whose delta base is outside it: the first becomes a keyframe, the
+    // others deltas against it (when clearly smaller, as the writer decides) or keyframes.
+    std::optional<std::string> key_bytes;
+    size_t key_stored = 0;
+    Stmt upd = db.prepare("UPDATE checkpoints SET encoding = ?1, base_step = ?2, state = ?3 WHERE step = ?4",
+                          "checkpoints");
+    for (const CheckpointInfo& c : cps) {
+      if (c.step < start || c.step > o.to_step) continue;
+      const bool base_gone = c.base_step && *c.base_step < start;
+      if (c.step == start) {
+        const std::string bytes = src.load_checkpoint(c.step);
+        if (base_gone) {
+          const std::string stored = encode_checkpoint(kEncShuffleZlib, bytes);
+          upd.bind_text(1, kEncShuffleZlib).bind_null(2).bind_blob(3, stored).bind(4, c.step);
+          upd.run();
+          key_stored = stored.size();
+          ++res.reencoded_checkpoints;
+        } else {
+          key_stored = static_cast<size_t>(c.stored_bytes);
+        }
+        key_bytes = bytes;
+        continue;
+      }
+      if (!base_gone) continue;
+      const std::string bytes = src.load_checkpoint(c.step);
+      std::string stored;
+      std::string_view enc = kEncShuffleZlib;
+      bool delta = false;
+      if (key_bytes && key_bytes->size() == bytes.size()) {
+        stored = encode_checkpoint(kEncXorShuffleZlib, bytes, &*key_bytes);
+        delta = stored.size() * 10 < key_stored * 9;
+      }
+      if (delta) enc = kEncXorShuffleZlib;
+      else stored = encode_checkpoint(kEncShuffleZlib, bytes);
+      upd.bind_text(1, enc);
+      if (delta) upd.bind(2, start);
+      else upd.bind_null(2);
+      upd.bind_blob(3, stored).bind(4, c.step);
+      upd.run();
+      ++res.reencoded_checkpoints;
+    }
+    upd = {};
+
+    // 3. Only the window's rows.
+    const std::string lo = std::to_string(start), hi = std::to_string(o.to_step);
+    for (const char* t : {"samples", "rejected_samples", "events", "hashes"})
+      db.exec(std::string("DELETE FROM ") + t + " WHERE step < " + lo + " OR step >= " + hi, t);
+    db.exec("DELETE FROM checkpoints WHERE step < " + lo + " OR step > " + hi, "checkpoints");
+    db.exec("DELETE FROM questionnaire", "questionnaire");
+    if (db.query_i64("SELECT count(*) FROM checkpoints WHERE base_step IS NOT NULL AND base_step NOT IN "
+                     "(SELECT step FROM checkpoints)",
+                     "checkpoints") != 0)
+      throw std::logic_error(out + ": an excerpt checkpoint refers to a deleted base");
+
+    // 4. Meta: where it comes from, which steps it holds, its own row counts.
+    res.counts.meshes = db.query_i64("SELECT count(*) FROM meshes");
+    res.counts.tools = db.query_i64("SELECT count(*) FROM tools");
+    res.counts.samples = db.query_i64("SELECT count(*) FROM samples");
+    res.counts.rejected_samples = db.query_i64("SELECT count(*) FROM rejected_samples");
+    res.counts.events = db.query_i64("SELECT count(*) FROM events");
+    res.counts.hashes = db.query_i64("SELECT count(*) FROM hashes");
+    res.counts.checkpoints = db.query_i64("SELECT count(*) FROM checkpoints");
+    res.counts.questionnaire = 0;
+    Stmt put_text = db.prepare("INSERT OR REPLACE INTO meta(key, value) VALUES (?1, ?2)", "meta");
+    auto text = [&](const char* k, const std::string& v) {
+      put_text.bind_text(1, k).bind_text(2, v);
+      put_text.run();
+    };
+    auto integer = [&](const char* k, int64_t v) {
+      put_text.bind_text(1, k).bind(2, v);
+      put_text.run();
+    };
+    text("excerpt_of", source);
+    text("excerpt_of_digest", hex64(res.source_digest));
+    integer("excerpt_from_step", start);
+    integer("excerpt_requested_from_step", o.from_step);
+    integer("excerpt_to_step", o.to_step);
+    integer("steps", o.to_step);
+    integer("count_samples", res.counts.samples);
+    integer("count_rejected_samples", res.counts.rejected_samples);
+    integer("count_events", res.counts.events);
+    integer("count_hashes", res.counts.hashes);
+    integer("count_checkpoints", res.counts.checkpoints);
+    put_text = {};
+    db.exec("COMMIT");
+    db.exec("VACUUM");
+  }
+
+  // 5. The result must read back as a valid session before it takes the name `out`.
+  { const SessionReader check(tmp.path); }
+  if (o.overwrite) remove_files(out);
+  fs::rename(tmp.path, out, ec);
+  if (ec) throw std::runtime_error(out + ": cannot move the excerpt into place: " + ec.message());
+  tmp.keep = true;
+  res.excerpt_bytes = fs::file_size(out);
+  return res;
+}
+
+}  // namespace record
