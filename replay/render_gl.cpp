@@ -330,6 +330,7 @@ struct Renderer::Impl {
   std::vector<float> verts;
   std::vector<float> line_verts;
   std::vector<uint8_t> readback;
+  std::vector<size_t> draw_order;
 
   Impl(std::unique_ptr<detail::GlContext> c, int w_, int h_, int want_samples) : ctx(std::move(c)), w(w_), h(h_) {
     backend = ctx->backend();
@@ -550,7 +551,14 @@ struct Renderer::Impl {
     gl.Uniform3fv(um_fill, 1, fill.data());
     gl.Uniform3fv(um_up, 1, up);
     while (mesh_bufs.size() < f.meshes.size()) mesh_bufs.push_back(make_buffers(true));
-    for (size_t i = 0; i < f.meshes.size(); ++i) {
+    // Table planes last: they lie behind everything else, so the early depth test then skips
+    // shading the floor under the tissue and tools (opaque, so the picture is the same).
+    draw_order.clear();
+    for (size_t i = 0; i < f.meshes.size(); ++i)
+      if (f.meshes[i].material != Material::Table) draw_order.push_back(i);
+    for (size_t i = 0; i < f.meshes.size(); ++i)
+      if (f.meshes[i].material == Material::Table) draw_order.push_back(i);
+    for (size_t i : draw_order) {
       const DrawMesh& m = f.meshes[i];
       if (m.triangles->empty()) continue;
       upload_mesh(m, mesh_bufs[i]);
