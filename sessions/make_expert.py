@@ -1,0 +1,141 @@
+#!/usr/bin/env python3
+"""Writes sessions/expert.trajectory.json: a scripted expert performance of a stapled side-to-side
+anastomosis on the default scene (sessions/side_to_side.json), as keyframes (schemas/trajectory.schema.json).
+
+Standard library only. Run from anywhere:  python3 sessions/make_expert.py
+
+Scene facts it relies on (world frame, mm): limbs along +x from the open ends (layer 0) at x = 0 to
+x = 120; A centred at y = +17, B at y = -17, radius 15; 20 layers, 6.32 mm apart. The soft default
+limbs lie collapsed flat on the table (particle centres at z = 2) a few tenths of a second after the
+start, the antimesenteric borders (A: j = 15, B: j = 5) being the edges of the flattened tubes that
+face each other near y = 0. Tool frames (sim/tool_geometry.hpp): origin = forceps jaw hinge / fork
+heel, local +x towards the tip; identity orientation = pointing along +x, up = +z. Forks are 60 mm
+long, 6 mm wide, 4 mm thick.
+
+The performance (about 60 s):
+   0 -  2 s  nothing moves (the limbs settle on the table)
+   2 - 16 s  forceps: to the open end of limb A, grasps its rim (top of layer 0) between open jaws,
+             closes, lifts it 8 mm and draws it 3 mm towards the stapler, lowers it, opens (release),
+             backs out along -x and goes away
+  16 - 26 s  anvil: to the entry line in front of A's open end, 6.5 mm high (just above the flat
+             tissue) and 6 mm from the antimesenteric edge side of A's axis (y = 6), then in along +x
+             to a tip depth of 52 mm (heel at x = -8): 9 layers covered
+  26 - 36 s  cartridge: the same into limb B (y = -6)
+  36 - 39 s  both forks brought together (y = +-4.5; parallel, heels aligned)
+  40 - 41.5  cartridge lever closed (jaw 1 -> 0): the stapler locks
+  43.0-43.1  fire button (bit 0 on the cartridge) pressed for 0.1 s
+  45 - 46 s  lever opened (unlocks)
+  47 - 55 s  forks apart again and withdrawn along -x
+  55 - 60 s  tools back to their start poses
+"""
+import json
+import os
+
+ENTRY_X = -70.0     # heel x in front of the open ends
+HEEL_IN = -8.0      # heel x when inserted: tip at 52 mm
+Z_FORK = 6.5        # fork centre height: its inflated underside 0.5 mm above the flat tissue
+Y_IN, Y_CLOSED = 7.0, 6.0
+
+
+def kf(t, pos, jaw=None, buttons=None):
+    k = {"t_s": round(t, 6), "position_mm": [round(c, 4) for c in pos]}
+    if jaw is not None:
+        k["jaw"] = jaw
+    if buttons:
+        k["buttons"] = buttons
+    return k
+
+
+def forceps():
+    rim = (0.0, 17.0, 2.0)              # top of A's layer 0, on the flattened tube
+    hinge = (rim[0] - 14.0, rim[1], rim[2])  # the rim sits 14 mm along the jaws, between them
+    start = (-60.0, 0.0, 80.0)
+    return [
+        kf(0.0, start, jaw=1.0),
+        kf(2.0, start),
+        kf(3.5, (-40.0, 17.0, 30.0)),
+        kf(5.0, (-35.0, 17.0, 2.0)),
+        kf(7.0, hinge),
+        kf(7.5, hinge),
+        kf(8.0, hinge, jaw=0.0),                                  # close: grasp below jaw 0.2
+        kf(8.5, hinge),
+        kf(10.0, (hinge[0] - 3.0, hinge[1], hinge[2] + 8.0)),     # lift 8 mm, draw 3 mm out
+        kf(11.0, (hinge[0] - 3.0, hinge[1], hinge[2] + 8.0)),
+        kf(12.5, (hinge[0], hinge[1], hinge[2] + 1.0)),           # lower it back
+        kf(13.0, (hinge[0], hinge[1], hinge[2] + 1.0), jaw=1.0),  # open: release above 0.5
+        kf(14.0, (-35.0, 17.0, 3.0)),                             # back out along -x, jaws open
+        kf(16.0, (-60.0, 40.0, 80.0)),
+        kf(60.0, (-60.0, 40.0, 80.0)),
+    ]
+
+
+def fork(sign, t_go):
+    """sign +1: anvil into A, -1: cartridge into B. t_go: when it leaves its start pose."""
+    start = (-100.0, 17.0 * sign, 17.0)
+    entry = (ENTRY_X, Y_IN * sign, Z_FORK)
+    inside = (HEEL_IN, Y_IN * sign, Z_FORK)
+    closed = (HEEL_IN, Y_CLOSED * sign, Z_FORK)
+    keys = [
+        kf(0.0, start, jaw=1.0),
+        kf(t_go, start),
+        kf(t_go + 3.0, entry),
+        kf(t_go + 4.0, entry),
+        kf(t_go + 10.0, inside),   # 62 mm at about 10 mm/s
+    ]
+    if sign > 0:  # the anvil waits for the cartridge, then both close in
+        keys += [kf(36.0, inside), kf(39.0, closed), kf(47.0, closed)]
+    else:
+        keys += [
+            kf(39.0, closed),
+            kf(40.0, closed),
+            kf(41.5, closed, jaw=0.0),            # closing lever: locks below 0.1
+            kf(43.0, closed, buttons=1),          # fire, held 0.1 s
+            kf(43.1, closed),
+            kf(45.0, closed),
+            kf(46.0, closed, jaw=1.0),            # open: unlocks above 0.2
+            kf(47.0, closed),
+        ]
+    keys += [
+        kf(48.0, inside),
+        kf(55.0, entry),
+        kf(58.0, start),
+        kf(60.0, start),
+    ]
+    return keys
+
+
+def main():
+    doc = {
+        "staplesim_trajectory": 1,
+        "scene": "side_to_side",
+        "description": "Scripted expert side-to-side stapled anastomosis (see sessions/make_expert.py for the plan).",
+        "generator": "sessions/make_expert.py",
+        "tools": {
+            "forceps": {"keyframes": forceps()},
+            "anvil": {"keyframes": fork(+1, 16.0)},
+            "cartridge": {"keyframes": fork(-1, 26.0)},
+        },
+    }
+    # One keyframe per line: readable diffs.
+    lines = ["{"]
+    head = [k for k in doc if k != "tools"]
+    for k in head:
+        lines.append(f"  {json.dumps(k)}: {json.dumps(doc[k])},")
+    lines.append('  "tools": {')
+    names = list(doc["tools"])
+    for n, name in enumerate(names):
+        lines.append(f'    {json.dumps(name)}: {{"keyframes": [')
+        keys = doc["tools"][name]["keyframes"]
+        for i, key in enumerate(keys):
+            lines.append("      " + json.dumps(key) + ("," if i + 1 < len(keys) else ""))
+        lines.append("    ]}" + ("," if n + 1 < len(names) else ""))
+    lines.append("  }")
+    lines.append("}")
+    out = os.path.join(os.path.dirname(os.path.abspath(__file__)), "expert.trajectory.json")
+    with open(out, "w") as f:
+        f.write("\n".join(lines) + "\n")
+    json.load(open(out))  # it parses
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,322 @@
+// Tool contact (issue 3; paper 5.3: particles are rigid spheres, tools carry capsule / box colliders).
+// After the integrator and the table contact, every free particle (a sphere of its limb's particle
+// radius), in particle order, is tested against every tool in tool order:
+//   - forceps jaw capsules: a particle closer than jaw radius + particle radius to a jaw's segment is
+//     put on the capsule's inflated surface along the closest-point direction. The jaws push only
+//     from the outside: a particle between the two jaws (within their length, on the inner side of a
+//     jaw's centre line) is not pushed by that jaw, so tissue that the jaws close on stays between
+//     them to be grasped. Particles grasped by a forceps do not collide with that forceps.
+//   - fork inside a lumen (ToolState flag kToolInserted), the wall of that limb: it stays outside
+//     the fork. For a particle, and for three points (u = 1/4, 1/2,
+//     3/4) of every stretch in-layer link, with the wall's current outward normal n there (the
+//     counter-clockwise ring tangent crossed with the limb axis): if the ray from the point along n
+//     meets the fork's box inflated by r, starting within kOutsideReach, the point moves to where the
+//     ray leaves the box (a link moves both ends). So a fork in the lumen pushes the wall outwards,
+//     lifts a collapsed wall (the soft default limbs lie flat on the table) over itself, and does not
+//     slip through the gaps between particles: with soft links and spheres alone a particle slides
+//     off an edge of the 4 mm fork and the fork passes between two particles; and the tip slides
+//     between the walls of a collapsed lumen instead of bulldozing the wall ahead of it.
+//     A fork in a lumen does not touch the particles of other limbs (they lie outside that wall;
+//     there is no contact between limbs).
+//   - fork boxes otherwise: the box inflated by the particle radius (a rounded box). A centre outside the core
+//     box goes along the closest-point direction to distance r; a centre inside the core box leaves
+//     through a face of the inflated box: the face it entered through this step (swept test, from
+//     its and the tool's previous positions x - v dt, the tool's orientation taken as constant over
+//     the step), else, for a particle of the limb the fork is inserted in, the nearest face whose
+//     normal does not point towards the limb axis (a fork in the lumen pushes the wall outwards),
+//     else the nearest face.
+// Each push removes the particle's velocity into the collider relative to the tool's linear
+// velocity, and Coulomb friction takes off relative tangential velocity in proportion to the normal
+// velocity removed (coefficients kForcepsFriction for the toothed jaws, kForkFriction for the smooth
+// forks: more and the forks drag the wall draped over them into the limb as they are inserted); the
+// impulse m * dv, divided by dt, is the contact force on the tool. ToolState::force is
+// the total force the tissue applies to the tool: the anchor springs of its grasps (at the end of the
+// step) plus these contact forces. Rotation of a tool within a step is not modelled in the relative
+// velocity.
+#include <algorithm>
+#include <cmath>
+
+#include "sim/detmath.hpp"
+#include "sim/forces.hpp"
+#include "sim/tool_geometry.hpp"
+
+namespace sim {
+
+namespace {
+
+// Contact response of a point moving with velocity v against a tool moving with tool_v, pushed out
+// along n: the inward relative normal velocity is removed, and Coulomb friction (coefficient mu)
+// takes off relative tangential velocity in proportion to the normal velocity removed (as the table
+// contact does). Returns the velocity change (zero when the point already moves away).
+Vec3 contact_dv(const Vec3& v, const Vec3& n, const Vec3& tool_v, double mu) {
+  const Vec3 rel = v - tool_v;
+  const double vn = dot(rel, n);
+  if (!(vn < 0)) return {};
+  const Vec3 rt = rel - n * vn;
+  const double tn = norm(rt);
+  const double keep = tn > mu * -vn ? 1.0 - mu * -vn / tn : 0.0;
+  return (tool_v + rt * keep) - v;
+}
+
+void remove_inward(State& s, uint32_t p, const Vec3& n, const Vec3& tool_v, double mu, double dt, Vec3& tool_force) {
+  const Vec3 dv = contact_dv(s.v[p], n, tool_v, mu);
+  s.v[p] += dv;
+  tool_force -= dv * (s.mass[p] / dt);  // the impulse on the particle is m dv; the tool gets the opposite
+}
+
+// Slab test of the segment from `from` to `to` (box-local, centred) against the box of half extents
+// `ext`: the face (axis, sign) through which it enters. Returns false when `from` is already inside.
+bool entry_face(const Vec3& from, const Vec3& to, const Vec3& ext, int* axis, double* sign) {
+  bool outside = false;
+  double t_enter = -1;
+  for (int k = 0; k < 3; ++k) {
+    const double d = to[k] - from[k];
+    double t;
+    double sg;
+    if (from[k] > ext[k]) {
+      outside = true;
+      if (!(d < 0)) continue;
+      t = (ext[k] - from[k]) / d;
+      sg = 1;
+    } else if (from[k] < -ext[k]) {
+      outside = true;
+      if (!(d > 0)) continue;
+      t = (-ext[k] - from[k]) / d;
+      sg = -1;
+    } else {
+      continue;
+    }
+    if (t > t_enter) {
+      t_enter = t;
+      *axis = k;
+      *sign = sg;
+    }
+  }
+  return outside && t_enter >= 0;
+}
+
+// A fork inside the lumen of limb l keeps that limb's wall outside itself. For a point q of the
+// wall (a particle, or a point of a stretch in-layer link), with the wall's
+// current outward normal n at q: cast the ray q + t n, t >= 0; if it meets the fork's box inflated by
+// the particle radius, starting within kOutsideReach (the point is inside the box, or the fork lies
+// just outside the wall, i.e. it has slipped through), q is moved to where the ray leaves the box.
+// So the fork pushes the wall outwards, lifts a collapsed wall over itself, and never slips through
+// a gap between two particles. This holds around the tip too (the inflated box includes the
+// rounded end): the tip slides between the walls of a collapsed lumen instead of pushing the wall
+// ahead of it. Returns the push distance (0: no push).
+constexpr double kOutsideReach = 1e-3;  // m: a step of a fork at 1 m/s; more lets folds of a collapsed wall wind around it
+
+double outside_push(const Vec3& q, const Vec3& n, const Box& b, const Vec3& ext) {
+  const Quat qi = conj(b.q);
+  const Vec3 centre = b.centre_local();
+  const Vec3 o = rotate(qi, q - b.origin) - centre;
+  const Vec3 dir = rotate(qi, n);
+  double t0 = -1e300, t1 = 1e300;
+  for (int k = 0; k < 3; ++k) {
+    if (std::fabs(dir[k]) < 1e-12) {
+      if (std::fabs(o[k]) >= ext[k]) return 0;
+      continue;
+    }
+    double ta = (-ext[k] - o[k]) / dir[k], tb = (ext[k] - o[k]) / dir[k];
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+  }
+  if (!(t0 <= t1) || !(t1 > 0) || !(t0 < kOutsideReach)) return 0;
+  return t1;
+}
+
+// Outward normal of limb l's wall at particle p = p(i, j): cross(x(i, j+1) - x(i, j-1), axis), the
+// counter-clockwise ring tangent turned outwards (paper 3.1.1 / 3.1.4 orientation).
+Vec3 wall_normal(const State& s, const LimbLayout& lay, uint32_t p) {
+  const uint32_t k = p - lay.first_particle;
+  const int i = static_cast<int>(k) / lay.per_layer, j = static_cast<int>(k) % lay.per_layer;
+  return normalized(cross(s.x[lay.particle(i, j + 1)] - s.x[lay.particle(i, j - 1)], lay.axis));
+}
+
+bool push_outside(State& s, uint32_t p, const LimbLayout& lay, const Box& b, const Vec3& ext, const Vec3& tool_v,
+                  double mu, double dt, Vec3& tool_force) {
+  const Vec3 n = wall_normal(s, lay, p);
+  if (!(norm2(n) > 0)) return false;
+  const double t = outside_push(s.x[p], n, b, ext);
+  if (!(t > 0)) return false;
+  s.x[p] += n * t;
+  remove_inward(s, p, n, tool_v, mu, dt, tool_force);
+  return true;
+}
+
+// The same for the point q = (1 - u) x_a + u x_b of the in-layer link (a, b) (counter-clockwise, so
+// its outward normal is cross(x_b - x_a, axis)): both ends move, in proportion to u (pinned ends not
+// at all), so that q leaves the box; the inward velocity of q is removed the same way.
+void push_link_outside(State& s, uint32_t pa, uint32_t pb, double u, const Vec3& axis, const Box& b, const Vec3& ext,
+                       const Vec3& tool_v, double mu, double dt, Vec3& tool_force) {
+  const Vec3 n = normalized(cross(s.x[pb] - s.x[pa], axis));
+  if (!(norm2(n) > 0)) return;
+  const Vec3 q = s.x[pa] * (1 - u) + s.x[pb] * u;
+  const double push = outside_push(q, n, b, ext);
+  if (!(push > 0)) return;
+  const double wa = s.inv_mass[pa] > 0 ? 1 - u : 0, wb = s.inv_mass[pb] > 0 ? u : 0;
+  const double W = (1 - u) * wa + u * wb;
+  if (!(W > 0)) return;
+  s.x[pa] += n * (push * wa / W);
+  s.x[pb] += n * (push * wb / W);
+  const Vec3 dv = contact_dv(s.v[pa] * (1 - u) + s.v[pb] * u, n, tool_v, mu);
+  const Vec3 dva = dv * (wa / W), dvb = dv * (wb / W);
+  s.v[pa] += dva;
+  s.v[pb] += dvb;
+  tool_force -= (dva * s.mass[pa] + dvb * s.mass[pb]) / dt;
+}
+
+}  // namespace
+
+void resolve_tool_contacts(const ToolContext& ctx, State& s) {
+  const Scene& sc = ctx.scene;
+  const double dt = sc.dt;
+  const size_t nt = std::min(sc.tools.size(), s.tools.size());
+  std::vector<Vec3> force(nt);
+
+  // Anchor springs: the force on the tool is the opposite of the force on the particle.
+  for (const AnchorSpring& a : s.anchors) {
+    if (a.tool >= nt) continue;
+    const Vec3 d = anchor_target(s, a) - s.x[a.particle];
+    const Vec3 dv = anchor_target_velocity(s, a) - s.v[a.particle];
+    force[a.tool] -= d * a.stiffness + dv * a.damping;
+  }
+
+  std::vector<ToolColliders> col(nt);
+  std::vector<std::vector<char>> held(nt);
+  std::vector<int> inserted_limb(nt, -1);
+  std::vector<double> sn(nt, 0), cs(nt, 1), mu(nt, kForkFriction);
+  for (size_t t = 0; t < nt; ++t) {
+    col[t] = tool_colliders(sc.tools[t], s.tools[t]);
+    if (sc.tools[t].kind == ToolKind::Forceps) {
+      mu[t] = kForcepsFriction;
+      det::sincos(forceps_half_angle(s.tools[t].jaw), &sn[t], &cs[t]);
+      held[t].assign(s.x.size(), 0);
+      for (const AnchorSpring& a : s.anchors)
+        if (a.tool == t) held[t][a.particle] = 1;
+    } else if ((s.tools[t].flags & kToolInserted) && s.tools[t].extra.size() > kExtraLimb) {
+      inserted_limb[t] = static_cast<int>(s.tools[t].extra[kExtraLimb]);
+    }
+  }
+
+  // One particle against the jaw capsules of tool t.
+  auto capsules = [&](uint32_t p, size_t t) {
+    const ToolSpec& spec = sc.tools[t];
+    const ToolState& ts = s.tools[t];
+    const double r = ctx.particle_radius[p];
+    for (size_t c = 0; c < col[t].capsules.size(); ++c) {
+      const Capsule& cap = col[t].capsules[c];
+      const Vec3 q = closest_on_segment(cap.a, cap.b, s.x[p]);
+      const Vec3 d = s.x[p] - q;
+      const double reach = cap.radius + r;
+      const double dist2 = norm2(d);
+      if (!(dist2 < reach * reach)) continue;
+      if (spec.kind == ToolKind::Forceps) {
+        // Jaw c = 0 is the upper jaw (+z), 1 the lower; only its outer side pushes.
+        const Vec3 pl = tool_to_local(ts, s.x[p]);
+        if (pl.x >= 0 && pl.x <= spec.length * cs[t]) {
+          const double side = c == 0 ? -pl.x * sn[t] + pl.z * cs[t] : -pl.x * sn[t] - pl.z * cs[t];
+          if (c == 0 ? side < 0 : side <= 0) continue;
+        }
+      }
+      const double dist = std::sqrt(dist2);
+      Vec3 n;
+      if (dist > 0) n = d / dist;
+      else n = c == 0 ? tool_up(ts) : -tool_up(ts);
+      s.x[p] = q + n * reach;
+      remove_inward(s, p, n, ts.velocity, mu[t], dt, force[t]);
+    }
+  };
+  // One particle against the fork box b of tool t.
+  auto box = [&](uint32_t p, size_t t, const Box& b) {
+    const ToolState& ts = s.tools[t];
+    const double r = ctx.particle_radius[p];
+    const Vec3 centre = b.centre_local();
+    const Vec3 ext = b.half + Vec3{r, r, r};
+    const int lim = inserted_limb[t];
+    const bool own = lim >= 0 && lim < static_cast<int>(ctx.limbs.size()) && ctx.particle_limb[p] == lim;
+    if (own && push_outside(s, p, ctx.limbs[lim], b, ext, ts.velocity, mu[t], dt, force[t])) return;
+    const Vec3 lc = rotate(conj(b.q), s.x[p] - b.origin) - centre;
+    if (std::fabs(lc.x) >= ext.x || std::fabs(lc.y) >= ext.y || std::fabs(lc.z) >= ext.z) return;
+    const Vec3 core{std::clamp(lc.x, -b.half.x, b.half.x), std::clamp(lc.y, -b.half.y, b.half.y),
+                    std::clamp(lc.z, -b.half.z, b.half.z)};
+    const Vec3 out = lc - core;
+    const double o2 = norm2(out);
+    Vec3 nl, lnew;
+    if (o2 > 0) {
+      if (!(o2 < r * r)) return;  // in a corner of the inflated box, outside the rounded one
+      nl = out / std::sqrt(o2);
+      lnew = core + nl * r;
+    } else {
+      int axis = -1;
+      double sign = 1;
+      // Swept: where was the particle, relative to the tool, at the start of the step?
+      const Vec3 prev_world = (s.x[p] - s.v[p] * dt) - (b.origin - ts.velocity * dt);
+      const Vec3 lp = rotate(conj(b.q), prev_world) - centre;
+      if (!entry_face(lp, lc, ext, &axis, &sign)) {
+        // Nearest face, restricted (for the wall of the limb the fork is in) to faces that do not
+        // point into the lumen.
+        Vec3 outward;
+        if (own) outward = wall_normal(s, ctx.limbs[lim], p);
+        double best = 1e300, best_any = 1e300;
+        int axis_any = 0;
+        double sign_any = 1;
+        for (int k = 0; k < 3; ++k)
+          for (int sg = 1; sg >= -1; sg -= 2) {
+            const double pen = ext[k] - sg * lc[k];
+            Vec3 e;
+            e[k] = sg;
+            if (pen < best_any) { best_any = pen; axis_any = k; sign_any = sg; }
+            if (own && dot(rotate(b.q, e), outward) < 0) continue;
+            if (pen < best) { best = pen; axis = k; sign = sg; }
+          }
+        if (axis < 0) { axis = axis_any; sign = sign_any; }
+      }
+      nl = Vec3{};
+      nl[axis] = sign;
+      lnew = lc;
+      lnew[axis] = sign * ext[axis];
+    }
+    s.x[p] = b.origin + rotate(b.q, lnew + centre);
+    remove_inward(s, p, rotate(b.q, nl), ts.velocity, mu[t], dt, force[t]);
+  };
+
+  for (uint32_t p = 0; p < s.x.size(); ++p) {
+    if (s.inv_mass[p] == 0) continue;
+    for (size_t t = 0; t < nt; ++t) {
+      if (!held[t].empty() && held[t][p]) continue;
+      capsules(p, t);
+      // A fork in a lumen touches only the wall around it: other limbs' tissue lies outside that wall.
+      if (inserted_limb[t] >= 0 && ctx.particle_limb[p] != inserted_limb[t]) continue;
+      for (const Box& b : col[t].boxes) box(p, t, b);
+    }
+  }
+  // Forks in a lumen: the stretch in-layer links of that limb stay outside the fork too. Pushing a
+  // link may push one of its particles into the fork sideways, so links and that limb's particles
+  // take kLumenRounds alternating passes, particles last.
+  constexpr double kLinkSamples[3] = {0.25, 0.5, 0.75};
+  constexpr int kLumenRounds = 2;
+  for (size_t t = 0; t < nt; ++t) {
+    const int lim = inserted_limb[t];
+    if (lim < 0 || lim >= static_cast<int>(ctx.limbs.size())) continue;
+    const LimbLayout& lay = ctx.limbs[lim];
+    for (int round = 0; round < kLumenRounds; ++round)
+      for (const Box& b : col[t].boxes) {
+        for (uint32_t li = lay.first_link; li < s.links.size(); ++li) {
+          const Link& l = s.links[li];
+          if (!l.alive || l.ring != 1 || l.kind != LinkKind::InLayer) continue;
+          if (ctx.particle_limb[l.a] != lim || ctx.particle_limb[l.b] != lim) continue;
+          const double r = 0.5 * (ctx.particle_radius[l.a] + ctx.particle_radius[l.b]);
+          const Vec3 ext = b.half + Vec3{r, r, r};
+          for (double u : kLinkSamples)
+            push_link_outside(s, l.a, l.b, u, lay.axis, b, ext, s.tools[t].velocity, mu[t], dt, force[t]);
+        }
+        for (uint32_t p = lay.first_particle; p < lay.first_particle + lay.particle_count(); ++p)
+          if (s.inv_mass[p] > 0) box(p, t, b);
+      }
+  }
+  for (size_t t = 0; t < nt; ++t) s.tools[t].force = force[t];
+}
+
+}  // namespace sim
