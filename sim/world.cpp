@@ -1,12 +1,15 @@
 #include "sim/world.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 
 #include "sim/contact.hpp"
 #include "sim/error.hpp"
 #include "sim/serialize.hpp"
 #include "sim/skinning.hpp"
+#include "sim/split_join.hpp"
 
 namespace sim {
 
@@ -82,8 +85,31 @@ StepResult World::step(const InputFrame& frame) {
   return r;
 }
 
-void World::on_fire(const FireRequest&, Events&) {
-  // Split and join (issue 4) plugs in here.
+void World::on_fire(const FireRequest& fire, Events& ev) {
+  // Split then join in this very step (paper 5.2: no intermediate result). Forks deeper than the
+  // limbs cut at most L - 1 layers (the last cut layer needs a partially split quad after it).
+  FireRequest f = fire;
+  int requested = -1;
+  if (f.limb_a >= 0 && f.limb_b >= 0 && static_cast<size_t>(f.limb_a) < limbs_.size() &&
+      static_cast<size_t>(f.limb_b) < limbs_.size()) {
+    const int max_lc = std::min(limbs_[f.limb_a].layers, limbs_[f.limb_b].layers) - 1;
+    if (f.layers_cut > max_lc) {
+      requested = f.layers_cut;
+      f.layers_cut = max_lc;
+    }
+  }
+  const SplitJoinOptions opt;
+  try {
+    const SplitJoinResult r = split_and_join(state_, limbs_, f, opt);
+    for (Event& e : split_join_events(state_.step, f, r, opt, requested)) ev.push_back(std::move(e));
+  } catch (const std::invalid_argument& e) {  // checked before anything changed
+    nlohmann::json p;
+    p["reason"] = e.what();
+    p["layers_cut"] = f.layers_cut;
+    p["jc_a"] = f.jc_a;
+    p["jc_b"] = f.jc_b;
+    ev.push_back({state_.step, "split-rejected", p.dump()});
+  }
 }
 
 uint64_t World::hash() const { return state_hash(state_); }

@@ -1,0 +1,163 @@
+// staplesim bench split-join: the paper's Table 2 (grid resolution, 10 split layers) and Table 3
+// (20 x 20 particles, 5 / 10 / 15 / 20 split layers) on the default scene's two ~6K-triangle limbs,
+// split and join timed separately (median of repetitions, each on a fresh copy of the state).
+//
+// "20 split layers" on a 20-layer grid: the last cut layer needs a partially split quad after it
+// (that is where the split ends and the particle-cube joins the meshes), so at most L - 1 = 19
+// layers can be cut; the row "20" runs L_c = 19, the whole length up to the last quad, which is
+// what the paper's Figure 9d shows (the cut stops short of the far end).
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <sstream>
+
+#include "bench/bench.hpp"
+#include "cli/data_dir.hpp"
+#include "sim/split_join.hpp"
+#include "sim/world.hpp"
+
+namespace {
+
+struct Row {
+  int table, L, C, layers_paper, Lc;
+  double split_us, join_us, total_us;
+  double paper_split_ms, paper_join_ms;
+  int triangles, vertices_duplicated, vertices_inserted;
+};
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+sim::Vec3 link_mid(const sim::State& s, const sim::LimbLayout& lay, int j) {
+  return 0.5 * (s.x[lay.particle(0, j)] + s.x[lay.particle(0, j + 1)]);
+}
+
+// The cut links: A's link facing B best, B's link nearest to it (both crossed by one cutting plane).
+sim::FireRequest fire_for(const sim::State& s, const std::vector<sim::LimbLayout>& limbs, int Lc) {
+  const sim::LimbLayout &A = limbs[0], &B = limbs[1];
+  sim::Vec3 dir = B.origin - A.origin;
+  dir = dir - dot(dir, A.axis) * A.axis;
+  sim::FireRequest f;
+  f.layers_cut = Lc;
+  double best = -1e300;
+  for (int j = 0; j < A.per_layer; ++j)
+    if (dot(link_mid(s, A, j) - A.origin, dir) > best + 1e-12) {
+      best = dot(link_mid(s, A, j) - A.origin, dir);
+      f.jc_a = j;
+    }
+  double d = 1e300;
+  for (int j = 0; j < B.per_layer; ++j)
+    if (norm(link_mid(s, B, j) - link_mid(s, A, f.jc_a)) < d - 1e-12) {
+      d = norm(link_mid(s, B, j) - link_mid(s, A, f.jc_a));
+      f.jc_b = j;
+    }
+  return f;
+}
+
+Row measure(const sim::Scene& base, int table, int L, int C, int layers_paper, double ps, double pj, int reps) {
+  sim::Scene sc = base;
+  for (auto& l : sc.limbs) {
+    l.layers = L;
+    l.per_layer = C;
+    l.pinned_layers = {L - 1};
+  }
+  const sim::World w(std::make_shared<const sim::Scene>(std::move(sc)));
+  Row r{table, L, C, layers_paper, std::min(layers_paper, L - 1), 0, 0, 0, ps, pj, 0, 0, 0};
+  const sim::FireRequest f = fire_for(w.state(), w.limbs(), r.Lc);
+  std::vector<double> split, join, total;
+  for (int k = 0; k < reps + 1; ++k) {
+    sim::State s = w.state();  // a fresh copy each time (not timed)
+    const sim::SplitJoinResult res = sim::split_and_join(s, w.limbs(), f);
+    if (k == 0) {  // warm-up, and the counts
+      r.triangles = static_cast<int>(w.state().meshes[0].triangles.size() + w.state().meshes[1].triangles.size());
+      r.vertices_duplicated = res.split.vertices_duplicated[0] + res.split.vertices_duplicated[1];
+      r.vertices_inserted = res.join.vertices_inserted[0] + res.join.vertices_inserted[1];
+      continue;
+    }
+    split.push_back(res.split.timing_us);
+    join.push_back(res.join.timing_us);
+    total.push_back(res.split.timing_us + res.join.timing_us);
+  }
+  r.split_us = median(split);
+  r.join_us = median(join);
+  r.total_us = median(total);
+  return r;
+}
+
+int run(const bench::Options& opt, nlohmann::json& j) {
+  const sim::Scene base = sim::load_scene(cli::data_dir() + "/side_to_side.json");
+  const int reps = opt.quick ? 5 : 51;
+  std::vector<Row> rows;
+  // Table 2: 10 split layers, increasing resolution; paper: split 73/75/78/80 ms, join 5 ms.
+  const int t2[4][2] = {{20, 20}, {25, 20}, {25, 24}, {26, 27}};
+  const double t2_split[4] = {73, 75, 78, 80};
+  for (int k = 0; k < (opt.quick ? 1 : 4); ++k)
+    rows.push_back(measure(base, 2, t2[k][0], t2[k][1], 10, t2_split[k], 5, reps));
+  // Table 3: 20 x 20, 5 / 10 / 15 / 20 split layers; paper: split 58/73/98/121, join 4/5/7/9 ms.
+  const int t3[4] = {5, 10, 15, 20};
+  const double t3_split[4] = {58, 73, 98, 121}, t3_join[4] = {4, 5, 7, 9};
+  for (int k = 0; k < 4; ++k)
+    if (!opt.quick || k == 3) rows.push_back(measure(base, 3, 20, 20, t3[k], t3_split[k], t3_join[k], reps));
+
+  std::ostringstream md;
+  const nlohmann::json m = bench::machine_info();
+  md << "Command: `staplesim bench split-join --results bench/RESULTS.md`  \n"
+     << "Machine: " << m.value("cpu", std::string("?")) << " (" << m.value("hardware_threads", 0)
+     << " hardware threads, shared; one used), " << m.value("compiler", std::string("?")) << " "
+     << m.value("build_type", std::string("?")) << " " << m.value("flags", std::string("")) << "; "
+     << m.value("date", std::string("?")) << "\n\n"
+     << "Default scene's limbs (two 120 x 30 mm tubes of 3120 vertices and 6144 triangles each), grids of L x C "
+        "particles per limb with K = 2; split and join of both limbs' particles and meshes, conforming seam and "
+        "bending links on; median of "
+     << reps
+     << " runs, each on a fresh copy of the state. Paper: Unity on an i7-4930K. \"20\" split layers on a 20-layer "
+        "grid cut L_c = 19 (the last cut layer needs a partially split quad after it).\n\n"
+     << "| table | particles per limb | split layers (L_c) | split us | join us | total us | paper split / join ms | "
+        "speed-up (total) |\n|---|---|---|---|---|---|---|---|\n";
+  std::printf("%-5s %-9s %-10s %10s %10s %10s %18s %9s\n", "table", "grid", "layers", "split us", "join us",
+              "total us", "paper split/join", "speed-up");
+  nlohmann::json arr = nlohmann::json::array();
+  bool target = true;
+  for (const Row& r : rows) {
+    const double paper_total_us = 1e3 * (r.paper_split_ms + r.paper_join_ms);
+    const double speedup = paper_total_us / r.total_us;
+    char layers[32];
+    std::snprintf(layers, sizeof layers, "%d (%d)", r.layers_paper, r.Lc);
+    std::printf("%-5d %2dx%-6d %-10s %10.1f %10.1f %10.1f %11.0f / %-4.0f %8.0fx\n", r.table, r.L, r.C, layers,
+                r.split_us, r.join_us, r.total_us, r.paper_split_ms, r.paper_join_ms, speedup);
+    md << "| " << r.table << " | " << r.L << " x " << r.C << " | " << layers << " | " << r.split_us << " | "
+       << r.join_us << " | " << r.total_us << " | " << r.paper_split_ms << " / " << r.paper_join_ms << " | "
+       << static_cast<long>(speedup) << "x |\n";
+    arr.push_back({{"table", r.table},
+                   {"layers", r.L},
+                   {"per_layer", r.C},
+                   {"split_layers_paper", r.layers_paper},
+                   {"layers_cut", r.Lc},
+                   {"split_us", r.split_us},
+                   {"join_us", r.join_us},
+                   {"total_us", r.total_us},
+                   {"paper_split_ms", r.paper_split_ms},
+                   {"paper_join_ms", r.paper_join_ms},
+                   {"speedup", speedup},
+                   {"triangles", r.triangles},
+                   {"vertices_duplicated", r.vertices_duplicated},
+                   {"vertices_inserted", r.vertices_inserted}});
+    if (r.table == 3 && r.layers_paper == 20) target = r.total_us < 1000 && speedup > 100;
+  }
+  md << "\nTarget: split + join of \"20\" layers under 1 ms and more than 100x faster than the paper's 130 ms: "
+     << (target ? "met" : "NOT met") << ".\n";
+  std::printf("target (20 layers: < 1 ms, > 100x the paper): %s\n", target ? "met" : "NOT met");
+  j["rows"] = arr;
+  j["repetitions"] = reps;
+  j["target_met"] = target;
+  if (!opt.results_md.empty())
+    bench::write_results_section(opt.results_md, "split-join: the paper's Tables 2 and 3", md.str());
+  return 0;
+}
+
+bench::BenchRegistrar reg({"split-join", "split and join timings: the paper's Tables 2 and 3", run});
+
+}  // namespace

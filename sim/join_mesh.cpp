@@ -1,0 +1,102 @@
+// Join of one limb's skinned mesh (paper 4.2.2): the splitting vertices and their duplicates go to
+// the seam quads (top / bottom) or through the cube to the split end, the other vertices of removed
+// quads follow their side to the seam quad of that side. See sim/split_join.hpp.
+#include <algorithm>
+
+#include "sim/skinning.hpp"
+#include "sim/split_join.hpp"
+
+namespace sim::sj {
+
+namespace {
+
+// A sheared vertex stays at least this far (in v) off the seam line on its own side.
+constexpr double kSideMargin = 0.01;
+// Smallest width (in v) the shear divides by.
+constexpr double kMinWidth = 1e-3;
+
+}  // namespace
+
+double chain_v_at(const MeshCut& mc, double t) {
+  if (mc.t.empty()) return 0.5;
+  if (t <= mc.t.front()) return mc.v.front();
+  const auto it = std::lower_bound(mc.t.begin(), mc.t.end(), t);
+  if (it == mc.t.end()) return mc.v.back();
+  const size_t k = static_cast<size_t>(it - mc.t.begin());
+  if (*it == t) return mc.v[k];
+  const double w = (t - mc.t[k - 1]) / (mc.t[k] - mc.t[k - 1]);
+  return (1 - w) * mc.v[k - 1] + w * mc.v[k];
+}
+
+void join_mesh(State& s, const Cut& cut, int side, const SeamElements& se, const MeshCut& mc, JoinStats& st) {
+  SkinnedMesh& M = s.meshes[cut.limb[side]];
+  const LimbLayout& lay = *cut.lay[side];
+  const uint32_t C = static_cast<uint32_t>(lay.per_layer);
+  const double mm = 1e3;
+
+  // Splitting vertices onto the seams (h = 0: the staple line is on the particle surface).
+  if (!mc.chain.empty()) {
+    const size_t m = mc.chain.size() - 1;
+    for (size_t k = 0; k < m; ++k) {
+      if (mc.dup[k] == mc.chain[k]) {
+        M.bindings[mc.chain[k]] = start_binding(se);
+        st.vertices_remapped[side] += 1;
+        continue;
+      }
+      M.bindings[mc.chain[k]] = seam_binding(se, above_side(side), mc.seam_t[k]);
+      M.bindings[mc.dup[k]] = seam_binding(se, below_side(side), mc.seam_t[k]);
+      st.vertices_remapped[side] += 2;
+    }
+    M.bindings[mc.chain[m]] = end_binding(se);
+    st.vertices_remapped[side] += 1;
+  }
+
+  // The moved vertices: the shear maps [path, 1] onto [0.5, 1] above and [0, path] onto [0, 0.5]
+  // below (v in the cut column's frame, at the vertex's own t); u and h are kept. The seam quad of
+  // row r replaces exactly the half of Q(r, jc) on that side, so v = 0 and v = 1 keep their places.
+  TriMesh refit;
+  std::vector<size_t> refit_of;
+  for (size_t i = 0; i < mc.moved.size(); ++i) {
+    const uint32_t vert = mc.moved[i];
+    if (mc.moved_side[i] == 0) {
+      refit.vertices.push_back(mc.moved_pos[i]);
+      refit_of.push_back(i);
+      continue;
+    }
+    const Binding b = M.bindings[vert];
+    const uint32_t row = (b.element - lay.first_quad) / C;
+    const double f = chain_v_at(mc, row + b.u), x = mc.moved_v[i];
+    Binding nb = b;
+    double v, lo, hi;
+    if (mc.moved_side[i] > 0) {
+      nb.element = se.quad[above_side(side)][row];
+      v = 1 - (1 - x) * 0.5 / std::max(1 - f, kMinWidth);
+      lo = 0.5 + kSideMargin;
+      hi = 1;
+    } else {
+      nb.element = se.quad[below_side(side)][row];
+      v = x * 0.5 / std::max(f, kMinWidth);
+      lo = 0;
+      hi = 0.5 - kSideMargin;
+    }
+    if (v < lo || v > hi) st.vertices_clamped[side] += 1;
+    nb.v = std::clamp(v, lo, hi);
+    nb.u = std::clamp(nb.u, 0.0, 1.0);
+    M.bindings[vert] = nb;
+    st.vertices_remapped[side] += 1;
+    st.max_shift_mm = std::max(st.max_shift_mm, mm * norm(skin_vertex(s, nb) - mc.moved_pos[i]));
+  }
+  // Off-surface or ambiguous vertices: bound again where they are, to the limb's alive quads.
+  if (!refit.vertices.empty()) {
+    const SkinnedMesh fit = bind_mesh(refit, s, lay);
+    for (size_t k = 0; k < refit_of.size(); ++k) {
+      const size_t i = refit_of[k];
+      M.bindings[mc.moved[i]] = fit.bindings[k];
+      st.vertices_refit[side] += 1;
+      st.vertices_remapped[side] += 1;
+      st.max_shift_mm = std::max(st.max_shift_mm, mm * norm(skin_vertex(s, fit.bindings[k]) - mc.moved_pos[i]));
+    }
+  }
+}
+
+}  // namespace sim::sj

@@ -1,0 +1,174 @@
+// The seam: where each seam parameter t sits (a seam quad, or the cube near the split end), the
+// merge of the two limbs' parameters, and the conforming seam (each limb's seam edges split at the
+// other limb's seam points, so the two meshes share every seam position: watertight, no
+// T-junctions, and coincident in motion because the shared points have identical bindings).
+#include <algorithm>
+#include <tuple>
+
+#include "sim/split_join.hpp"
+
+namespace sim::sj {
+
+namespace {
+constexpr double kConverge = 0.05;  // fraction of the slit in the partially split quad
+constexpr double kBand = 0.1;       // half-width of the band, in the cube's v (x 0.5)
+}  // namespace
+
+Binding seam_binding(const SeamElements& se, SeamSide side, double t) {
+  Binding b;
+  b.h = 0;
+  if (se.Lc >= 2 && t < se.Lc - 1) {
+    const int row = std::clamp(static_cast<int>(t), 0, se.Lc - 2);
+    b.kind = BindKind::Quad;
+    b.element = se.quad[side][row];
+    b.u = std::clamp(t - row, 0.0, 1.0);
+    b.v = 0.5;
+    return b;
+  }
+  // Between the last cut layer and the split end the two seams run through the cube's virtual
+  // joined quad. At u = 0 they continue the seam quads (v = 1 top, v = 0 bottom: the seam links'
+  // midpoints); within the first kConverge of the slit they close in to a band of kBand around the
+  // mid line v = 0.5 (the middle between the two limbs' cut lines, where the limbs' walls stay in
+  // the partially split quads), and the band closes linearly at the split end (end_u, 0.5). A seam
+  // that stayed at the seam links' midpoints along the slit would fold the walls' triangles back
+  // over themselves there; a band of zero width would merge the two seams.
+  const double u = std::clamp(t - (se.Lc - 1), 0.0, se.end_u);
+  const double w = u / se.end_u;
+  const double lead = se.Lc == 1 ? 0.0 : std::max(0.0, 1 - w / kConverge);  // no seam quads to meet
+  const double g = (1 - w) * (kBand + (1 - kBand) * lead);
+  b.kind = BindKind::CubeEnd;
+  b.element = se.end_cube;
+  b.u = u;
+  b.v = side == kTop ? 0.5 + 0.5 * g : 0.5 - 0.5 * g;
+  return b;
+}
+
+Binding end_binding(const SeamElements& se) {
+  Binding b;
+  b.kind = BindKind::CubeEnd;
+  b.element = se.end_cube;
+  b.u = se.end_u;
+  b.v = 0.5;
+  return b;
+}
+
+Binding start_binding(const SeamElements& se) {
+  // Closed at layer 0 (capped): the seams start together at the mid point of the four layer-0
+  // particles of the cut links (row 0's cube; the end cube itself when L_c = 1).
+  Binding b;
+  b.kind = BindKind::CubeEnd;
+  b.element = se.start_cube >= 0 ? static_cast<uint32_t>(se.start_cube) : se.end_cube;
+  b.u = 0;
+  b.v = 0.5;
+  return b;
+}
+
+void merge_seam_params(MeshCut& a, MeshCut& b, JoinStats& st) {
+  // (t, limb, k) of every duplicated splitting vertex, sorted; a group starts at its smallest value
+  // and takes at most one point of each limb within kSeamParamEps; all take the group's value.
+  std::array<MeshCut*, 2> mc{&a, &b};
+  std::vector<std::tuple<double, int, size_t>> e;
+  for (int l = 0; l < 2; ++l)
+    for (size_t k = 0; k + 1 < mc[l]->chain.size(); ++k)
+      if (mc[l]->dup[k] != mc[l]->chain[k]) e.emplace_back(mc[l]->seam_t[k], l, k);
+  std::sort(e.begin(), e.end());
+  double start = 0;
+  std::array<bool, 2> in_group{false, false};
+  for (size_t i = 0; i < e.size(); ++i) {
+    const auto [t, l, k] = e[i];
+    if (i > 0 && t - start <= kSeamParamEps && !in_group[l]) {
+      mc[l]->seam_t[k] = start;
+      in_group[l] = true;
+      st.seam_points_merged += 1;
+      continue;
+    }
+    start = t;
+    in_group = {false, false};
+    in_group[l] = true;
+  }
+}
+
+namespace {
+
+// Seam vertices of one limb on one side, in order, and their parameters (split end last).
+void side_chain(const MeshCut& mc, int limb_side, SeamSide side, std::vector<uint32_t>* verts,
+                std::vector<double>* params) {
+  const size_t m = mc.chain.size() - 1;
+  verts->clear();
+  params->clear();
+  for (size_t k = 0; k < m; ++k) {
+    verts->push_back(side == above_side(limb_side) ? mc.chain[k] : mc.dup[k]);
+    params->push_back(mc.seam_t[k]);
+  }
+  verts->push_back(mc.chain[m]);
+  params->push_back(mc.seam_t[m]);
+}
+
+}  // namespace
+
+std::array<std::array<std::vector<uint32_t>, 2>, 2> build_seams(State& s, const Cut& cut, const SeamElements& se,
+                                                                 const std::array<MeshCut, 2>& mc, bool conform,
+                                                                 JoinStats& st) {
+  std::array<std::array<std::vector<uint32_t>, 2>, 2> out;
+  for (int l = 0; l < 2; ++l) {
+    if (!cut.has_mesh[l] || mc[l].chain.empty()) continue;
+    SkinnedMesh& M = s.meshes[cut.limb[l]];
+    const int o = 1 - l;
+    // The other limb's seam points (its duplicated splitting vertices: both of its sides carry them).
+    std::vector<double> other;
+    if (conform && cut.has_mesh[o])
+      for (size_t k = 0; k + 1 < mc[o].chain.size(); ++k)
+        if (mc[o].dup[k] != mc[o].chain[k]) other.push_back(mc[o].seam_t[k]);
+    for (SeamSide side : {kTop, kBottom}) {
+      std::vector<uint32_t> verts;
+      std::vector<double> params;
+      side_chain(mc[l], l, side, &verts, &params);
+      std::vector<uint32_t>& seam = out[l][side];
+      size_t next_other = 0;
+      for (size_t k = 0; k < verts.size(); ++k) {
+        seam.push_back(verts[k]);
+        if (k + 1 == verts.size()) break;
+        std::vector<double> ins;
+        while (next_other < other.size() && other[next_other] <= params[k]) ++next_other;
+        while (next_other < other.size() && other[next_other] < params[k + 1]) ins.push_back(other[next_other++]);
+        if (ins.empty()) continue;
+        // The one triangle on this side holding the seam edge (verts[k], verts[k + 1]).
+        const uint32_t a0 = verts[k], b0 = verts[k + 1];
+        int64_t tri = -1;
+        int corner = 0;
+        for (uint32_t f : mc[l].chain_tris[k]) {
+          const Tri& t = M.triangles[f];
+          for (int c = 0; c < 3; ++c)
+            if ((t[c] == a0 && t[(c + 1) % 3] == b0) || (t[c] == b0 && t[(c + 1) % 3] == a0)) {
+              tri = f;
+              corner = c;
+            }
+          if (tri >= 0) break;
+        }
+        if (tri < 0) continue;  // not an edge of this mesh (cannot happen on a manifold mesh)
+        const Tri t = M.triangles[tri];
+        const uint32_t a = t[corner], b = t[(corner + 1) % 3], x = t[(corner + 2) % 3];
+        std::vector<uint32_t> pts;  // from a to b
+        pts.push_back(a);
+        std::vector<uint32_t> created;
+        for (double q : ins) {
+          created.push_back(static_cast<uint32_t>(M.bindings.size()));
+          M.bindings.push_back(seam_binding(se, side, q));
+          st.vertices_inserted[l] += 1;
+        }
+        if (a == a0) pts.insert(pts.end(), created.begin(), created.end());
+        else pts.insert(pts.end(), created.rbegin(), created.rend());
+        pts.push_back(b);
+        M.triangles[tri] = {pts[0], pts[1], x};
+        for (size_t i = 1; i + 1 < pts.size(); ++i) {
+          M.triangles.push_back({pts[i], pts[i + 1], x});
+          st.triangles_added[l] += 1;
+        }
+        seam.insert(seam.end(), created.begin(), created.end());
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace sim::sj

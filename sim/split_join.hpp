@@ -1,0 +1,211 @@
+// Split and join (Qi & De 2023, section 4): firing the stapler cuts the common wall of two limbs
+// over the first L_c layers and joins the two cut openings into one channel, on the grid-linked
+// particles (4.1) and on the skinned meshes (4.2), in one step, with no intermediate result.
+//
+// Particles (sim/split_particles.cpp)
+//   Split: in every cut layer i in [0, L_c - 1] of each limb, every in-layer link crossed by the
+//   cut between j_c and j_c + 1 dies (rings >= 2 too: a ring-r link (j, j + r) is crossed when
+//   j_c - j mod C < r). Quads Q(i, j_c), i in [0, L_c - 2], have both in-layer edges cut and die;
+//   Q(L_c - 1, j_c) keeps one edge and is flagged kQuadPartiallySplit. Nothing is erased.
+//   Join: each cut layer becomes one counter-clockwise loop of C_A + C_B particles
+//       A(j_c+1) -> ... -> A(j_c) -> B(j_c+1) -> ... -> B(j_c) -> A(j_c+1)
+//   with ring-1 Seam links A(j_c) -> B(j_c+1) and B(j_c) -> A(j_c+1) (the paper's
+//   (p^A_{i,jc}, p^B_{i,jc+1}) and (p^B_{i,jc}, p^A_{i,jc+1})). Beyond the paper (option
+//   rebuild_bending, default on) the ring-r links across the seam are rebuilt too: every pair r apart
+//   along the joined loop whose path crosses a seam link, so bending resistance stays continuous.
+//   New links get the current distance as rest length (the tissue is stapled as it lies; no force
+//   jump at firing) or, optionally, the average rest length of the links removed in that layer and
+//   ring; stiffness and damping are the average of the removed links of the same ring.
+//   Per pair of adjacent cut layers (i, i + 1), i in [0, L_c - 2], two seam quads, written in the
+//   grid's own order (p_ij, p_i,j+1, p_i+1,j+1, p_i+1,j) with "j + 1" meaning the next particle
+//   along the joined loop, so (p1 - p0) x (p3 - p0) = (loop tangent) x (axis) points out of the
+//   joined channel exactly as for every other quad:
+//       top    T(i) = (B(i,jc_B), A(i,jc_A+1), A(i+1,jc_A+1), B(i+1,jc_B))      kQuadSeamTop
+//       bottom S(i) = (A(i,jc_A), B(i,jc_B+1), B(i+1,jc_B+1), A(i+1,jc_A))      kQuadSeamBottom
+//   (the paper's (p^A_{1,4}, p^B_{1,9}, p^B_{2,9}, p^A_{2,4}) is T(1) listed clockwise). Every particle
+//   outside the first and last layer is again shared by four alive quads.
+//   One particle-cube from the two partially split quads Q(L_c - 1, j_c):
+//       p[0..3] = A's quad in its own order, p[4..7] = B's quad with v reversed:
+//       (B(i,jc_B+1), B(i,jc_B), B(i+1,jc_B), B(i+1,jc_B+1)), i = L_c - 1,
+//   so that a CubeEnd binding (u, v) = average of A's point (u, v) and B's point (u, 1 - v) is a
+//   "virtual joined quad": v = 1 on the top seam (midpoint of B(jc_B)-A(jc_A+1)), v = 0 on the bottom
+//   seam, v = 0.5 on the mid line, and (end_u, 0.5) is the paper's split end (average of the two end
+//   points). A second cube of the same form on row 0 is made only when a mesh is closed at layer 0
+//   (capped tubes), to hold the start of the seam.
+//
+// Meshes (sim/split_mesh.cpp, sim/join_mesh.cpp, sim/seam.cpp)
+//   Strip parameter t = row + u of a vertex bound to Q(row, j_c); the splitting line is v = 0.5 for
+//   t in [0, t_end], t_end = L_c - 1 + end_u. Splitting vertices: a mesh path chosen greedily by the
+//   paper's three conditions (closest to the line, an edge to the previous one, no triangle with the
+//   previous two), starting at the vertex nearest the line's start (on the open boundary if the
+//   mesh is open there) and strictly advancing in t. Triangles are labelled above/below
+//   topologically (the two fans at each splitting vertex, split by the path's edges; "below" is on
+//   the left of the path seen from outside, i.e. towards v < 0.5); below triangles get the
+//   duplicates. Join: A's above side and B's below side go to the top seam, the others to the
+//   bottom; non-splitting vertices of removed quads keep (u, h) and get v by a shear that maps the
+//   path onto v = 0.5 and leaves v = 0 and v = 1 fixed (so no triangle folds over). Splitting
+//   vertices sit on the seam line with h = 0 (the staple line lies on the particle surface, so both
+//   limbs' seam points have one binding whatever their own offsets were). Beyond the paper: the
+//   splitting vertices inside the partially split quad do not all collapse onto the end point (which
+//   would make zero-area triangles as soon as there are two, and pinch the opening for L_c = 1):
+//   they are duplicated like the others and follow two seams through the cube, which leave the seam
+//   links' midpoints at the last cut layer, close in to a narrow band around the mid line between
+//   the two limbs' cut lines and meet at the end point, and only the last one is moved there. A path
+//   closed at layer 0 (capped tube) starts at a vertex that is not duplicated, bound to the mid
+//   point of the four layer-0 cut particles. Conforming seam (option, default on): the two limbs'
+//   seam parameters are merged
+//   (within kSeamParamEps) and each limb's seam edges are split at the other's points, so both
+//   limbs' seams are the same vertex positions bound identically: watertight, no T-junctions.
+#pragma once
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "sim/event.hpp"
+#include "sim/grid.hpp"
+#include "sim/state.hpp"
+#include "sim/tools.hpp"
+
+namespace sim {
+
+struct SplitJoinOptions {
+  bool rebuild_bending = true;  // ring >= 2 links across the seam (false: the paper, ring 1 only)
+  enum class RestLength : uint8_t { Current = 0, RemovedAverage = 1 };
+  RestLength rest_length = RestLength::Current;
+  bool conforming_seam = true;  // false: the paper's seam, with T-junctions between the limbs
+  double end_u = 0.5;           // split end at (u, v) = (end_u, 0.5) of the partially split quad
+};
+
+struct SplitStats {
+  int links_removed = 0;
+  std::vector<int> links_removed_by_ring;  // [r - 1]
+  int quads_removed = 0;
+  int quads_partially_split = 0;
+  std::array<int, 2> splitting_vertices{};   // path length per limb, the split end included
+  std::array<int, 2> vertices_duplicated{};
+  std::array<int, 2> triangles_below{};      // triangles that were given duplicates
+  std::array<int, 2> label_fallbacks{};      // fans labelled by v because the topological walk failed
+  std::array<bool, 2> open_start{};          // the path starts on the mesh boundary (open end)
+  std::array<bool, 2> reached_end{};         // the path reached the partially split quad's row
+  double timing_us = 0;                      // wall clock: not deterministic, never in the state
+};
+
+struct JoinStats {
+  int links_added = 0;
+  int seam_links_added = 0;     // ring 1
+  int bending_links_added = 0;  // ring >= 2
+  int quads_added = 0;
+  int cubes_added = 0;
+  std::array<int, 2> vertices_remapped{};      // rebound to seam quads or the cube, seam vertices included
+  std::array<int, 2> vertices_refit{};         // off-surface or ambiguous vertices bound again by bind_mesh
+  std::array<int, 2> vertices_clamped{};       // shear result clamped to its side of the seam
+  std::array<int, 2> vertices_inserted{};      // conforming seam
+  std::array<int, 2> triangles_added{};        // conforming seam
+  int seam_points_merged = 0;                  // parameters of the two limbs taken as one point
+  double max_shift_mm = 0;                     // largest move at firing of a remapped non-seam vertex
+  double timing_us = 0;
+};
+
+struct SplitJoinResult {
+  SplitStats split;
+  JoinStats join;
+  std::vector<uint32_t> top_quads, bottom_quads;  // per row 0 .. L_c - 2
+  uint32_t end_cube = 0;
+  int64_t start_cube = -1;
+  // Seam vertices of each limb along each seam, in order of increasing t, split end last:
+  // seam[limb 0 = A, 1 = B][0 = top, 1 = bottom].
+  std::array<std::array<std::vector<uint32_t>, 2>, 2> seam;
+};
+
+// Empty if the request can be carried out on this state, else why not (nothing is changed).
+std::string check_fire_request(const State& s, const std::vector<LimbLayout>& limbs, const FireRequest& f,
+                               const SplitJoinOptions& opt = {});
+
+// Split then join. Throws std::invalid_argument (the check_fire_request reason) before touching the
+// state if the request cannot be carried out. Bumps State::topology_version.
+SplitJoinResult split_and_join(State& s, const std::vector<LimbLayout>& limbs, const FireRequest& f,
+                               const SplitJoinOptions& opt = {});
+
+// The "split" and "join" events. Their payloads carry the counts and a "timing_us" field, the only
+// one that is not deterministic (replay comparisons drop it). layers_requested >= 0 is recorded
+// when the stapler asked for more layers than could be cut.
+Events split_join_events(int64_t step, const FireRequest& f, const SplitJoinResult& r, const SplitJoinOptions& opt,
+                         int layers_requested = -1);
+
+// Internals shared by the split/join translation units.
+namespace sj {
+
+// Seam parameters closer than this (in t = row + u units, ~6 um on the default grid) are one point.
+inline constexpr double kSeamParamEps = 1e-3;
+
+enum SeamSide : int { kTop = 0, kBottom = 1 };
+
+struct Cut {
+  std::array<int, 2> limb{};
+  std::array<const LimbLayout*, 2> lay{};
+  std::array<int, 2> jc{};
+  std::array<bool, 2> has_mesh{};
+  int Lc = 0;
+  double end_u = 0.5;
+  double t_end() const { return (Lc - 1) + end_u; }
+};
+
+// What split_particles removed, per limb-independent (layer, ring) slot [i * K + r - 1].
+struct RemovedLinks {
+  int K = 0;
+  std::vector<double> rest_sum, stiffness_sum, damping_sum;
+  std::vector<int> count;
+};
+
+struct SeamElements {
+  std::array<std::vector<uint32_t>, 2> quad;  // [kTop / kBottom][row]
+  uint32_t end_cube = 0;
+  int64_t start_cube = -1;
+  int Lc = 0;
+  double end_u = 0.5;
+};
+
+// One limb's mesh split, consumed by the join.
+struct MeshCut {
+  std::vector<uint32_t> chain;     // splitting vertices s_0 .. s_m; s_m is the split end
+  std::vector<double> t, v;        // strip parameter and v (in the cut column's frame) before projection
+  std::vector<double> seam_t;      // parameter of its seam point (merged between limbs)
+  std::vector<uint32_t> dup;       // duplicate of chain[k], k < m (chain[k] itself: not duplicated)
+  std::vector<std::vector<uint32_t>> chain_tris;  // triangles incident to chain[k] at the split
+  // Vertices the join moves to a seam quad (those of removed quads, and those of the neighbouring
+  // columns the path left on the wrong side): side +1 above, -1 below, 0 bind again by fit.
+  std::vector<uint32_t> moved;
+  std::vector<int8_t> moved_side;
+  std::vector<double> moved_v;     // v in the cut column's frame
+  std::vector<Vec3> moved_pos;     // their positions at firing
+  bool start_duplicated = true;
+};
+
+// v of the splitting path at strip parameter t (piecewise linear through the chain, constant beyond).
+double chain_v_at(const MeshCut& mc, double t);
+
+std::string check(const State& s, const std::vector<LimbLayout>& limbs, const FireRequest& f,
+                  const SplitJoinOptions& opt, Cut* cut);
+RemovedLinks split_particles(State& s, const Cut& cut, SplitStats& st);
+SeamElements join_particles(State& s, const Cut& cut, const SplitJoinOptions& opt, const RemovedLinks& rm,
+                            bool start_cube, JoinStats& st);
+MeshCut split_mesh(State& s, const Cut& cut, int side, SplitStats& st);
+void join_mesh(State& s, const Cut& cut, int side, const SeamElements& se, const MeshCut& mc, JoinStats& st);
+
+// Seam points (sim/seam.cpp).
+Binding seam_binding(const SeamElements& se, SeamSide side, double t);
+Binding end_binding(const SeamElements& se);
+Binding start_binding(const SeamElements& se);
+// The seam side a limb's above (original) and below (duplicate) copies go to.
+inline SeamSide above_side(int limb_side) { return limb_side == 0 ? kTop : kBottom; }
+inline SeamSide below_side(int limb_side) { return limb_side == 0 ? kBottom : kTop; }
+void merge_seam_params(MeshCut& a, MeshCut& b, JoinStats& st);
+// Splits each limb's seam edges at the other limb's seam points (conform = true) and returns the
+// seam vertex lists (SplitJoinResult::seam).
+std::array<std::array<std::vector<uint32_t>, 2>, 2> build_seams(State& s, const Cut& cut, const SeamElements& se,
+                                                                 const std::array<MeshCut, 2>& mc, bool conform,
+                                                                 JoinStats& st);
+
+}  // namespace sj
+}  // namespace sim
