@@ -168,9 +168,10 @@ TEST(ToolGeometry, FrameConventionAndColliders) {
 // ---- Forceps --------------------------------------------------------------------------------------
 
 // Grasp the top of limb A's open end, lift it 10 mm in 0.5 s, hold, release, let it settle.
-// Grasp stiffness 100 N/m (stable for symplectic Euler: bound ~150 N/m, see tool_geometry.hpp).
+// Grasp stiffness 20 N/m as in the default scene (symplectic Euler is stable up to ~150 N/m here,
+// see tool_geometry.hpp).
 TEST(Forceps, GraspFollowsTheToolAndReleaseFreesTheTissue) {
-  const double k_grasp = 100;
+  const double k_grasp = 20;
   sim::World w(make_scene(test_scene("symplectic_euler", k_grasp)));
   for (int i = 0; i < 300; ++i) step_with(w, {});  // settle under gravity on the table
   const sim::LimbLayout& A = w.limbs()[0];
@@ -298,7 +299,7 @@ TEST(Stapler, InsertionDepthAndLayers) {
     const sim::StepResult r = step_with(w, {sample(w, kAnvil, heel)});
     ev.insert(ev.end(), r.events.begin(), r.events.end());
     const sim::ToolState& t = w.state().tools[kAnvil];
-    const double true_depth = dot(heel + A.axis * L - A.origin, A.axis);  // rest geometry
+    const double true_depth = depth_mm * 1e-3;  // as placed (to the 1 um sample grid)
     if (depth_mm < 0.5) {
       EXPECT_FALSE(t.flags & sim::kToolInserted) << depth_mm;
       EXPECT_EQ(t.extra[sim::kExtraLayers], 0) << depth_mm;
@@ -313,7 +314,7 @@ TEST(Stapler, InsertionDepthAndLayers) {
     const int layers = static_cast<int>(std::floor(true_depth / spacing)) + 1;
     EXPECT_EQ(t.extra[sim::kExtraLayers], layers) << depth_mm;
   }
-  std::printf("[insert] max depth error %.4f mm over 9 placements\n", worst);
+  std::printf("[insert] max depth error %.4f mm over 9 placements (1 um sample grid)\n", worst);
   EXPECT_EQ(count(ev, "insert"), 1);
   const sim::Event* ins = find(ev, "insert");
   ASSERT_NE(ins, nullptr);
