@@ -128,9 +128,10 @@ int run(const bench::Options& opt, nlohmann::json& j) {
     std::snprintf(layers, sizeof layers, "%d (%d)", r.layers_paper, r.Lc);
     std::printf("%-5d %2dx%-6d %-10s %10.1f %10.1f %10.1f %11.0f / %-4.0f %8.0fx\n", r.table, r.L, r.C, layers,
                 r.split_us, r.join_us, r.total_us, r.paper_split_ms, r.paper_join_ms, speedup);
-    md << "| " << r.table << " | " << r.L << " x " << r.C << " | " << layers << " | " << r.split_us << " | "
-       << r.join_us << " | " << r.total_us << " | " << r.paper_split_ms << " / " << r.paper_join_ms << " | "
-       << static_cast<long>(speedup) << "x |\n";
+    char line[256];
+    std::snprintf(line, sizeof line, "| %d | %d x %d | %s | %.1f | %.1f | %.1f | %.0f / %.0f | %.0fx |\n", r.table,
+                  r.L, r.C, layers, r.split_us, r.join_us, r.total_us, r.paper_split_ms, r.paper_join_ms, speedup);
+    md << line;
     arr.push_back({{"table", r.table},
                    {"layers", r.L},
                    {"per_layer", r.C},
