@@ -51,13 +51,18 @@ int64_t mesh_bytes(const record::SessionReader& r) {
   return n;
 }
 
-// The window of the full session used below: 1.7 s starting half a second after a checkpoint.
+// The window of the full session used below: 1.7 s starting half a second after a checkpoint that
+// is a delta (its keyframe lies before the window, so the excerpt must re-encode it), at about a
+// third of the session.
 struct Window {
   int64_t from, to, start;
 };
 Window window_of(const Recorded& s) {
-  const int64_t from = (s.steps / 3 / 1000) * 1000 + 500;
-  return {from, from + 1700, from - 500};
+  const record::SessionReader r(s.db);
+  for (const record::CheckpointInfo& c : r.checkpoints())
+    if (c.step >= s.steps / 3 && c.base_step && c.step + 2200 <= s.steps) return {c.step + 500, c.step + 2200, c.step};
+  ADD_FAILURE() << "no delta checkpoint after a third of " << s.db;
+  return {0, 0, 0};
 }
 
 TEST(Excerpt, HoldsExactlyTheWindowAndVerifiesBitForBit) {
@@ -107,13 +112,11 @@ TEST(Excerpt, HoldsExactlyTheWindowAndVerifiesBitForBit) {
       EXPECT_EQ(*cp.base_step, w.start) << cp.step;
     }
   }
-  // In the source the start checkpoint is a delta against the keyframe at 0, which the excerpt drops.
-  const auto src_cps = src.checkpoints();
-  for (const auto& cp : src_cps)
-    if (cp.step == w.start) {
-      EXPECT_EQ(cp.base_step.value_or(-1), 0);
-      EXPECT_GE(res.reencoded_checkpoints, 1);
-    }
+  // In the source the start checkpoint is a delta against a keyframe before it, which the excerpt
+  // drops: re-encoded as a keyframe.
+  for (const auto& cp : src.checkpoints())
+    if (cp.step == w.start) EXPECT_LT(cp.base_step.value_or(w.start), w.start);
+  EXPECT_GE(res.reencoded_checkpoints, 1);
   // Meta: the recording's own (fingerprint, layout, scene), plus where the excerpt comes from.
   EXPECT_EQ(ex.fingerprint(), src.fingerprint());
   EXPECT_EQ(ex.meta_value("layout_hash"), src.meta_value("layout_hash"));

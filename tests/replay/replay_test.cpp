@@ -127,18 +127,23 @@ const Recorded& recorded(double seconds) {
   auto it = cache.find(seconds);
   if (it != cache.end()) return it->second;
   sim::Hasher h;
-  h.bytes(clitest::slurp(kBin));
   h.bytes(clitest::slurp(scene_path()));
   h.bytes(clitest::slurp(trajectory_path()));
   h.f64(seconds);
-  char key[32];
-  std::snprintf(key, sizeof key, "%016" PRIx64, h.digest());
+  char key[48];
+  std::snprintf(key, sizeof key, "%016" PRIx64 "_%016" PRIx64, sim::hash_bytes(clitest::slurp(kBin)), h.digest());
   const std::string dir = std::string(STAPLESIM_BINARY_DIR) + "/test_sessions";
   fs::create_directories(dir);
   Recorded r;
   r.db = dir + "/rr_" + key + ".db";
   const std::string log = r.db + ".out";
   if (!fs::exists(r.db) || !fs::exists(log)) {
+    // Sessions of an earlier executable are stale: remove them.
+    const std::string mine = std::string("rr_") + std::string(key).substr(0, 16);
+    for (const auto& e : fs::directory_iterator(dir)) {
+      const std::string name = e.path().filename().string();
+      if (name.rfind("rr_", 0) == 0 && name.rfind(mine, 0) != 0) fs::remove(e.path());
+    }
     const std::string tmp = r.db + ".tmp" + std::to_string(getpid());
     fs::remove(tmp);
     std::string args = "record --scene " + scene_path() + " --input " + trajectory_path() + " --out " + tmp;
@@ -211,15 +216,18 @@ TEST(ReplayCli, RecordedSessionReplaysBitForBit) {
   EXPECT_EQ(from, 0);
   EXPECT_EQ(events, replayable_events(s.db));
 
-  const auto r = run("replay " + s.db + " --json");
+  // The same facts as JSON (on the short session: a full replay of the expert session takes a while).
+  const Recorded& sh = short_session();
+  const auto r = run("replay " + sh.db + " --json");
   ASSERT_EQ(r.code, 0) << r.err;
   const json j = json::parse(r.out);
   EXPECT_TRUE(j["bit_for_bit"].get<bool>());
   EXPECT_FALSE(j["refused"].get<bool>());
   EXPECT_EQ(j["start_step"], 0);
-  EXPECT_EQ(j["steps_checked"], s.steps);
-  EXPECT_EQ(j["events_checked"], replayable_events(s.db));
+  EXPECT_EQ(j["steps_checked"], sh.steps);
+  EXPECT_EQ(j["events_checked"], replayable_events(sh.db));
   EXPECT_FALSE(j.contains("first_divergent_step"));
+  EXPECT_TRUE(j["compatibility_problems"].empty());
 }
 
 // One applied sample moved by 1 mm: replay diverges at exactly its step and names what differs at
@@ -317,7 +325,7 @@ TEST(ReplayCli, ChangedSceneDivergesAtTheInitialState) {
 TEST(ReplayCli, CheckpointReplayEqualsFullReplay) {
   const Recorded& s = full_session();
   const double len = s.seconds;
-  for (double t : {1.5, std::floor(len / 2) + 0.25, len - 1.2}) {
+  for (double t : {std::floor(len) - 10.5, std::floor(len) - 5.25, len - 1.2}) {
     const auto r = run("replay " + s.db + " --from " + std::to_string(t) + " --json");
     ASSERT_EQ(r.code, 0) << t << ": " << r.out << r.err;
     const json j = json::parse(r.out);

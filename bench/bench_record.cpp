@@ -1,0 +1,387 @@
+// staplesim bench record: what recording costs and what replay gives, on the default scene driven by
+// the shipped expert trajectory (sessions/expert.trajectory.json; a generated 60 s trajectory moving
+// all three tools if it is absent):
+//   - step time without and with recording; the recorder's own time per step (samples, events, the
+//     state hash, batched commits) measured around Recorder::on_step, the checkpoint steps (serialise
+//     + encode + commit once a simulated second) reported separately;
+//   - the session file per simulated minute, by table (SQLite's dbstat, or page counts without it);
+//   - headless verification speed (replay::verify: re-simulation, hash of every step, events), and
+//     seeking (world_at) and excerpt cost.
+#include <sqlite3.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cinttypes>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "bench/bench.hpp"
+#include "cli/data_dir.hpp"
+#include "record/excerpt.hpp"
+#include "record/recorder.hpp"
+#include "replay/session_replay.hpp"
+#include "sim/input_source.hpp"
+#include "sim/world.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+double secs(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+
+// Fallback input: all three tools moving smoothly for 60 s (every sample at the device rate).
+std::string generated_trajectory() {
+  nlohmann::json t;
+  t["staplesim_trajectory"] = 1;
+  t["scene"] = "side_to_side";
+  t["generator"] = "bench/bench_record.cpp";
+  nlohmann::json f = nlohmann::json::array(), a = nlohmann::json::array(), c = nlohmann::json::array();
+  for (int s = 0; s <= 60; s += 5) {
+    const double u = (s % 10) / 10.0;
+    f.push_back({{"t_s", s}, {"position_mm", {-60 + 30 * u, 10 * u, 80 - 30 * u}}, {"jaw", 1 - 0.5 * u}});
+    a.push_back({{"t_s", s}, {"position_mm", {-100 + 60 * u, 17, 17}}});
+    c.push_back({{"t_s", s}, {"position_mm", {-100 + 60 * u, -17, 17}}});
+  }
+  t["tools"]["forceps"]["keyframes"] = f;
+  t["tools"]["anvil"]["keyframes"] = a;
+  t["tools"]["cartridge"]["keyframes"] = c;
+  return t.dump();
+}
+
+struct Input {
+  std::string name;  // what drove the scene
+  std::string text;  // trajectory JSON
+};
+
+Input input_trajectory() {
+  const std::string p = cli::data_dir() + "/expert.trajectory.json";
+  if (fs::exists(p)) {
+    std::ifstream in(p);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return {"sessions/expert.trajectory.json", ss.str()};
+  }
+  return {"a generated 60 s trajectory (sessions/expert.trajectory.json absent)", generated_trajectory()};
+}
+
+struct RunTimes {
+  int64_t steps = 0, checkpoint_steps = 0;
+  double step_s = 0;        // input frames + World::step
+  double record_s = 0;      // Recorder::on_step on steps without a checkpoint
+  double checkpoint_s = 0;  // Recorder::on_step on checkpoint steps (includes that step's rows)
+  double create_s = 0, finish_s = 0;
+  // Per block of 100 steps (one batched commit each): step time and recorder time (checkpoint steps
+  // left out of both), us per step. Their medians are robust to preemption on a shared machine.
+  std::vector<double> block_step_us, block_record_us;
+  // The state hash alone, timed by a second World::hash call right after on_step (not counted in
+  // the recorder's time): the same work the recorder does for the hashes table, under the same load.
+  std::vector<double> block_hash_us;
+};
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+// Steps the scene with the trajectory until it ends (or max_steps); records into `db` if not empty.
+RunTimes timed_run(const std::shared_ptr<const sim::Scene>& sc, const Input& in, int64_t max_steps,
+                   const std::string& db) {
+  RunTimes t;
+  auto src = sim::open_trajectory_text(in.text, in.name, *sc);
+  sim::World w(sc);
+  std::unique_ptr<record::Recorder> rec;
+  if (!db.empty()) {
+    for (const char* x : {"", "-wal", "-shm", "-journal"}) fs::remove(db + x);
+    const auto a = Clock::now();
+    rec = std::make_unique<record::Recorder>(db, w, record::RecorderOptions{});
+    t.create_s = secs(a, Clock::now());
+  }
+  const int64_t interval = std::max<int64_t>(1, std::llround(1.0 / sc->dt));
+  sim::InputFrame f;
+  double bs = 0, br = 0, bh = 0;
+  uint64_t sink = 0;
+  int bn = 0;
+  for (;;) {
+    if (max_steps >= 0 && w.step_count() >= max_steps) break;
+    f.samples.clear();
+    const auto a = Clock::now();
+    if (!src->next(w.step_count(), f) && max_steps < 0) break;
+    const sim::StepResult r = w.step(f);
+    const auto b = Clock::now();
+    t.step_s += secs(a, b);
+    ++t.steps;
+    bool checkpoint = false;
+    if (rec) {
+      rec->on_step(w, f, r, src->take_malformed());
+      const double d = secs(b, Clock::now());
+      checkpoint = w.step_count() % interval == 0;
+      if (checkpoint) {
+        t.checkpoint_s += d;
+        ++t.checkpoint_steps;
+      } else {
+        t.record_s += d;
+        br += d;
+        const auto h0 = Clock::now();
+        sink ^= w.hash();
+        bh += secs(h0, Clock::now());
+      }
+    }
+    if (!checkpoint) {
+      bs += secs(a, b);
+      ++bn;
+    }
+    if (t.steps % 100 == 0) {
+      if (bn) {
+        t.block_step_us.push_back(bs * 1e6 / bn);
+        t.block_record_us.push_back(br * 1e6 / bn);
+        t.block_hash_us.push_back(bh * 1e6 / bn);
+      }
+      bs = br = bh = 0;
+      bn = 0;
+    }
+    if (!r.stable) break;
+  }
+  if (sink == 42) std::fprintf(stderr, " ");  // keeps the timed hash calls
+  if (rec) {
+    const auto a = Clock::now();
+    rec->finish(w, "completed");
+    t.finish_s = secs(a, Clock::now());
+  }
+  return t;
+}
+
+struct TableBytes {
+  std::string name;
+  int64_t bytes = 0;
+};
+
+// Bytes per table (indexes folded into their table) from dbstat; without it, page counts of each
+// b-tree are not available and the list stays empty.
+std::vector<TableBytes> bytes_by_table(const std::string& db) {
+  std::vector<TableBytes> out;
+  sqlite3* h = nullptr;
+  if (sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
+    sqlite3_close(h);
+    return out;
+  }
+  sqlite3_stmt* s = nullptr;
+  const char* sql =
+      "SELECT coalesce((SELECT tbl_name FROM sqlite_schema m WHERE m.name = d.name), d.name) AS t, sum(pgsize) "
+      "FROM dbstat d GROUP BY t ORDER BY 2 DESC";
+  if (sqlite3_prepare_v2(h, sql, -1, &s, nullptr) == SQLITE_OK) {
+    while (sqlite3_step(s) == SQLITE_ROW)
+      out.push_back({reinterpret_cast<const char*>(sqlite3_column_text(s, 0)), sqlite3_column_int64(s, 1)});
+  }
+  sqlite3_finalize(s);
+  sqlite3_close(h);
+  return out;
+}
+
+std::string fmt(const char* f, double a) {
+  char b[64];
+  std::snprintf(b, sizeof b, f, a);
+  return b;
+}
+
+int run(const bench::Options& opt, nlohmann::json& j) {
+  const std::string scene_path = cli::data_dir() + "/side_to_side.json";
+  const auto sc = std::make_shared<const sim::Scene>(sim::load_scene(scene_path));
+  const Input in = input_trajectory();
+  const int64_t max_steps = opt.quick ? 5000 : -1;  // --quick: the first 5 simulated seconds
+  fs::create_directories(opt.out_dir);
+  const std::string db = (fs::path(opt.out_dir) / "bench_record.db").string();
+  const double dt_us = sc->dt * 1e6;
+
+  std::fprintf(stderr, "bench record: %s on %s\n", in.name.c_str(), scene_path.c_str());
+  std::fprintf(stderr, "  1/4 stepping without recording ...\n");
+  const RunTimes base = timed_run(sc, in, max_steps, "");
+  std::fprintf(stderr, "  2/4 stepping with recording ...\n");
+  const RunTimes rec = timed_run(sc, in, max_steps, db);
+  const double sim_s = rec.steps * sc->dt, minutes = sim_s / 60;
+
+  // Per-step costs (us). The overhead is relative to the step time of the same run (same load).
+  const double step_base = base.step_s * 1e6 / base.steps, step_rec = rec.step_s * 1e6 / rec.steps;
+  const int64_t plain_steps = rec.steps - rec.checkpoint_steps;
+  const double rec_plain = plain_steps ? rec.record_s * 1e6 / plain_steps : 0;
+  const double rec_ckpt_each = rec.checkpoint_steps ? rec.checkpoint_s * 1e6 / rec.checkpoint_steps : 0;
+  const double rec_all = (rec.record_s + rec.checkpoint_s + rec.finish_s) * 1e6 / rec.steps;
+  const double ckpt_amortised = rec.checkpoint_s * 1e6 / rec.steps;
+  // The target is judged on medians over 100-step blocks (each block holds one batched commit).
+  const double step_base_med = median(base.block_step_us), step_rec_med = median(rec.block_step_us);
+  const double rec_plain_med = median(rec.block_record_us);
+  const double overhead_plain = 100 * rec_plain_med / step_rec_med;
+  const double overhead_all = 100 * (rec_plain_med + ckpt_amortised) / step_rec_med;
+  const double overhead_wall = 100 * ((rec.step_s + rec.record_s + rec.checkpoint_s + rec.finish_s) - base.step_s) /
+                               base.step_s * base.steps / rec.steps;
+
+  // File size.
+  const int64_t file_bytes = static_cast<int64_t>(fs::file_size(db));
+  const std::vector<TableBytes> tables = bytes_by_table(db);
+  int64_t mesh_bytes = 0;
+  for (const TableBytes& t : tables)
+    if (t.name == "meshes") mesh_bytes = t.bytes;
+  const double per_minute = minutes > 0 ? (file_bytes - mesh_bytes) / minutes : 0;  // meshes: once per file
+  record::TableCounts counts;
+  std::vector<record::CheckpointInfo> cps;
+  {
+    const record::SessionReader r(db);
+    counts = r.counts();
+    cps = r.checkpoints();
+  }
+  int64_t keyframes = 0, ckpt_stored = 0, ckpt_raw = 0;
+  for (const auto& c : cps) {
+    keyframes += !c.base_step.has_value();
+    ckpt_stored += c.stored_bytes;
+    ckpt_raw += c.size;
+  }
+
+  // Verification speed.
+  std::fprintf(stderr, "  3/4 replay verification ...\n");
+  const auto v0 = Clock::now();
+  const replay::VerifyReport vr = replay::verify(db, {});
+  const double verify_s = secs(v0, Clock::now());
+  const double verify_x = sim_s / verify_s;
+  const double verify_us = verify_s * 1e6 / std::max<int64_t>(1, vr.steps_checked);
+
+  const double hash_us = median(rec.block_hash_us);
+
+  // Seeking and an excerpt.
+  std::fprintf(stderr, "  4/4 seeking and excerpt ...\n");
+  double seek_ms = 0;
+  int seeks = 0;
+  {
+    replay::Replayer rp(db);
+    for (double frac : {0.25, 0.5, 0.75}) {
+      const int64_t target = static_cast<int64_t>(frac * rec.steps) / 1000 * 1000 + 500;  // 0.5 s after a checkpoint
+      if (target >= rec.steps) continue;
+      const auto a = Clock::now();
+      const auto w = rp.world_at(target);
+      seek_ms += secs(a, Clock::now()) * 1e3;
+      ++seeks;
+    }
+  }
+  seek_ms /= std::max(1, seeks);
+  const std::string ex = (fs::path(opt.out_dir) / "bench_record_excerpt.db").string();
+  fs::remove(ex);
+  const int64_t ex_from = rec.steps / 2 + 500, ex_to = std::min<int64_t>(rec.steps, ex_from + 2000);
+  const auto e0 = Clock::now();
+  const record::ExcerptResult er = record::write_excerpt(db, ex, {ex_from, ex_to, true});
+  const double excerpt_s = secs(e0, Clock::now());
+  const replay::VerifyReport evr = replay::verify(ex, {});
+
+  // Table.
+  std::ostringstream t;
+  t << "Input: " << in.name << ", " << rec.steps << " steps (" << fmt("%.1f", sim_s) << " s simulated), "
+    << counts.samples << " samples, " << counts.events << " events, " << counts.checkpoints << " checkpoints ("
+    << keyframes << " keyframes).\n\n";
+  t << "| quantity | value | target |\n|---|---|---|\n";
+  t << "| step time without recording (input + World::step), median of 100-step blocks / mean | "
+    << fmt("%.1f", step_base_med) << " / " << fmt("%.1f", step_base) << " us |  |\n";
+  t << "| step time in the recording run, median / mean | " << fmt("%.1f", step_rec_med) << " / " << fmt("%.1f", step_rec)
+    << " us |  |\n";
+  t << "| recorder per ordinary step (rows, state hash, batched commits), median / mean | " << fmt("%.2f", rec_plain_med)
+    << " / " << fmt("%.2f", rec_plain) << " us = " << fmt("%.2f", overhead_plain) << " % of a step | <= 5 % |\n";
+  t << "| &nbsp; of which the state hash (sim::state_hash; timed alone in the same run, median) | " << fmt("%.2f", hash_us) << " us = "
+    << fmt("%.2f", 100 * hash_us / step_rec_med) << " % of a step |  |\n";
+  t << "| &nbsp; of which the rows and commits (the rest) | " << fmt("%.2f", rec_plain_med - hash_us) << " us = "
+    << fmt("%.2f", 100 * (rec_plain_med - hash_us) / step_rec_med) << " % of a step |  |\n";
+  t << "| recorder per checkpoint step (serialise, encode, commit; once per simulated second) | "
+    << fmt("%.0f", rec_ckpt_each) << " us = " << fmt("%.2f", ckpt_amortised) << " us per step amortised = "
+    << fmt("%.2f", 100 * ckpt_amortised / step_rec_med) << " % |  |\n";
+  t << "| recorder all in: ordinary steps + checkpoints (median based) | "
+    << fmt("%.2f", rec_plain_med + ckpt_amortised) << " us per step = " << fmt("%.2f", overhead_all)
+    << " % | <= 5 % |\n";
+  t << "| recorder all in, means, incl. create " << fmt("%.0f", rec.create_s * 1e3) << " ms and finish "
+    << fmt("%.0f", rec.finish_s * 1e3) << " ms | " << fmt("%.2f", rec_all) << " us per step = "
+    << fmt("%.2f", 100 * rec_all / step_rec) << " % |  |\n";
+  t << "| wall-clock difference of the two runs (noisy on a shared machine) | " << fmt("%+.1f", overhead_wall)
+    << " % |  |\n";
+  t << "| session file | " << fmt("%.2f", file_bytes / 1e6) << " MB for " << fmt("%.1f", sim_s) << " s |  |\n";
+  t << "| per simulated minute (without the " << fmt("%.2f", mesh_bytes / 1e6) << " MB of embedded meshes, once per file) | "
+    << fmt("%.2f", per_minute / 1e6) << " MB | <= 10 MB |\n";
+  for (const TableBytes& tb : tables)
+    if (tb.bytes >= 16384)
+      t << "| &nbsp; table " << tb.name << " | " << fmt("%.2f", tb.bytes / 1e6) << " MB"
+        << (tb.name == "meshes" ? " (per file)" : " = " + fmt("%.2f", tb.bytes / 1e6 / minutes) + " MB/min") << " |  |\n";
+  t << "| &nbsp; checkpoints stored / serialised | " << fmt("%.2f", ckpt_stored / 1e6) << " / "
+    << fmt("%.1f", ckpt_raw / 1e6) << " MB |  |\n";
+  t << "| replay verification (headless, every hash and event) | " << fmt("%.1f", verify_s) << " s = "
+    << fmt("%.1f", verify_x) << "x real time (" << fmt("%.1f", verify_us) << " us per step; " << (vr.ok ? "bit-for-bit" : "DIVERGED")
+    << ") | >= 10x |\n";
+  t << "| upper bound of re-simulation speed (dt / step time) | " << fmt("%.1f", dt_us / step_base) << "x |  |\n";
+  t << "| seek (world_at 0.5 s after a checkpoint) | " << fmt("%.0f", seek_ms) << " ms |  |\n";
+  t << "| excerpt of " << fmt("%.1f", (ex_to - ex_from) * sc->dt) << " s (from the checkpoint at "
+    << fmt("%.0f", er.start_step * sc->dt) << " s) | " << fmt("%.2f", er.excerpt_bytes / 1e6) << " MB = "
+    << fmt("%.1f", 100.0 * er.excerpt_bytes / er.source_bytes) << " % of the session, written in "
+    << fmt("%.2f", excerpt_s) << " s, " << (evr.ok ? "verifies bit for bit" : "DIVERGED") << " |  |\n";
+  std::printf("%s", t.str().c_str());
+
+  j["input"] = in.name;
+  j["steps"] = rec.steps;
+  j["simulated_s"] = sim_s;
+  j["us_per_step_without_recording"] = step_base;
+  j["us_per_step_without_recording_median"] = step_base_med;
+  j["us_per_step_recording_run_median"] = step_rec_med;
+  j["recorder_us_per_plain_step_median"] = rec_plain_med;
+  j["us_per_step_recording_run"] = step_rec;
+  j["recorder_us_per_plain_step"] = rec_plain;
+  j["recorder_us_per_checkpoint_step"] = rec_ckpt_each;
+  j["state_hash_us"] = hash_us;
+  j["recorder_us_per_step_all_in"] = rec_all;
+  j["overhead_percent_plain"] = overhead_plain;
+  j["overhead_percent_all_in"] = overhead_all;
+  j["overhead_percent_wall_difference"] = overhead_wall;
+  j["file_bytes"] = file_bytes;
+  j["mesh_bytes"] = mesh_bytes;
+  j["bytes_per_simulated_minute_without_meshes"] = per_minute;
+  nlohmann::json tb = nlohmann::json::object();
+  for (const TableBytes& x : tables) tb[x.name] = x.bytes;
+  j["bytes_by_table"] = tb;
+  j["checkpoints"] = counts.checkpoints;
+  j["keyframes"] = keyframes;
+  j["checkpoint_stored_bytes"] = ckpt_stored;
+  j["verify_seconds"] = verify_s;
+  j["verify_realtime_factor"] = verify_x;
+  j["verify_bit_for_bit"] = vr.ok;
+  j["seek_ms"] = seek_ms;
+  j["excerpt_bytes"] = er.excerpt_bytes;
+  j["excerpt_ratio"] = static_cast<double>(er.excerpt_bytes) / er.source_bytes;
+  j["excerpt_seconds"] = excerpt_s;
+  j["excerpt_bit_for_bit"] = evr.ok;
+  j["targets_met"] = {{"overhead_5_percent", overhead_all <= 5},
+                      {"size_10_MB_per_minute", per_minute <= 10e6},
+                      {"replay_10x_real_time", verify_x >= 10}};
+
+  if (!opt.results_md.empty()) {
+    std::ostringstream md;
+    md << "Command: `staplesim bench record" << (opt.quick ? " --quick" : "") << " --results bench/RESULTS.md`  \n";
+    md << "Machine: " << j["machine"]["cpu"].get<std::string>() << " (" << j["machine"]["hardware_threads"].get<int>()
+       << " hardware threads, shared; one used), " << j["machine"]["compiler"].get<std::string>() << " "
+       << j["machine"]["build_type"].get<std::string>() << " " << j["machine"]["flags"].get<std::string>() << "; "
+       << j["machine"]["date"].get<std::string>() << "\n\n";
+    md << "Default scene (" << sim::integrator_name(sc->integrator.kind) << ", dt = " << dt_us << " us), every sample, every step's hash, "
+          "a checkpoint once a simulated second (compact: deltas against a keyframe), WAL with a commit every 100 steps. "
+          "The recorder's time is measured around each Recorder::on_step call; the overhead is relative to the "
+          "step time of the same run.\n\n";
+    md << t.str();
+    bench::write_results_section(opt.results_md, "record: recording overhead, session size, replay speed", md.str());
+  }
+  for (const char* x : {"", "-wal", "-shm", "-journal"}) {
+    fs::remove(db + x);
+    fs::remove(ex + x);
+  }
+  return vr.ok && evr.ok ? 0 : 3;
+}
+
+bench::BenchRegistrar reg({"record",
+                           "recording overhead per step, session size per simulated minute by table, replay "
+                           "verification speed, seek and excerpt cost",
+                           run});
+
+}  // namespace
