@@ -75,6 +75,7 @@ struct RunTimes {
   double record_s = 0;      // Recorder::on_step on steps without a checkpoint
   double checkpoint_s = 0;  // Recorder::on_step on checkpoint steps (includes that step's rows)
   double create_s = 0, finish_s = 0;
+  std::string status = "completed";  // or where it went unstable
   // Per block of 100 steps (one batched commit each): step time and recorder time (checkpoint steps
   // left out of both), us per step. Their medians are robust to preemption on a shared machine.
   std::vector<double> block_step_us, block_record_us;
@@ -145,12 +146,15 @@ RunTimes timed_run(const std::shared_ptr<const sim::Scene>& sc, const Input& in,
       bs = br = bh = 0;
       bn = 0;
     }
-    if (!r.stable) break;
+    if (!r.stable) {
+      t.status = "failed:instability at step " + std::to_string(w.step_count() - 1);
+      break;
+    }
   }
   if (sink == 42) std::fprintf(stderr, " ");  // keeps the timed hash calls
   if (rec) {
     const auto a = Clock::now();
-    rec->finish(w, "completed");
+    rec->finish(w, t.status);
     t.finish_s = secs(a, Clock::now());
   }
   return t;
@@ -198,6 +202,12 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   const std::string db = (fs::path(opt.out_dir) / "bench_record.db").string();
   const double dt_us = sc->dt * 1e6;
 
+  std::string load;
+  {
+    std::ifstream la("/proc/loadavg");
+    std::getline(la, load);
+    load = load.substr(0, load.find(' '));
+  }
   std::fprintf(stderr, "bench record: %s on %s\n", in.name.c_str(), scene_path.c_str());
   std::fprintf(stderr, "  1/4 stepping without recording ...\n");
   const RunTimes base = timed_run(sc, in, max_steps, "");
@@ -279,7 +289,9 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   std::ostringstream t;
   t << "Input: " << in.name << ", " << rec.steps << " steps (" << fmt("%.1f", sim_s) << " s simulated), "
     << counts.samples << " samples, " << counts.events << " events, " << counts.checkpoints << " checkpoints ("
-    << keyframes << " keyframes).\n\n";
+    << keyframes << " keyframes); session status " << rec.status
+    << (rec.status == "completed" ? "" : " (the input did not run to its end: the numbers cover the steps taken)")
+    << ".\n\n";
   t << "| quantity | value | target |\n|---|---|---|\n";
   t << "| step time without recording (input + World::step), median of 100-step blocks / mean | "
     << fmt("%.1f", step_base_med) << " / " << fmt("%.1f", step_base) << " us |  |\n";
@@ -324,6 +336,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
 
   j["input"] = in.name;
   j["steps"] = rec.steps;
+  j["session_status"] = rec.status;
   j["simulated_s"] = sim_s;
   j["us_per_step_without_recording"] = step_base;
   j["us_per_step_without_recording_median"] = step_base_med;
@@ -369,7 +382,15 @@ int run(const bench::Options& opt, nlohmann::json& j) {
           "a checkpoint once a simulated second (compact: deltas against a keyframe), WAL with a commit every 100 steps. "
           "The recorder's time is measured around each Recorder::on_step call; the overhead is relative to the "
           "step time of the same run.\n\n";
+    md << "Load average (1 min) at the start: " << (load.empty() ? "unknown" : load) << ".\n\n";
     md << t.str();
+    md << "\nTargets: recording overhead <= 5 %: " << (overhead_all <= 5 ? "met" : "not met") << " ("
+       << fmt("%.1f", overhead_all) << " %; the state hash of every step alone is " << fmt("%.1f", 100 * hash_us / step_rec_med)
+       << " %, the rows and commits " << fmt("%.1f", 100 * (rec_plain_med - hash_us) / step_rec_med)
+       << " %, the checkpoints " << fmt("%.1f", 100 * ckpt_amortised / step_rec_med) << " %); size <= 10 MB per minute: "
+       << (per_minute <= 10e6 ? "met" : "not met") << " (" << fmt("%.2f", per_minute / 1e6)
+       << " MB); replay >= 10x real time: " << (verify_x >= 10 ? "met" : "not met") << " (" << fmt("%.1f", verify_x)
+       << "x; re-simulation cannot beat dt / step time = " << fmt("%.1f", dt_us / step_base) << "x on this machine).\n";
     bench::write_results_section(opt.results_md, "record: recording overhead, session size, replay speed", md.str());
   }
   for (const char* x : {"", "-wal", "-shm", "-journal"}) {
