@@ -2,14 +2,14 @@
 // into `substeps` substeps of h = dt / substeps; per substep
 //   1. x_prev = x; predict v += h g, x = x + h v (free particles only; gravity is the only external
 //      force, everything else is a constraint);
-//   2. `iterations` Gauss-Seidel sweeps, the links in array order and then the anchors in array
-//      order, with the Lagrange multipliers reset to 0 at the start of each substep:
+//   2. `iterations` Gauss-Seidel sweeps, the links in colour order (below) and then the anchors in
+//      array order, with the Lagrange multipliers reset to 0 at the start of each substep:
 //        link (a, b): C = |x_b - x_a| - L0, grad_b C = n = -grad_a C, compliance alpha = 1 / k,
 //          tilde alpha = alpha / h^2,  dlambda = (-C - tilde alpha lambda) / (w_a + w_b + tilde alpha);
 //        anchor: the zero-rest-length spring is the vector constraint C = x - p_tool (three
 //          components, grad C = I, no direction singularity at zero length), compliance 1 / k;
 //   3. v = (x - x_prev) / h;
-//   4. damping, one velocity pass in the same order: every link and anchor with damping c applies
+//   4. damping, one velocity pass (links in colour order, then anchors): every link and anchor with damping c applies
 //      the implicit (unconditionally stable) impulse of its dashpot over h,
 //        link:   j = -c h v_rel.n / (1 + c h (w_a + w_b)),  v_a -= w_a j n, v_b += w_b j n,
 //        anchor: j = -c h (v - v_tool) / (1 + c h w),      v += w j.
@@ -23,8 +23,38 @@
 // Links or anchors with stiffness <= 0 have no position constraint (infinite compliance) but keep
 // their damping. Pinned particles (w = 0) never move and have v = 0. The tool point is held at its
 // current (end-of-step) pose through the substeps, as in the force-based integrators.
+//
+// Speed (same arithmetic, other order). Gauss-Seidel in link-array order is one long dependency
+// chain: consecutive links share a particle, so every projection waits for the previous one's
+// square root, division and stores. That took ~580 us per step on the default scene (3080 links,
+// 10 substeps, a projection and a dashpot pass each). Now:
+//  - Colour order. A greedy colouring in link-array order gives every active link the smallest
+//    colour (0..63, one 64-bit mask per particle) not yet used by a link at either of its particles;
+//    a link finding all 64 taken goes to a last, uncoloured group. Both passes visit colour 0's links
+//    in array order, then colour 1's, and so on, the uncoloured group last. Links of one colour
+//    touch disjoint particles, so their projections are independent. It is still a plain
+//    Gauss-Seidel sweep (every projection sees all earlier updates), in another fixed order. The
+//    order is a pure function of the active links' (a, b) in array order; it is kept between steps
+//    only while that sequence is unchanged (compared every step, so a topology change that forgets
+//    to bump State::topology_version is still caught), and a fresh integrator (checkpoint restore)
+//    computes the same order: the bits do not depend on the integrator's history.
+//  - Two links at a time. Within a colour, links are processed in pairs with SSE2 (the x86-64
+//    baseline), one link per lane, structure-of-arrays per-link data. Every lane does exactly the
+//    scalar code's operations in the scalar code's order (IEEE + - * / and sqrt are correctly rounded
+//    lane by lane; no fused or reassociated operations), so a link gets the same bits whether it
+//    runs in a pair or alone (the odd link of a colour, the uncoloured group, a pair where a link has
+//    zero length, or a build without SSE2).
+//  - Per-link constants (1 / (k h^2), 1 / (w_a + w_b + tilde alpha), the dashpot factor) are kept
+//    with the bits of their inputs (k, c, w_a, w_b, and h) and recomputed only when one differs.
+//  - With one iteration per substep the multipliers are always 0 when read, so they are not stored
+//    (the scalar formula's "- tilde alpha * 0" is dropped; it changes no bits for finite tilde alpha).
+#include <bit>
 #include <cmath>
+#include <cstring>
 #include <vector>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "sim/forces.hpp"
 #include "sim/integrator.hpp"
@@ -32,6 +62,43 @@
 namespace sim {
 
 namespace {
+
+#if defined(__SSE2__)
+inline __m128d load2(const double* p0, const double* p1) { return _mm_loadh_pd(_mm_load_sd(p0), p1); }
+inline void store2(double* p0, double* p1, __m128d v) {
+  _mm_storel_pd(p0, v);
+  _mm_storeh_pd(p1, v);
+}
+#endif
+
+// Links of one kind (position constraints or dashpots) in colour order, structure of arrays.
+struct LinkSoA {
+  std::vector<uint32_t> a, b;
+  std::vector<double> wa, wb;
+  std::vector<double> rest, at, inv_den;  // constraints: at = 1 / (k h^2), inv_den = 1 / (wa + wb + at)
+  std::vector<double> fac;                // dashpots: fac = c h / (1 + c h (wa + wb))
+  std::vector<uint32_t> end;              // end of each colour (the last group: uncoloured)
+  void resize(size_t m) {  // the per-link arrays
+    a.resize(m); b.resize(m); wa.resize(m); wb.resize(m); rest.resize(m); at.resize(m); inv_den.resize(m);
+    fac.resize(m);
+  }
+  size_t size() const { return a.size(); }
+};
+
+#if defined(__GNUC__)
+#define XPBD_INLINE inline __attribute__((always_inline))
+#else
+#define XPBD_INLINE inline
+#endif
+
+// Raw pointers into a LinkSoA for the inner loops.
+struct LinkView {
+  const uint32_t *a, *b;
+  const double *wa, *wb, *rest, *inv_den, *fac;
+  explicit LinkView(const LinkSoA& s)
+      : a(s.a.data()), b(s.b.data()), wa(s.wa.data()), wb(s.wb.data()), rest(s.rest.data()),
+        inv_den(s.inv_den.data()), fac(s.fac.data()) {}
+};
 
 class Xpbd final : public Integrator {
  public:
@@ -42,26 +109,80 @@ class Xpbd final : public Integrator {
     const size_t n = s.x.size();
     const double h = sc.dt / substeps_;
     const double h2 = h * h;
-    const std::vector<double>& w = s.inv_mass;
+    const double* w = s.inv_mass.data();
 
-    // Per-step constants of every active constraint and dashpot, in array order (masses, stiffness
-    // and damping do not change within a step).
-    cons_.clear();
-    damp_.clear();
-    for (const Link& l : s.links) {
+    // Active links (a position constraint, a dashpot or both) in array order, and their colour order.
+    pairs_.clear();
+    active_.clear();
+    for (uint32_t i = 0; i < s.links.size(); ++i) {
+      const Link& l = s.links[i];
       if (!l.alive || l.a == l.b) continue;
-      const double wa = w[l.a], wb = w[l.b];
-      const double wsum = wa + wb;
-      if (wsum == 0) continue;
-      if (l.stiffness > 0) {
-        const double at = 1.0 / (l.stiffness * h2);  // tilde alpha = compliance / h^2
-        cons_.push_back({l.a, l.b, wa, wb, l.rest, at, 1.0 / (wsum + at)});
-      }
-      if (l.damping > 0) {
-        const double ch = l.damping * h;
-        damp_.push_back({l.a, l.b, wa, wb, ch / (1.0 + ch * wsum)});
-      }
+      if (w[l.a] + w[l.b] == 0) continue;
+      if (!(l.stiffness > 0) && !(l.damping > 0)) continue;
+      pairs_.push_back(l.a);
+      pairs_.push_back(l.b);
+      active_.push_back(i);
     }
+    if (pairs_.size() != order_pairs_.size() || order_n_ != n ||
+        (!pairs_.empty() && std::memcmp(pairs_.data(), order_pairs_.data(), pairs_.size() * sizeof(uint32_t)) != 0))
+      colour(n);
+
+    // Per-step constants of every constraint and dashpot, in colour order (masses, stiffness and
+    // damping do not change within a step), from the cache when their inputs are bit-equal.
+    if (std::bit_cast<uint64_t>(h) != cache_h_) {
+      consts_.clear();
+      cache_h_ = std::bit_cast<uint64_t>(h);
+    }
+    consts_.resize(order_.size());
+    cons_.resize(order_.size());
+    damp_.resize(order_.size());
+    cons_.end.clear();
+    damp_.end.clear();
+    size_t nc = 0, nd = 0;
+    for (size_t g = 0; g + 1 < colour_end_.size(); ++g) {
+      for (uint32_t r = colour_end_[g]; r < colour_end_[g + 1]; ++r) {
+        const Link& l = s.links[active_[order_[r]]];
+        const double wa = w[l.a], wb = w[l.b];
+        LinkConsts& lc = consts_[r];
+        const uint64_t key[4] = {std::bit_cast<uint64_t>(l.stiffness), std::bit_cast<uint64_t>(l.damping),
+                                 std::bit_cast<uint64_t>(wa), std::bit_cast<uint64_t>(wb)};
+        if (!lc.valid || std::memcmp(key, lc.key, sizeof key) != 0) {
+          std::memcpy(lc.key, key, sizeof key);
+          lc.valid = true;
+          const double wsum = wa + wb;
+          if (l.stiffness > 0) {
+            lc.at = 1.0 / (l.stiffness * h2);  // tilde alpha = compliance / h^2
+            lc.inv_den = 1.0 / (wsum + lc.at);
+          }
+          if (l.damping > 0) {
+            const double ch = l.damping * h;
+            lc.fac = ch / (1.0 + ch * wsum);
+          }
+        }
+        if (l.stiffness > 0) {
+          cons_.a[nc] = l.a;
+          cons_.b[nc] = l.b;
+          cons_.wa[nc] = wa;
+          cons_.wb[nc] = wb;
+          cons_.rest[nc] = l.rest;
+          cons_.at[nc] = lc.at;
+          cons_.inv_den[nc] = lc.inv_den;
+          ++nc;
+        }
+        if (l.damping > 0) {
+          damp_.a[nd] = l.a;
+          damp_.b[nd] = l.b;
+          damp_.wa[nd] = wa;
+          damp_.wb[nd] = wb;
+          damp_.fac[nd] = lc.fac;
+          ++nd;
+        }
+      }
+      cons_.end.push_back(static_cast<uint32_t>(nc));
+      damp_.end.push_back(static_cast<uint32_t>(nd));
+    }
+    cons_.resize(nc);
+    damp_.resize(nd);
     anchors_.clear();
     for (const AnchorSpring& a : s.anchors) {
       const double wp = w[a.particle];
@@ -82,58 +203,46 @@ class Xpbd final : public Integrator {
       anchors_.push_back(c);
     }
     x_prev_.resize(n);
-    lambda_.resize(cons_.size());
+    const bool multipliers = iterations_ > 1;
+    if (multipliers) lambda_.resize(cons_.size());
     lambda_anchor_.resize(anchors_.size());
+
+    Vec3* x = s.x.data();
+    Vec3* v = s.v.data();
+    Vec3* xp = x_prev_.data();
+    const Vec3 gh = sc.gravity * h;
+    const double inv_h = 1.0 / h;
 
     for (int sub = 0; sub < substeps_; ++sub) {
       for (size_t i = 0; i < n; ++i) {
-        x_prev_[i] = s.x[i];
-        if (w[i] == 0) { s.v[i] = {}; continue; }
-        s.v[i] += sc.gravity * h;
-        s.x[i] += s.v[i] * h;
+        xp[i] = x[i];
+        if (w[i] == 0) { v[i] = {}; continue; }
+        v[i] += gh;
+        x[i] += v[i] * h;
       }
-      std::fill(lambda_.begin(), lambda_.end(), 0.0);
+      if (multipliers) std::fill(lambda_.begin(), lambda_.end(), 0.0);
       std::fill(lambda_anchor_.begin(), lambda_anchor_.end(), Vec3{});
 
       for (int it = 0; it < iterations_; ++it) {
-        for (size_t k = 0; k < cons_.size(); ++k) {
-          const Cons& c = cons_[k];
-          const Vec3 d = s.x[c.b] - s.x[c.a];
-          const double len2 = dot(d, d);
-          if (!(len2 > 0)) continue;  // coincident: no direction (as in forces.cpp)
-          const double len = std::sqrt(len2);
-          const double inv_len = 1.0 / len;  // in parallel with dl: shortens the Gauss-Seidel chain
-          const double dl = (-(len - c.rest) - c.at * lambda_[k]) * c.inv_den;
-          lambda_[k] += dl;
-          const double q = dl * inv_len;  // the correction is along n = d / len
-          s.x[c.a] -= d * (c.wa * q);
-          s.x[c.b] += d * (c.wb * q);
-        }
+        if (multipliers)
+          for (size_t k = 0; k < cons_.size(); ++k) project_lambda(k, x);
+        else
+          project_sweep(&x->x);
         for (size_t k = 0; k < anchors_.size(); ++k) {
           const Anchor& a = anchors_[k];
           if (!(a.at > 0)) continue;
-          const Vec3 dl = (a.target - s.x[a.p] - lambda_anchor_[k] * a.at) * a.inv_den;
+          const Vec3 dl = (a.target - x[a.p] - lambda_anchor_[k] * a.at) * a.inv_den;
           lambda_anchor_[k] += dl;
-          s.x[a.p] += dl * a.w;
+          x[a.p] += dl * a.w;
         }
       }
 
-      const double inv_h = 1.0 / h;
-      for (size_t i = 0; i < n; ++i) s.v[i] = w[i] == 0 ? Vec3{} : (s.x[i] - x_prev_[i]) * inv_h;
+      for (size_t i = 0; i < n; ++i) v[i] = w[i] == 0 ? Vec3{} : (x[i] - xp[i]) * inv_h;
 
-      // Dashpots: j n with j = -c h (v_rel . n) / (1 + c h w_sum), written with d = l n to avoid
-      // the square root: j n = d * (-fac (v_rel . d) / l^2).
-      for (const Damp& c : damp_) {
-        const Vec3 d = s.x[c.b] - s.x[c.a];
-        const double len2 = dot(d, d);
-        if (!(len2 > 0)) continue;
-        const double q = -c.fac * dot(s.v[c.b] - s.v[c.a], d) / len2;
-        s.v[c.a] -= d * (c.wa * q);
-        s.v[c.b] += d * (c.wb * q);
-      }
+      damp_sweep(&x->x, &v->x);
       for (const Anchor& a : anchors_) {
         if (!(a.fac > 0)) continue;
-        s.v[a.p] += (s.v[a.p] - a.target_v) * (-a.fac * a.w);
+        v[a.p] += (v[a.p] - a.target_v) * (-a.fac * a.w);
       }
     }
     if (stats) {
@@ -143,14 +252,6 @@ class Xpbd final : public Integrator {
   }
 
  private:
-  struct Cons {
-    uint32_t a, b;
-    double wa, wb, rest, at, inv_den;  // at = 1 / (k h^2), inv_den = 1 / (wa + wb + at)
-  };
-  struct Damp {
-    uint32_t a, b;
-    double wa, wb, fac;  // fac = c h / (1 + c h (wa + wb))
-  };
   struct Anchor {
     uint32_t p = 0;
     double w = 0;
@@ -158,15 +259,223 @@ class Xpbd final : public Integrator {
     double at = 0, inv_den = 0;  // at = 0: no stiffness
     double fac = 0;              // fac = c h / (1 + c h w); 0: no damping
   };
+
+  // Constraint k with its multiplier (several iterations per substep).
+  void project_lambda(size_t k, Vec3* x) {
+    Vec3& xa = x[cons_.a[k]];
+    Vec3& xb = x[cons_.b[k]];
+    const Vec3 d = xb - xa;
+    const double len2 = dot(d, d);
+    if (!(len2 > 0)) return;  // coincident: no direction (as in forces.cpp)
+    const double len = std::sqrt(len2);
+    const double inv_len = 1.0 / len;
+    const double dl = (-(len - cons_.rest[k]) - cons_.at[k] * lambda_[k]) * cons_.inv_den[k];
+    lambda_[k] += dl;
+    const double q = dl * inv_len;  // the correction is along n = d / len
+    xa -= d * (cons_.wa[k] * q);
+    xb += d * (cons_.wb[k] * q);
+  }
+
+  // Constraint k, multiplier 0 (one iteration per substep): the reference arithmetic of the pairs.
+  static XPBD_INLINE void project_one(const LinkView& L, size_t k, double* xd) {
+    Vec3& xa = *reinterpret_cast<Vec3*>(xd + 3 * size_t{L.a[k]});
+    Vec3& xb = *reinterpret_cast<Vec3*>(xd + 3 * size_t{L.b[k]});
+    const Vec3 d = xb - xa;
+    const double len2 = dot(d, d);
+    if (!(len2 > 0)) return;
+    const double len = std::sqrt(len2);
+    const double inv_len = 1.0 / len;
+    const double dl = -(len - L.rest[k]) * L.inv_den[k];
+    const double q = dl * inv_len;
+    xa -= d * (L.wa[k] * q);
+    xb += d * (L.wb[k] * q);
+  }
+
+  // Constraints k and k + 1 of one colour (no shared particle), one per lane.
+  static XPBD_INLINE void project_two(const LinkView& L, size_t k, double* xd) {
+#if defined(__SSE2__)
+    double* pa0 = xd + 3 * size_t{L.a[k]};
+    double* pa1 = xd + 3 * size_t{L.a[k + 1]};
+    double* pb0 = xd + 3 * size_t{L.b[k]};
+    double* pb1 = xd + 3 * size_t{L.b[k + 1]};
+    __m128d ax = load2(pa0, pa1), ay = load2(pa0 + 1, pa1 + 1), az = load2(pa0 + 2, pa1 + 2);
+    __m128d bx = load2(pb0, pb1), by = load2(pb0 + 1, pb1 + 1), bz = load2(pb0 + 2, pb1 + 2);
+    const __m128d dx = _mm_sub_pd(bx, ax), dy = _mm_sub_pd(by, ay), dz = _mm_sub_pd(bz, az);
+    const __m128d len2 = _mm_add_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy)), _mm_mul_pd(dz, dz));
+    if (_mm_movemask_pd(_mm_cmpgt_pd(len2, _mm_setzero_pd())) != 3) {  // a zero-length link: one by one
+      project_one(L, k, xd);
+      project_one(L, k + 1, xd);
+      return;
+    }
+    const __m128d len = _mm_sqrt_pd(len2);
+    const __m128d inv_len = _mm_div_pd(_mm_set1_pd(1.0), len);
+    const __m128d neg = _mm_set1_pd(-0.0);
+    const __m128d dl =
+        _mm_mul_pd(_mm_xor_pd(_mm_sub_pd(len, _mm_loadu_pd(&L.rest[k])), neg), _mm_loadu_pd(&L.inv_den[k]));
+    const __m128d q = _mm_mul_pd(dl, inv_len);
+    const __m128d sa = _mm_mul_pd(_mm_loadu_pd(&L.wa[k]), q);
+    const __m128d sb = _mm_mul_pd(_mm_loadu_pd(&L.wb[k]), q);
+    ax = _mm_sub_pd(ax, _mm_mul_pd(dx, sa));
+    ay = _mm_sub_pd(ay, _mm_mul_pd(dy, sa));
+    az = _mm_sub_pd(az, _mm_mul_pd(dz, sa));
+    bx = _mm_add_pd(bx, _mm_mul_pd(dx, sb));
+    by = _mm_add_pd(by, _mm_mul_pd(dy, sb));
+    bz = _mm_add_pd(bz, _mm_mul_pd(dz, sb));
+    store2(pa0, pa1, ax);
+    store2(pa0 + 1, pa1 + 1, ay);
+    store2(pa0 + 2, pa1 + 2, az);
+    store2(pb0, pb1, bx);
+    store2(pb0 + 1, pb1 + 1, by);
+    store2(pb0 + 2, pb1 + 2, bz);
+#else
+    project_one(L, k, xd);
+    project_one(L, k + 1, xd);
+#endif
+  }
+
+  void project_sweep(double* xd) const {
+    const LinkView cv(cons_);
+    size_t k = 0;
+    const size_t groups = cons_.end.size();
+    for (size_t g = 0; g < groups; ++g) {
+      const size_t e = cons_.end[g];
+      if (g + 1 < groups)  // a colour (the last group, uncoloured, runs one by one)
+        for (; k + 1 < e; k += 2) project_two(cv, k, xd);
+      for (; k < e; ++k) project_one(cv, k, xd);
+    }
+  }
+
+  // Dashpot k: j n with j = -c h (v_rel . n) / (1 + c h w_sum), written with d = l n to avoid the
+  // square root: j n = d * (-fac (v_rel . d) / l^2).
+  static XPBD_INLINE void damp_one(const LinkView& L, size_t k, const double* xd, double* vd) {
+    const Vec3& xa = *reinterpret_cast<const Vec3*>(xd + 3 * size_t{L.a[k]});
+    const Vec3& xb = *reinterpret_cast<const Vec3*>(xd + 3 * size_t{L.b[k]});
+    Vec3& va = *reinterpret_cast<Vec3*>(vd + 3 * size_t{L.a[k]});
+    Vec3& vb = *reinterpret_cast<Vec3*>(vd + 3 * size_t{L.b[k]});
+    const Vec3 d = xb - xa;
+    const double len2 = dot(d, d);
+    if (!(len2 > 0)) return;
+    const double q = -L.fac[k] * dot(vb - va, d) / len2;
+    va -= d * (L.wa[k] * q);
+    vb += d * (L.wb[k] * q);
+  }
+
+  static XPBD_INLINE void damp_two(const LinkView& L, size_t k, const double* xd, double* vd) {
+#if defined(__SSE2__)
+    const size_t ia0 = 3 * size_t{L.a[k]}, ia1 = 3 * size_t{L.a[k + 1]};
+    const size_t ib0 = 3 * size_t{L.b[k]}, ib1 = 3 * size_t{L.b[k + 1]};
+    const __m128d dx = _mm_sub_pd(load2(xd + ib0, xd + ib1), load2(xd + ia0, xd + ia1));
+    const __m128d dy = _mm_sub_pd(load2(xd + ib0 + 1, xd + ib1 + 1), load2(xd + ia0 + 1, xd + ia1 + 1));
+    const __m128d dz = _mm_sub_pd(load2(xd + ib0 + 2, xd + ib1 + 2), load2(xd + ia0 + 2, xd + ia1 + 2));
+    const __m128d len2 = _mm_add_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy)), _mm_mul_pd(dz, dz));
+    if (_mm_movemask_pd(_mm_cmpgt_pd(len2, _mm_setzero_pd())) != 3) {
+      damp_one(L, k, xd, vd);
+      damp_one(L, k + 1, xd, vd);
+      return;
+    }
+    double* pa0 = vd + ia0;
+    double* pa1 = vd + ia1;
+    double* pb0 = vd + ib0;
+    double* pb1 = vd + ib1;
+    __m128d ax = load2(pa0, pa1), ay = load2(pa0 + 1, pa1 + 1), az = load2(pa0 + 2, pa1 + 2);
+    __m128d bx = load2(pb0, pb1), by = load2(pb0 + 1, pb1 + 1), bz = load2(pb0 + 2, pb1 + 2);
+    const __m128d rv = _mm_add_pd(_mm_add_pd(_mm_mul_pd(_mm_sub_pd(bx, ax), dx), _mm_mul_pd(_mm_sub_pd(by, ay), dy)),
+                                  _mm_mul_pd(_mm_sub_pd(bz, az), dz));
+    const __m128d nfac = _mm_xor_pd(_mm_loadu_pd(&L.fac[k]), _mm_set1_pd(-0.0));
+    const __m128d q = _mm_div_pd(_mm_mul_pd(nfac, rv), len2);
+    const __m128d sa = _mm_mul_pd(_mm_loadu_pd(&L.wa[k]), q);
+    const __m128d sb = _mm_mul_pd(_mm_loadu_pd(&L.wb[k]), q);
+    ax = _mm_sub_pd(ax, _mm_mul_pd(dx, sa));
+    ay = _mm_sub_pd(ay, _mm_mul_pd(dy, sa));
+    az = _mm_sub_pd(az, _mm_mul_pd(dz, sa));
+    bx = _mm_add_pd(bx, _mm_mul_pd(dx, sb));
+    by = _mm_add_pd(by, _mm_mul_pd(dy, sb));
+    bz = _mm_add_pd(bz, _mm_mul_pd(dz, sb));
+    store2(pa0, pa1, ax);
+    store2(pa0 + 1, pa1 + 1, ay);
+    store2(pa0 + 2, pa1 + 2, az);
+    store2(pb0, pb1, bx);
+    store2(pb0 + 1, pb1 + 1, by);
+    store2(pb0 + 2, pb1 + 2, bz);
+#else
+    damp_one(L, k, xd, vd);
+    damp_one(L, k + 1, xd, vd);
+#endif
+  }
+
+  void damp_sweep(const double* xd, double* vd) const {
+    const LinkView dv(damp_);
+    size_t k = 0;
+    const size_t groups = damp_.end.size();
+    for (size_t g = 0; g < groups; ++g) {
+      const size_t e = damp_.end[g];
+      if (g + 1 < groups)
+        for (; k + 1 < e; k += 2) damp_two(dv, k, xd, vd);
+      for (; k < e; ++k) damp_one(dv, k, xd, vd);
+    }
+  }
+
+  // Greedy colouring of the active links (pairs_) in array order; order_ = indices into active_,
+  // colour 0 first, array order within a colour, the uncoloured rest last in array order.
+  void colour(size_t n) {
+    constexpr int kColours = 64;
+    const size_t m = active_.size();
+    mask_.assign(n, 0);
+    colour_of_.resize(m);
+    uint32_t count[kColours + 1] = {};
+    for (size_t k = 0; k < m; ++k) {
+      const uint32_t a = pairs_[2 * k], b = pairs_[2 * k + 1];
+      const uint64_t used = mask_[a] | mask_[b];
+      int c = kColours;
+      if (used != ~uint64_t{0}) {
+        c = 0;
+        while (used & (uint64_t{1} << c)) ++c;
+        mask_[a] |= uint64_t{1} << c;
+        mask_[b] |= uint64_t{1} << c;
+      }
+      colour_of_[k] = static_cast<uint8_t>(c);
+      ++count[c];
+    }
+    uint32_t start[kColours + 1];
+    uint32_t acc = 0;
+    colour_end_.assign(1, 0);
+    for (int c = 0; c <= kColours; ++c) {
+      start[c] = acc;
+      acc += count[c];
+      colour_end_.push_back(acc);
+    }
+    order_.resize(m);
+    for (size_t k = 0; k < m; ++k) order_[start[colour_of_[k]]++] = static_cast<uint32_t>(k);
+    order_pairs_ = pairs_;
+    order_n_ = n;
+    consts_.clear();
+  }
+
   int substeps_, iterations_;
-  // Scratch (not state: rebuilt every step; the multipliers are reset every substep).
-  std::vector<Cons> cons_;
-  std::vector<Damp> damp_;
+  // Scratch, not state. The colour order and the per-link constants are caches of pure functions of
+  // the state (recomputed whenever their inputs differ); the multipliers are reset every substep.
+  std::vector<uint32_t> pairs_, active_;  // this step's active links: (a, b) pairs and link indices
+  std::vector<uint32_t> order_pairs_;     // the pairs the order was computed for
+  size_t order_n_ = 0;
+  std::vector<uint32_t> order_;           // colour order, indices into active_
+  std::vector<uint32_t> colour_end_;      // colour c is order_[colour_end_[c] .. colour_end_[c + 1])
+  std::vector<uint64_t> mask_;
+  std::vector<uint8_t> colour_of_;
+  struct LinkConsts {                     // per entry of order_
+    bool valid = false;
+    uint64_t key[4] = {};                 // bits of stiffness, damping, w_a, w_b
+    double at = 0, inv_den = 0, fac = 0;
+  };
+  std::vector<LinkConsts> consts_;
+  uint64_t cache_h_ = 0;                  // bits of the h the constants were computed for
+  LinkSoA cons_, damp_;
   std::vector<Anchor> anchors_;
   std::vector<Vec3> x_prev_;
   std::vector<double> lambda_;
   std::vector<Vec3> lambda_anchor_;
 };
+
+static_assert(sizeof(Vec3) == 3 * sizeof(double), "positions are read as a flat array of doubles");
 
 }  // namespace
 
