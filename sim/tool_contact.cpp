@@ -195,7 +195,10 @@ void resolve_tool_contacts(const ToolContext& ctx, State& s) {
       held[t].assign(s.x.size(), 0);
       for (const AnchorSpring& a : s.anchors)
         if (a.tool == t) held[t][a.particle] = 1;
-    } else if ((s.tools[t].flags & kToolInserted) && s.tools[t].extra.size() > kExtraLimb) {
+    } else if ((s.tools[t].flags & kToolInserted) && !(s.tools[t].flags & kToolFired) &&
+               s.tools[t].extra.size() > kExtraLimb) {
+      // After the fire the two lumens are one channel: the one-limb lumen rule no longer applies and
+      // the fork meets every particle as a plain rounded box.
       inserted_limb[t] = static_cast<int>(s.tools[t].extra[kExtraLimb]);
     }
   }

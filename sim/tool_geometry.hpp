@@ -138,5 +138,8 @@ Vec3 layer_centroid(const ToolContext& ctx, const State& s, int limb, int layer)
 // with normal `n`, on the side of the limb that `towards` points to. -1 when the plane misses.
 int cut_link(const ToolContext& ctx, const State& s, int limb, const Vec3& on_plane, const Vec3& n,
              const Vec3& towards);
+// Two forks: of the crossed links, the one nearest the blade line (through `blade`, direction u).
+int cut_link_near_blade(const ToolContext& ctx, const State& s, int limb, const Vec3& on_plane, const Vec3& n,
+                        const Vec3& blade, const Vec3& u);
 
 }  // namespace sim

@@ -111,6 +111,9 @@ ForkReading read_fork(const ToolContext& ctx, const State& s, int tool) {
     // Entering: within the limb radius; staying in: within the radius + kInsertStayMargin, or in the ring.
     bool in = norm(d - lay.axis * dot(d, lay.axis)) < lay.radius + (l == current ? kInsertStayMargin : 0.0);
     if (!in && l == current) in = inside_ring(ctx, s, l, layer, tip);
+    // After the fire the two lumens are one channel: a fork stays in until its tip is back out
+    // through the opening (axial <= 0), instead of flickering between the joined limbs.
+    if (!in && l == current && (ts.flags & kToolFired)) in = true;
     if (!in) return false;
     const LimbFrame f = limb_frame(ctx, s, l);
     r.inside = true;
@@ -146,6 +149,28 @@ int cut_link(const ToolContext& ctx, const State& s, int limb, const Vec3& on_pl
     const double v = dot((a + b) * 0.5 - c0, towards);
     if (v > best_v) {
       best_v = v;
+      best = j;
+    }
+  }
+  return best;
+}
+
+// Both forks: of the layer-0 links the cutting plane crosses, the one nearest the blade line (the
+// line midway between the two fork axes, direction u). The blade is shared by both limbs, so the two
+// cut links face each other (mirror images for mirrored limbs) and the joined seams do not cross.
+int cut_link_near_blade(const ToolContext& ctx, const State& s, int limb, const Vec3& on_plane, const Vec3& n,
+                        const Vec3& blade, const Vec3& u) {
+  const LimbLayout& lay = ctx.limbs[limb];
+  int best = -1;
+  double best_d = 1e300;
+  for (int j = 0; j < lay.per_layer; ++j) {
+    const Vec3& a = s.x[lay.particle(0, j)];
+    const Vec3& b = s.x[lay.particle(0, j + 1)];
+    if ((dot(a - on_plane, n) >= 0) == (dot(b - on_plane, n) >= 0)) continue;
+    const Vec3 d = (a + b) * 0.5 - blade;
+    const double dist = norm2(d - u * dot(d, u));
+    if (dist < best_d) {
+      best_d = dist;
       best = j;
     }
   }
@@ -256,10 +281,13 @@ bool update_stapler(const ToolContext& ctx, State& s, Events& ev, FireRequest* f
   const Vec3 cA = fork_centre(ctx, s, ia), cB = fork_centre(ctx, s, ic);
   const Plane pl = plane_from(cA, u, cB - cA);
   if (pl.ok) {
+    const Vec3 blade = (cA + cB) * 0.5;
     if (A.flags & kToolInserted)
-      A.extra[kExtraJc] = cut_link(ctx, s, static_cast<int>(A.extra[kExtraLimb]), pl.point, pl.normal, pl.towards);
+      A.extra[kExtraJc] =
+          cut_link_near_blade(ctx, s, static_cast<int>(A.extra[kExtraLimb]), pl.point, pl.normal, blade, u);
     if (B.flags & kToolInserted)
-      B.extra[kExtraJc] = cut_link(ctx, s, static_cast<int>(B.extra[kExtraLimb]), pl.point, pl.normal, -pl.towards);
+      B.extra[kExtraJc] =
+          cut_link_near_blade(ctx, s, static_cast<int>(B.extra[kExtraLimb]), pl.point, pl.normal, blade, u);
   }
 
   // Lock / unlock.
