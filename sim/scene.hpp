@@ -21,7 +21,8 @@ struct IntegratorParams {
   double cg_tolerance = 1e-6;   // relative residual
   int cg_max_iterations = 100;
   // XPBD
-  int substeps = 10;
+  int substeps = 5;             // bench accuracy/step: 1.6 mm RMS on the pull scenario (implicit Euler at
+                                // 1 ms: 5.2 mm), ~half the cost of 10 (0.9 mm); keeps XPBD 4x real time
   int iterations = 1;           // Gauss-Seidel sweeps per substep
 };
 
