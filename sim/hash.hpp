@@ -44,6 +44,29 @@ class Hasher {
   uint64_t h_;
 };
 
+// Four Hashers fed round-robin, so the four mixing chains run in parallel in the CPU (the single
+// chain is latency-bound at ~5 ns a word); the digest combines the lanes and the word count. Used
+// for the per-step state hash.
+class LaneHasher {
+ public:
+  void u64(uint64_t v) { lane_[n_++ & 3].u64(v); }
+  void f64(double d) {
+    uint64_t v;
+    std::memcpy(&v, &d, 8);
+    u64(v);
+  }
+  uint64_t digest() const {
+    Hasher h(n_);
+    for (const Hasher& l : lane_) h.u64(l.digest());
+    return h.digest();
+  }
+
+ private:
+  Hasher lane_[4] = {Hasher(0x9E3779B97F4A7C15ull), Hasher(0xC2B2AE3D27D4EB4Full), Hasher(0x165667B19E3779F9ull),
+                     Hasher(0xD6E8FEB86659FD93ull)};
+  uint64_t n_ = 0;
+};
+
 inline uint64_t hash_bytes(std::string_view s) {
   Hasher h;
   h.bytes(s);

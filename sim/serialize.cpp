@@ -119,7 +119,7 @@ void walk(W& w, const State& s) {
 // Hashes what walk() writes, without building the bytes.
 class HashW {
  public:
-  Hasher h;
+  LaneHasher h;
   template <class T>
   void pod(const T& v) {
     if constexpr (std::is_floating_point_v<T>) h.f64(v);
