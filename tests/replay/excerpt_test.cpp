@@ -241,9 +241,10 @@ TEST(Excerpt, BadRangesAreRefusedAndWriteNothing) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find(junk), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(out_path("junk_out")));
-  // No temporary files left behind.
+  // No temporary files of these outputs left behind (other tests may be writing theirs right now).
   for (const auto& e : fs::directory_iterator(testing::TempDir()))
-    EXPECT_EQ(e.path().string().find("excerpt-tmp"), std::string::npos) << e.path();
+    for (const std::string& mine : {out, out_path("junk_out")})
+      EXPECT_NE(e.path().string().rfind(mine + ".excerpt-tmp", 0), 0u) << e.path();
 }
 
 // An excerpt is a session like any other: an excerpt of it verifies, the world before its start is
