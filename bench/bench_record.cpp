@@ -225,6 +225,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   // The target is judged on medians over 100-step blocks (each block holds one batched commit).
   const double step_base_med = median(base.block_step_us), step_rec_med = median(rec.block_step_us);
   const double rec_plain_med = median(rec.block_record_us);
+  const double best_step = std::min(step_base_med, step_rec_med);  // the least disturbed estimate
   const double overhead_plain = 100 * rec_plain_med / step_rec_med;
   const double overhead_all = 100 * (rec_plain_med + ckpt_amortised) / step_rec_med;
   const double overhead_wall = 100 * ((rec.step_s + rec.record_s + rec.checkpoint_s + rec.finish_s) - base.step_s) /
@@ -326,7 +327,8 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   t << "| replay verification (headless, every hash and event) | " << fmt("%.1f", verify_s) << " s = "
     << fmt("%.1f", verify_x) << "x real time (" << fmt("%.1f", verify_us) << " us per step; " << (vr.ok ? "bit-for-bit" : "DIVERGED")
     << ") | >= 10x |\n";
-  t << "| upper bound of re-simulation speed (dt / step time) | " << fmt("%.1f", dt_us / step_base) << "x |  |\n";
+  t << "| upper bound of re-simulation speed (dt / the faster of the two median step times) | "
+    << fmt("%.1f", dt_us / best_step) << "x |  |\n";
   t << "| seek (world_at 0.5 s after a checkpoint) | " << fmt("%.0f", seek_ms) << " ms |  |\n";
   t << "| excerpt of " << fmt("%.1f", (ex_to - ex_from) * sc->dt) << " s (from the checkpoint at "
     << fmt("%.0f", er.start_step * sc->dt) << " s) | " << fmt("%.2f", er.excerpt_bytes / 1e6) << " MB = "
@@ -361,6 +363,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   j["checkpoint_stored_bytes"] = ckpt_stored;
   j["verify_seconds"] = verify_s;
   j["verify_realtime_factor"] = verify_x;
+  j["resimulation_bound_realtime_factor"] = dt_us / best_step;
   j["verify_bit_for_bit"] = vr.ok;
   j["seek_ms"] = seek_ms;
   j["excerpt_bytes"] = er.excerpt_bytes;
@@ -390,7 +393,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
        << " %, the checkpoints " << fmt("%.1f", 100 * ckpt_amortised / step_rec_med) << " %); size <= 10 MB per minute: "
        << (per_minute <= 10e6 ? "met" : "not met") << " (" << fmt("%.2f", per_minute / 1e6)
        << " MB); replay >= 10x real time: " << (verify_x >= 10 ? "met" : "not met") << " (" << fmt("%.1f", verify_x)
-       << "x; re-simulation cannot beat dt / step time = " << fmt("%.1f", dt_us / step_base) << "x on this machine).\n";
+       << "x; re-simulation cannot beat dt / step time = " << fmt("%.1f", dt_us / best_step) << "x on this machine).\n";
     bench::write_results_section(opt.results_md, "record: recording overhead, session size, replay speed", md.str());
   }
   for (const char* x : {"", "-wal", "-shm", "-journal"}) {
