@@ -146,10 +146,21 @@ void build_frame(const sim::World& w, const Camera& cam, const std::string& over
   if (!g->triangles[nl].empty()) f.meshes.push_back({&g->positions[nl], &g->triangles[nl], {0.75f, 0.77f, 0.80f}, Material::Metal});
   if (!g->triangles[nl + 1].empty())
     f.meshes.push_back({&g->positions[nl + 1], &g->triangles[nl + 1], {0.35f, 0.42f, 0.45f}, Material::Table});
+  // The staple line lies in the former common wall, between the limbs: from most views tissue hides
+  // much of it. It is drawn twice: first thin and dark without the depth test (the hidden parts show
+  // through, "x-ray"), then wide and bright with it (the visible parts).
   for (const auto& ln : g->lines) {
     DrawLines d;
     d.points = &ln;
-    d.color = {0.15f, 0.95f, 0.35f};
+    d.color = kStapleLineHidden;
+    d.width_px = 2.0f;
+    d.depth_test = false;
+    f.lines.push_back(d);
+  }
+  for (const auto& ln : g->lines) {
+    DrawLines d;
+    d.points = &ln;
+    d.color = kStapleLineVisible;
     d.width_px = 4.0f;
     f.lines.push_back(d);
   }
