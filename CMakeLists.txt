@@ -113,7 +113,7 @@ if(STAPLESIM_BUILD_TESTS AND NOT STAPLESIM_ONLY_SIM)
                            DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
     endif()
   endforeach()
-  # Replay by a second build (clang++ -O0) of a session recorded by this one.
+  # Replay by a second build (clang++ -O1) of a session recorded by this one.
   add_test(NAME determinism.cross_build
            COMMAND bash ${PROJECT_SOURCE_DIR}/tests/determinism_peer/run.sh ${PROJECT_BINARY_DIR})
   set_tests_properties(determinism.cross_build PROPERTIES TIMEOUT 1500)

@@ -1,6 +1,6 @@
 # The second, independent build of the simulator (DESIGN.md section 3, rule 8): the state path
 # (sim/), the session reader (record/) and the replay verifier, nothing else. Configured by
-# tests/determinism_peer/run.sh with another compiler and optimisation level (clang++ -O0), it
+# tests/determinism_peer/run.sh with another compiler and optimisation level (clang++ -O1), it
 # verifies a session recorded by the main build.
 find_package(SQLite3 REQUIRED)
 find_package(ZLIB REQUIRED)

@@ -2,14 +2,14 @@
 # Cross-build determinism test (the first 44 s of the expert session: grasp, both insertions, lock,
 # fire, split and join — the whole state path; -O0 replay is the slow part) (DESIGN.md section 3, rule 8; issue "Session recording to SQLite and
 # bit-for-bit replay"): the main build (g++ -O2) records the shipped expert session; a second build
-# (clang++ -O0, only sim/, record/ and the verifier) replays it and must reproduce the state hash of
+# (clang++ -O1, only sim/, record/ and the verifier) replays it and must reproduce the state hash of
 # every step and every event.   usage: run.sh MAIN_BUILD_DIR
 set -euo pipefail
 main_build=$(cd "$1" && pwd)
 src=$(cd "$(dirname "$0")/../.." && pwd)
 peer="$main_build/peer"
 cxx=$(command -v clang++ || true)
-opt="-O0"
+opt="-O1"   # another compiler and optimisation level; -O0 Eigen makes the replay ~10x slower
 if [ -z "$cxx" ]; then cxx=$(command -v g++); fi   # still a different -O level
 cmake -S "$src" -B "$peer" -DSTAPLESIM_ONLY_SIM=ON -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_COMPILER="$cxx" \
       -DCMAKE_CXX_FLAGS_DEBUG="$opt" >/dev/null
