@@ -40,6 +40,7 @@ struct Config {
 
 struct Result {
   Config c;
+  double order = NAN;  // log(e_prev / e) / log(h_prev / h) against the previous point of the family
   bool stable = true;
   bench::ErrorStats err;
   double cpu_per_sim_s = 0;  // s of integrator CPU time per simulated s
@@ -64,7 +65,7 @@ std::vector<Config> sweep(bool quick) {
   if (!quick)
     for (int cap : {1, 2, 3, 5})
       c.push_back({"implicit Euler (CG cap, dt 1ms)", IE, 1e-3, 10, 1, 1e-6, cap, bench::fmt("cap=%d", cap)});
-  const std::vector<int> subs = quick ? std::vector<int>{2, 10} : std::vector<int>{1, 2, 3, 5, 10, 20, 40};
+  const std::vector<int> subs = quick ? std::vector<int>{2, 10} : std::vector<int>{1, 2, 3, 5, 10, 20, 40, 80, 160};
   for (int s : subs) c.push_back({"XPBD (substeps, dt 1ms)", XP, 1e-3, s, 1, 1e-6, 100, bench::fmt("sub=%d", s)});
   if (!quick) {
     for (int it : {2, 4})
@@ -246,6 +247,15 @@ int run(const bench::Options& opt, nlohmann::json& j) {
                  c.label.c_str(), r.stable ? "stable  " : "UNSTABLE", res.err.rms_mm, res.err.max_mm, res.err.final_mm,
                  res.cpu_per_sim_s);
   }
+  // Orders along dt / substep sweeps (h = dt / substeps for XPBD, dt otherwise).
+  auto h_of = [](const Config& c) { return c.kind == IntegratorKind::Xpbd ? c.dt / c.substeps : c.dt; };
+  for (size_t i = 1; i < results.size(); ++i) {
+    Result& r = results[i];
+    const Result& p = results[i - 1];
+    if (p.c.family != r.c.family || !p.stable || !r.stable) continue;
+    if (h_of(p.c) == h_of(r.c)) continue;  // tolerance / cap / iteration sweeps: same h
+    r.order = std::log(p.err.rms_mm / r.err.rms_mm) / std::log(h_of(p.c) / h_of(r.c));
+  }
   double smallest = INFINITY;
   for (const Result& r : results)
     if (r.stable) smallest = std::min(smallest, r.err.rms_mm);
@@ -274,19 +284,40 @@ int run(const bench::Options& opt, nlohmann::json& j) {
         "*RMS* = over particles and samples. *CPU s / sim s* = thread CPU time spent in the integrator per "
         "simulated second (CPU time rather than wall time because the machine is shared; single run per "
         "configuration). Real-time needs < 1; the 4x real-time target < 0.25 (for two limbs: twice this).\n\n";
-  md << "| integrator / swept parameter | value | stable | final mm | max mm | RMS mm | CPU s / sim s | CG it/step |\n";
-  md << "|---|---|---|---|---|---|---|---|\n";
+  md << "| integrator / swept parameter | value | stable | final mm | max mm | RMS mm | order (RMS, in h) | CPU s / sim s | CG it/step |\n";
+  md << "|---|---|---|---|---|---|---|---|---|\n";
   nlohmann::json jr = nlohmann::json::array();
   for (const Result& r : results) {
     md << "| " << r.c.family << " | " << r.c.label << " | " << (r.stable ? "yes" : "**no** (detector)") << " | "
        << (r.stable ? bench::fmt("%.3g | %.3g | %.3g", r.err.final_mm, r.err.max_mm, r.err.rms_mm) : "- | - | -")
-       << " | " << bench::fmt("%.3f", r.cpu_per_sim_s) << " | "
+       << " | " << (std::isfinite(r.order) ? bench::fmt("%.2f", r.order) : std::string("-")) << " | "
+       << bench::fmt("%.3f", r.cpu_per_sim_s) << " | "
        << (r.c.kind == IntegratorKind::ImplicitEuler ? bench::fmt("%.1f", r.cg_iterations) : "-") << " |\n";
     jr.push_back({{"family", r.c.family}, {"integrator", sim::integrator_name(r.c.kind)}, {"dt_s", r.c.dt},
                   {"substeps", r.c.substeps}, {"iterations", r.c.iterations}, {"cg_tolerance", r.c.tol},
                   {"cg_max_iterations", r.c.cg_max}, {"stable", r.stable}, {"final_mm", r.err.final_mm},
                   {"max_mm", r.err.max_mm}, {"rms_mm", r.err.rms_mm}, {"cpu_s_per_sim_s", r.cpu_per_sim_s},
-                  {"cg_iterations_per_step", r.cg_iterations}});
+                  {"cg_iterations_per_step", r.cg_iterations},
+                  {"order_rms", std::isfinite(r.order) ? nlohmann::json(r.order) : nlohmann::json()}});
+  }
+  // At the default settings (dt = 1 ms; implicit: CG 1e-6, cap 100; XPBD: the default substeps, 1 iteration).
+  {
+    const sim::IntegratorParams defaults;
+    md << "\nAt the default settings (dt = 1 ms):";
+    for (const Result& r : results) {
+      const bool is_default =
+          r.c.dt == 1e-3 &&
+          ((r.c.kind == IntegratorKind::SymplecticEuler) ||
+           (r.c.kind == IntegratorKind::ImplicitEuler && r.c.tol == defaults.cg_tolerance &&
+            r.c.cg_max == defaults.cg_max_iterations) ||
+           (r.c.kind == IntegratorKind::Xpbd && r.c.substeps == defaults.substeps && r.c.iterations == 1));
+      if (!is_default || !r.stable) continue;
+      md << bench::fmt(" %s%s %.3g mm RMS / %.3g mm max / %.3g mm final at %.3f CPU s per simulated s;",
+                       short_name(r.c.kind),
+                       r.c.kind == IntegratorKind::Xpbd ? bench::fmt(" (%d substeps)", r.c.substeps).c_str() : "",
+                       r.err.rms_mm, r.err.max_mm, r.err.final_mm, r.cpu_per_sim_s);
+    }
+    md << " (one limb).\n";
   }
   j["pull"] = {{"T_s", spec.T},
                {"reference", {{"integrator", "symplectic_euler"}, {"h_s", h_r}, {"richardson", true}}},
@@ -326,8 +357,10 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   md << "### Damped spring (closed form)\n\n";
   md << "One free particle (1 g) on a pinned spring, k = 10 N/m (omega0 = 100 rad/s), zeta = 0.1, released 1 mm "
         "beyond its 10 mm rest length; errors against the closed form, max over samples every 1 ms up to T = 0.1 s "
-        "and at T. XPBD with its default 10 substeps (h = dt / 10) for the dt sweep, and a substep sweep at dt = 1 ms. Orders "
-        "from successive halvings.\n\n";
+        "and at T. XPBD with its default "
+     << sim::IntegratorParams{}.substeps
+     << " substeps (h = dt / substeps) for the dt sweep, and a substep sweep at dt = 1 ms. Orders from successive "
+        "halvings.\n\n";
   md << "| integrator | dt (ms) | substeps | max error (um) | error at T (um) | order (max) | order (at T) |\n";
   md << "|---|---|---|---|---|---|---|\n";
   nlohmann::json jspring = nlohmann::json::array();
@@ -361,7 +394,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   nlohmann::json jorders;
   for (IntegratorKind k : kinds) {
     std::vector<std::pair<double, int>> pts;
-    for (double dt : dts) pts.push_back({dt, k == IntegratorKind::Xpbd ? 10 : 1});
+    for (double dt : dts) pts.push_back({dt, k == IntegratorKind::Xpbd ? sim::IntegratorParams{}.substeps : 1});
     const std::vector<double> o = spring_rows(k, pts);
     jorders[std::string(sim::integrator_name(k)) + "_dt"] = o;
   }

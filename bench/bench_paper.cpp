@@ -41,17 +41,21 @@ double median(std::vector<double> v) {
   return n == 0 ? 0 : n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-// Best of `blocks` blocks of `steps` physics steps (wall clock), us per step.
+// Best of `blocks` blocks of `steps` physics steps (wall clock), us per step; NaN if the instability
+// detector stopped the world (a stopped world's step returns at once and must not be timed).
 double step_us(sim::World& w, int steps, int blocks) {
   const sim::InputFrame none;
   double best = 1e30;
   for (int b = 0; b < blocks; ++b) {
     const double t0 = bench::wall_seconds();
-    for (int i = 0; i < steps; ++i) w.step(none);
+    for (int i = 0; i < steps; ++i)
+      if (!w.step(none).stable) return NAN;
     best = std::min(best, (bench::wall_seconds() - t0) * 1e6 / steps);
   }
   return best;
 }
+
+std::string sps_text(double us) { return std::isfinite(us) ? bench::fmt("%.0f", 1e6 / us) : "unstable"; }
 
 sim::Vec3 link_mid(const sim::State& s, const sim::LimbLayout& lay, int j) {
   return 0.5 * (s.x[lay.particle(0, j)] + s.x[lay.particle(0, j + 1)]);
@@ -92,9 +96,13 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   const int steps = opt.quick ? 50 : 300, blocks = 3, frames = opt.quick ? 5 : 30;
   std::unique_ptr<replay::Renderer> renderer;
   std::string gl, render_error;
+  std::unique_ptr<replay::Renderer> plain;  // no MSAA
   try {
     renderer = replay::Renderer::create(replay::Backend::Auto, 640, 480);
     gl = renderer->gl_description();
+    replay::RendererOptions ro;
+    ro.msaa_samples = 1;
+    plain = replay::Renderer::create(replay::Backend::Auto, 640, 480, ro);
   } catch (const std::exception& e) {
     render_error = e.what();
   }
@@ -109,9 +117,15 @@ int run(const bench::Options& opt, nlohmann::json& j) {
      << (renderer ? ", " + renderer->gl_description() + ", LP_NUM_THREADS=" + std::string(getenv("LP_NUM_THREADS"))
                   : std::string(", renderer unavailable: " + render_error))
      << "), median over " << frames
-     << " frames. Ratio = ours / paper. (Real time at dt = 1 ms needs 1000 steps/s.)\n\n";
+     << " frames; *step + skin ms* and *render ms* split that frame time; *render ms no MSAA*: the same frame "
+        "rendered without multisampling. Ratio = our FPS / the paper's. (Real time at dt = 1 ms needs 1000 "
+        "physics steps/s; *unstable*: the instability detector stopped that integrator on that grid - the "
+        "resized limbs keep their mass and length, so finer grids have lighter particles and shorter links and "
+        "symplectic Euler's limit drops below 1 ms.) XPBD at its default "
+     << sim::IntegratorParams{}.substeps << " substeps.\n\n";
   md << "| layers | per layer | particles | paper FPS | steps/s implicit | steps/s symplectic | steps/s XPBD | FPS "
-        "(step + skin + render) | render ms | FPS ratio |\n|---|---|---|---|---|---|---|---|---|---|\n";
+        "(step + skin + render) | step + skin ms | render ms | render ms no MSAA | FPS no MSAA | FPS ratio | FPS ratio no "
+        "MSAA |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   nlohmann::json j1 = nlohmann::json::array();
   for (const T1& t : kTable1) {
     if (opt.quick && t.particles != 800 && t.particles != 220) continue;
@@ -125,9 +139,9 @@ int run(const bench::Options& opt, nlohmann::json& j) {
       sim::World w(std::make_shared<const sim::Scene>(sc));
       const sim::InputFrame none;
       for (int i = 0; i < 20; ++i) w.step(none);
-      sps[k] = 1e6 / step_us(w, steps, blocks);
+      sps[k] = step_us(w, steps, blocks);  // us per step (NaN: stopped by the detector)
     }
-    double fps = 0, render_ms = 0;
+    double fps = 0, render_ms = 0, phys_ms = 0, render_plain_ms = 0;
     if (renderer) {
       sim::World w(std::make_shared<const sim::Scene>(sized));
       const replay::Camera cam = replay::camera_for(w.scene(), "");
@@ -150,22 +164,41 @@ int run(const bench::Options& opt, nlohmann::json& j) {
       }
       fps = 1.0 / median(frame_s);
       render_ms = median(rend_s) * 1e3;
+      phys_ms = (median(frame_s) - median(rend_s)) * 1e3;
+      if (plain) {  // the same frame without multisampling
+        std::vector<double> p;
+        for (int f = 0; f < frames / 2 + 2; ++f) {
+          const double t1 = bench::wall_seconds();
+          plain->render(g.frame);
+          if (f >= 2) p.push_back(bench::wall_seconds() - t1);
+        }
+        render_plain_ms = median(p) * 1e3;
+      }
     }
-    md << bench::fmt("| %d | %d | %d | %.0f | %.0f | %.0f | %.0f | %s | %s | %s |\n", t.L, t.C, t.particles, t.fps, sps[0],
-                     sps[1], sps[2], renderer ? bench::fmt("%.1f", fps).c_str() : "-",
+    const double fps_plain = plain ? 1e3 / (phys_ms + render_plain_ms) : 0;
+    md << bench::fmt("| %d | %d | %d | %.0f | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |\n", t.L, t.C, t.particles,
+                     t.fps,
+                     sps_text(sps[0]).c_str(), sps_text(sps[1]).c_str(), sps_text(sps[2]).c_str(),
+                     renderer ? bench::fmt("%.1f", fps).c_str() : "-", renderer ? bench::fmt("%.2f", phys_ms).c_str() : "-",
                      renderer ? bench::fmt("%.1f", render_ms).c_str() : "-",
-                     renderer ? bench::fmt("%.2f", fps / t.fps).c_str() : "-");
+                     plain ? bench::fmt("%.1f", render_plain_ms).c_str() : "-",
+                     plain ? bench::fmt("%.1f", fps_plain).c_str() : "-",
+                     renderer ? bench::fmt("%.2f", fps / t.fps).c_str() : "-",
+                     plain ? bench::fmt("%.2f", fps_plain / t.fps).c_str() : "-");
+    auto js = [](double us) { return std::isfinite(us) ? nlohmann::json(1e6 / us) : nlohmann::json(); };
     j1.push_back({{"layers", t.L}, {"per_layer", t.C}, {"particles", t.particles}, {"paper_fps", t.fps},
-                  {"steps_per_s_implicit", sps[0]}, {"steps_per_s_symplectic", sps[1]}, {"steps_per_s_xpbd", sps[2]},
-                  {"fps_with_render", fps}, {"render_ms", render_ms}, {"fps_ratio", renderer ? fps / t.fps : 0.0}});
-    std::fprintf(stderr, "  table 1: %2d x %2d  steps/s %.0f / %.0f / %.0f  fps %.1f (render %.1f ms)\n", t.L, t.C,
-                 sps[0], sps[1], sps[2], fps, render_ms);
+                  {"steps_per_s_implicit", js(sps[0])}, {"steps_per_s_symplectic", js(sps[1])},
+                  {"steps_per_s_xpbd", js(sps[2])}, {"fps_with_render", fps}, {"step_skin_ms", phys_ms},
+                  {"render_ms", render_ms}, {"render_ms_no_msaa", render_plain_ms}, {"fps_no_msaa", fps_plain},
+                  {"fps_ratio", renderer ? fps / t.fps : 0.0}});
+    std::fprintf(stderr, "  table 1: %2d x %2d  steps/s %s / %s / %s  fps %.1f (render %.1f ms)\n", t.L, t.C,
+                 sps_text(sps[0]).c_str(), sps_text(sps[1]).c_str(), sps_text(sps[2]).c_str(), fps, render_ms);
   }
   j["table1"] = j1;
   j["renderer"] = renderer ? gl : "unavailable: " + render_error;
 
   // ---- Tables 2 and 3.
-  const int reps = opt.quick ? 3 : 21;
+  const int reps = opt.quick ? 3 : 51;
   md << "\n### Tables 2 and 3: split and join times\n\n";
   md << "sim::split_and_join on the default scene's limbs (both limbs' particles and meshes, conforming seam and "
         "bending links on) resized to L x C, cut at limb A's link facing limb B; split and join timed separately "

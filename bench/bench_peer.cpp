@@ -190,12 +190,17 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   }
   double vmax_s = 0;
   const sim::State eq = staplesim_equilibrium(limb, &vmax_s);
-  // staplesim XPBD at its default substeps, settled the same way as Bullet (30 s at dt = 1 ms).
+  // staplesim XPBD at its default substeps, settled like Bullet: 30 s at dt = 1 ms with the benchmark
+  // scaling every velocity by (1 - kDP) after each step (XPBD's link dashpots alone leave the hanging
+  // limb swinging for minutes; the static shape does not depend on the damping).
   const sim::Scene xsc = bench::with_integrator(limb, IntegratorKind::Xpbd, dt, limb.integrator.substeps);
   sim::State xs = rest.state();
   {
     auto integ = sim::make_integrator(xsc.integrator);
-    for (int i = 0; i < settle; ++i) integ->advance(xsc, xs, nullptr);
+    for (int i = 0; i < settle; ++i) {
+      integ->advance(xsc, xs, nullptr);
+      for (Vec3& v : xs.v) v = v * (1 - kDP);
+    }
   }
   const SagStats sb = sag(rest, xb), ss = sag(rest, eq.x), sx = sag(rest, xs.x);
   const double us_impl = staplesim_us(limb, IntegratorKind::ImplicitEuler, 10, steps / 4);
@@ -236,7 +241,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   md << bench::fmt("| staplesim static equilibrium (implicit Euler fixed point) | - | - | %.2f | %.2f | 0 | %.1e |\n",
                    ss.tip_sag_mm, ss.max_disp_mm, vmax_s);
   md << bench::fmt("| staplesim implicit Euler (CG 1e-6), per step | %.1f | %.2f | | | | |\n", us_impl, us_impl / bullet_us);
-  md << bench::fmt("| staplesim XPBD, %d substeps, settled %g s | %.1f | %.2f | %.2f | %.2f | %.3f | %.1e |\n",
+  md << bench::fmt("| staplesim XPBD, %d substeps, settled %g s (+ kDP-like damping) | %.1f | %.2f | %.2f | %.2f | %.3f | %.1e |\n",
                    limb.integrator.substeps, settle * dt, us_xpbd, us_xpbd / bullet_us, sx.tip_sag_mm, sx.max_disp_mm,
                    rms_diff_mm(xs.x, eq.x), [&] {
                      double v = 0;

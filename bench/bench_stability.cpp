@@ -527,8 +527,9 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   md << "Same hanging limb, World::step (detector on: non-finite, speed > 20 m/s, stretch > 20x), "
      << T << " s simulated (at least 60 steps). Cell: `ok` or `STOP@step` (the detector stopped it), energy growth "
         "max(0, max_t E(t) - E(0)) / (m g L) (E = kinetic + elastic + gravitational; the system is passive, so any "
-        "growth is the integrator's), largest strain |l / L0 - 1| over the run. XPBD: 10 substeps x 1 iteration; "
-        "implicit: CG tolerance 1e-6, at most 100 iterations.\n\n";
+        "growth is the integrator's), largest strain |l / L0 - 1| over the run. XPBD: the default "
+     << sim::IntegratorParams{}.substeps << " substeps x 1 iteration; implicit: CG tolerance 1e-6, at most 100 "
+                                           "iterations.\n\n";
   nlohmann::json jsw = nlohmann::json::array();
   for (IntegratorKind kind : kKinds) {
     md << "**" << short_name(kind) << "**\n\n| k/m (s^-2) |";

@@ -5,6 +5,7 @@
 #include <cstdarg>
 #include <cstdio>
 #include <ctime>
+#include <fstream>
 
 #include <Eigen/Dense>
 
@@ -42,7 +43,7 @@ sim::Scene with_integrator(const sim::Scene& base, sim::IntegratorKind kind, dou
   sim::Scene sc = base;
   sc.dt = dt;
   sc.integrator.kind = kind;
-  sc.integrator.substeps = substeps;
+  sc.integrator.substeps = substeps < 1 ? sim::IntegratorParams{}.substeps : substeps;
   sc.integrator.iterations = iterations;
   sc.integrator.cg_tolerance = cg_tolerance;
   sc.integrator.cg_max_iterations = cg_max_iterations;
@@ -322,9 +323,15 @@ std::string fmt(const char* f, ...) {
 std::string machine_line(const nlohmann::json& j) {
   const nlohmann::json& m = j["machine"];
   auto str = [&](const char* k) { return m.contains(k) ? m[k].get<std::string>() : std::string("?"); };
+  std::string load;
+  {
+    std::ifstream f("/proc/loadavg");
+    double l1 = 0, l5 = 0;
+    if (f >> l1 >> l5) load = fmt("; load average at the start %.2f (1 min), %.2f (5 min)", l1, l5);
+  }
   return "Machine: " + str("cpu") + " (" + std::to_string(m.value("hardware_threads", 0)) +
          " hardware threads, shared with other jobs; one core used), " + str("compiler") + " " + str("flags") +
-         "; " + str("date");
+         "; " + str("date") + load;
 }
 
 }  // namespace bench

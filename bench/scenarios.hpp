@@ -26,8 +26,8 @@ sim::Scene single_limb(const sim::Scene& base, bool table);
 // antimesenteric index scaled with C), as bench step does for the paper's Table 1 sizes.
 sim::Scene resized(const sim::Scene& base, int L, int C);
 
-// Integrator settings of a scene.
-sim::Scene with_integrator(const sim::Scene& base, sim::IntegratorKind kind, double dt, int substeps = 10,
+// Integrator settings of a scene (substeps < 1: the default, sim::IntegratorParams{}.substeps).
+sim::Scene with_integrator(const sim::Scene& base, sim::IntegratorKind kind, double dt, int substeps = -1,
                            int iterations = 1, double cg_tolerance = 1e-6, int cg_max_iterations = 100);
 
 // CPU time of the calling thread, s (robust against time slicing on a shared machine).

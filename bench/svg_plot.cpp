@@ -103,14 +103,17 @@ std::string render_svg(const Plot& p) {
     ys.insert(ys.end(), s.y.begin(), s.y.end());
   }
   const Axis ax = make_axis(xs, p.logx), ay = make_axis(ys, p.logy);
-  const double L = 90, R = 210, T = 50, B = 70;  // margins (legend on the right)
-  const double W = p.width - L - R, H = p.height - T - B;
+  size_t longest = 0;
+  for (const PlotSeries& s : p.series) longest = std::max(longest, s.name.size());
+  const double L = 90, R = std::max(210.0, 60.0 + 6.8 * static_cast<double>(longest)), T = 50, B = 70;  // legend right
+  const double W = std::max(p.width, static_cast<int>(L + R + 400)) - L - R, H = p.height - T - B;
   auto X = [&](double v) { return L + ax.frac(v) * W; };
   auto Y = [&](double v) { return T + (1 - ay.frac(v)) * H; };
   std::ostringstream o;
   o << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
-  o << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << p.width << "\" height=\"" << p.height
-    << "\" viewBox=\"0 0 " << p.width << " " << p.height << "\" font-family=\"Helvetica, Arial, sans-serif\">\n";
+  const int width = std::max(p.width, static_cast<int>(L + R + 400));
+  o << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << width << "\" height=\"" << p.height
+    << "\" viewBox=\"0 0 " << width << " " << p.height << "\" font-family=\"Helvetica, Arial, sans-serif\">\n";
   o << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
   o << "<text x=\"" << num(L + W / 2) << "\" y=\"28\" font-size=\"16\" text-anchor=\"middle\">" << esc(p.title)
     << "</text>\n";
@@ -135,7 +138,19 @@ std::string render_svg(const Plot& p) {
     << esc(p.xlabel) << "</text>\n";
   o << "<text transform=\"translate(22," << num(T + H / 2) << ") rotate(-90)\" font-size=\"13\" text-anchor=\"middle\">"
     << esc(p.ylabel) << "</text>\n";
-  // Series.
+  // Series. A point label is skipped where it would overlap one already drawn (or a marker).
+  struct Box {
+    double x0, y0, x1, y1;
+  };
+  std::vector<Box> taken;
+  for (const PlotSeries& s : p.series)
+    for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i)
+      if (ok(ax, s.x[i]) && ok(ay, s.y[i])) taken.push_back({X(s.x[i]) - 4, Y(s.y[i]) - 4, X(s.x[i]) + 4, Y(s.y[i]) + 4});
+  auto free_box = [&](const Box& b) {
+    for (const Box& t : taken)
+      if (b.x0 < t.x1 && t.x0 < b.x1 && b.y0 < t.y1 && t.y0 < b.y1) return false;
+    return true;
+  };
   int idx = 0;
   for (const PlotSeries& s : p.series) {
     std::string pts;
@@ -147,9 +162,14 @@ std::string render_svg(const Plot& p) {
       if (!ok(ax, s.x[i]) || !ok(ay, s.y[i])) continue;
       o << "<circle cx=\"" << num(X(s.x[i])) << "\" cy=\"" << num(Y(s.y[i])) << "\" r=\"3.5\" fill=\"" << s.color
         << "\"/>\n";
-      if (i < s.labels.size() && !s.labels[i].empty())
+      if (i < s.labels.size() && !s.labels[i].empty()) {
+        const Box b{X(s.x[i]) + 6, Y(s.y[i]) - 15, X(s.x[i]) + 6 + 5.6 * static_cast<double>(s.labels[i].size()),
+                    Y(s.y[i]) - 5};
+        if (!free_box(b)) continue;
+        taken.push_back(b);
         o << "<text x=\"" << num(X(s.x[i]) + 6) << "\" y=\"" << num(Y(s.y[i]) - 6) << "\" font-size=\"10\" fill=\""
           << s.color << "\">" << esc(s.labels[i]) << "</text>\n";
+      }
     }
     const double ly = T + 14 + 20 * idx;
     o << "<line x1=\"" << num(L + W + 16) << "\" y1=\"" << num(ly) << "\" x2=\"" << num(L + W + 40) << "\" y2=\""

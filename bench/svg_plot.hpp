@@ -18,7 +18,7 @@ struct PlotSeries {
 struct Plot {
   std::string title, xlabel, ylabel;
   bool logx = true, logy = true;
-  int width = 860, height = 560;
+  int width = 980, height = 600;
   std::vector<PlotSeries> series;
 };
 
