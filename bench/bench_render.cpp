@@ -370,7 +370,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   replay::build_frame(w, cam, "", &geo);
   size_t tris = 0, line_pts = 0;
   for (const replay::DrawMesh& m : geo.frame.meshes) tris += m.triangles->size();
-  for (const replay::DrawLines& l : geo.frame.lines) line_pts += l.points->size();
+  for (const auto& l : geo.lines) line_pts += l.size();
   std::printf("render bench: %dx%d, %zu triangles (limbs %zu + %zu), %zu staple-line points, %d frames x %d batches\n",
               kW, kH, tris, geo.triangles[0].size(), geo.triangles[1].size(), line_pts, frames, batches);
 
@@ -451,8 +451,8 @@ int run(const bench::Options& opt, nlohmann::json& j) {
        << "Load average (1, 5, 15 min) before: " << load_before << ", after: " << load_after
        << " (other engineers' builds and tests run on the same two cores)\n\n"
        << "Default scene joined at 9 layers and settled 0.2 s: " << tris << " triangles (limbs " << geo.triangles[0].size()
-       << " + " << geo.triangles[1].size() << ", tools, table), the staple line (" << line_pts
-       << " points), the overlay; " << kW << "x" << kH << ". One frame = build_frame (skinning, tool geometry) + "
+       << " + " << geo.triangles[1].size() << ", tools, table), the staple line (" << geo.lines.size() << " polylines, "
+       << line_pts << " points, each drawn twice: the hidden-part and the visible-part pass), the overlay; " << kW << "x" << kH << ". One frame = build_frame (skinning, tool geometry) + "
        << "render (draw, read-back, overlay) + PNG encoding + file write, as `staplesim render` does per written frame. "
        << "fps = frames / wall time of the best of " << batches << " batches of " << frames
        << " frames (median batch beside it; the configurations take turns batch by batch); component times are medians per frame in the best batch. "
@@ -481,8 +481,18 @@ int run(const bench::Options& opt, nlohmann::json& j) {
                     c.best_s, c.median_s, c.frames / c.best_s);
       md << buf;
     }
-    md << "\nTarget: at least 30 fps for a frame (PNG included) on the CPU renderer: "
-       << (met ? "met by every configuration." : "NOT met by every configuration (see the table).") << "\n";
+    std::string meeting, missing;
+    for (const Result& r : results) {
+      const std::string name = std::string(replay::to_string(r.cfg.backend)) + " " +
+                               (r.samples_used > 1 ? std::to_string(r.samples_used) + "x MSAA" : "no MSAA") +
+                               (r.cfg.pipelined ? " pipelined" : "");
+      std::string& list = r.fps >= 30 ? meeting : missing;
+      list += (list.empty() ? "" : ", ") + name;
+    }
+    md << "\nTarget: at least 30 fps for a frame (PNG included) on the CPU renderer, best batch under the load above: "
+       << (met ? "met by every configuration" : "not met by every configuration") << "; met by: "
+       << (meeting.empty() ? "none" : meeting) << "; missed by: " << (missing.empty() ? "none" : missing)
+       << ". The median batches show what a loaded machine gives.\n";
     bench::write_results_section(opt.results_md, "render: off-screen replay frames at 640x480", md.str());
   }
   return 0;

@@ -34,6 +34,7 @@ namespace {
 struct RenderOptions {
   std::string db, out, size = "640x480", camera, backend = "auto", video;
   double fps = 30, from = std::nan(""), to = -1;
+  int msaa = 4;
   bool serial = false;
 };
 
@@ -160,7 +161,9 @@ int run(const RenderOptions& o) {
     }
   }
   std::filesystem::create_directories(o.out);
-  auto renderer = replay::Renderer::create(replay::parse_backend(o.backend), w, h);
+  replay::RendererOptions ropt;
+  ropt.msaa_samples = o.msaa;
+  auto renderer = replay::Renderer::create(replay::parse_backend(o.backend), w, h, ropt);
   const int64_t nframes = static_cast<int64_t>(std::floor((t_end - from) * o.fps + 1e-9)) + 1;
   // The world at the first frame: restored from the checkpoint at or before it, then stepped.
   const int64_t first_target = std::max(first, std::min<int64_t>(last, std::llround(from / dt)));
@@ -185,8 +188,9 @@ int run(const RenderOptions& o) {
   }
   progress.done();
   if (ffmpeg && pclose(ffmpeg) != 0) std::fprintf(stderr, "staplesim render: ffmpeg failed; frames are in %s\n", o.out.c_str());
-  std::printf("rendered %" PRId64 " frames (%dx%d, %s, %s) to %s\n", written, w, h,
-              replay::to_string(renderer->backend()), renderer->gl_description().c_str(), o.out.c_str());
+  std::printf("rendered %" PRId64 " frames (%dx%d, %s, %dx MSAA, %s) to %s\n", written, w, h,
+              replay::to_string(renderer->backend()), renderer->msaa_samples(), renderer->gl_description().c_str(),
+              o.out.c_str());
   std::printf("first frame at step %" PRId64 " (t = %.3f s): from the checkpoint at step %" PRId64 ", %" PRId64
               " steps replayed\n",
               first_target, first_target * dt, checkpoint.value_or(0), first_target - checkpoint.value_or(0));
@@ -205,6 +209,8 @@ cli::Registrar reg({"render", "replay a session off-screen and write PNG frames"
                       app.add_option("--backend", o->backend, "osmesa, egl or auto (default)")
                           ->check(CLI::IsMember({"auto", "osmesa", "egl"}));
                       app.add_option("--video", o->video, "also encode an MP4 with ffmpeg (if installed)");
+                      app.add_option("--msaa", o->msaa, "multisample anti-aliasing samples (0 = off; default 4)")
+                          ->check(CLI::Range(0, 16));
                       app.add_flag("--serial", o->serial,
                                    "encode and write PNGs on the rendering thread (default: a second thread)");
                       return [o] { return run(*o); };

@@ -730,6 +730,38 @@ TEST(RenderCli, FromSeeksThroughCheckpointsToTheSameFrame) {
   EXPECT_FALSE(fs::exists(early));
 }
 
+// --msaa 0 reaches the renderer: the frame is the in-process render of the same world without
+// multisampling, and differs from the default 4x frame only along edges (< 5 % of the pixels).
+TEST(RenderCli, MsaaOptionReachesTheRenderer) {
+  const vistest::ExpertSession& s = expert_session();
+  ASSERT_GE(s.join_step, 0);
+  const std::string d0 = tmp_dir("msaa0"), d4 = tmp_dir("msaa4");
+  char range[96];
+  std::snprintf(range, sizeof range, " --from %.6f --to %.6f", (s.join_step + 1) * s.dt, (s.join_step + 1) * s.dt);
+  const clitest::Result r0 = clitest::run("render " + s.excerpt + range + " --msaa 0 --out " + d0);
+  const clitest::Result r4 = clitest::run("render " + s.excerpt + range + " --out " + d4);
+  ASSERT_EQ(r0.code, 0) << r0.out << r0.err;
+  ASSERT_EQ(r4.code, 0) << r4.out << r4.err;
+  EXPECT_NE(r0.out.find("1x MSAA"), std::string::npos) << r0.out;
+  EXPECT_NE(r4.out.find("4x MSAA"), std::string::npos) << r4.out;
+  replay::Replayer rp(s.excerpt);
+  const std::unique_ptr<sim::World> w = rp.world_at(s.join_step + 1);
+  replay::FrameGeometry g;
+  char text[64];
+  std::snprintf(text, sizeof text, "t %.3f s  %s", w->time(), replay::phase_of(*w).c_str());
+  replay::build_frame(*w, replay::camera_for(*rp.scene(), ""), text, &g);
+  replay::RendererOptions off;
+  off.msaa_samples = 0;
+  const std::string png0 = read_file(d0 + "/frame_000000.png");
+  EXPECT_EQ(replay::encode_png(replay::Renderer::create(Backend::Auto, kW, kH, off)->render(g.frame)), png0);
+  const auto m = diff_mask(replay::decode_png(png0), replay::decode_png(read_file(d4 + "/frame_000000.png")), 0);
+  const long n = std::count(m.begin(), m.end(), 1);
+  std::printf("[ numbers ] --msaa 0 vs 4: %ld pixels differ (%.2f %%)\n", n, 100.0 * n / (kW * kH));
+  EXPECT_GT(n, 0);
+  EXPECT_LT(n, 0.05 * kW * kH);
+  EXPECT_EQ(clitest::run("render " + s.excerpt + " --msaa 17 --out " + tmp_dir("msaa17")).code, 1);
+}
+
 // --video without ffmpeg (PATH emptied, so also on a machine that has it): a clear message on
 // stderr, exit 0, every PNG frame written, no video file.
 TEST(RenderCli, VideoWithoutFfmpegStillWritesFrames) {
