@@ -443,6 +443,49 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   }
   j["chain"] = jchain;
   j["spring"]["orders"] = jorders;
+  // Default scene: time per World::step (the 4x real-time target: < 250 us at dt = 1 ms).
+  {
+    md << "\n### Default scene: time per step\n\n";
+    const int blocks = opt.quick ? 3 : 15, steps = opt.quick ? 50 : 200;
+    md << "sessions/side_to_side.json (two 20 x 20 limbs on the table, tools idle, settling), World::step, 200 "
+          "warm-up steps, then the best of "
+       << blocks << " blocks of " << steps
+       << " steps, as thread CPU time (what the step costs when it has the core; robust to time slicing by the "
+          "other jobs on this machine) and as wall time. Same measurement as `staplesim bench step` (wall clock, "
+          "best of 3 x 1000), which on a loaded machine reads higher.\n\n";
+    md << "| integrator | CPU us/step | x real time (CPU) | wall us/step | x real time (wall) |\n|---|---|---|---|---|\n";
+    nlohmann::json jst = nlohmann::json::array();
+    const sim::Scene base = bench::default_scene();
+    struct K {
+      IntegratorKind kind;
+      int substeps;
+    };
+    for (const K& k : {K{IntegratorKind::SymplecticEuler, 0}, K{IntegratorKind::ImplicitEuler, 0},
+                       K{IntegratorKind::Xpbd, sim::IntegratorParams{}.substeps}, K{IntegratorKind::Xpbd, 10}}) {
+      sim::Scene sc = base;
+      sc.integrator.kind = k.kind;
+      if (k.substeps > 0) sc.integrator.substeps = k.substeps;
+      sim::World w(std::make_shared<const sim::Scene>(sc));
+      const sim::InputFrame none;
+      for (int i = 0; i < 200; ++i) w.step(none);
+      double cpu = 1e30, wall = 1e30;
+      for (int b = 0; b < blocks; ++b) {
+        const double c0 = bench::thread_seconds(), w0 = bench::wall_seconds();
+        for (int i = 0; i < steps; ++i) w.step(none);
+        cpu = std::min(cpu, (bench::thread_seconds() - c0) * 1e6 / steps);
+        wall = std::min(wall, (bench::wall_seconds() - w0) * 1e6 / steps);
+      }
+      const std::string name = k.kind == IntegratorKind::Xpbd
+                                   ? bench::fmt("XPBD, %d substeps%s", k.substeps,
+                                                k.substeps == sim::IntegratorParams{}.substeps ? " (default)" : "")
+                                   : std::string(short_name(k.kind));
+      md << bench::fmt("| %s | %.1f | %.1f | %.1f | %.1f |\n", name.c_str(), cpu, base.dt * 1e6 / cpu, wall,
+                       base.dt * 1e6 / wall);
+      jst.push_back({{"integrator", sim::integrator_name(k.kind)}, {"substeps", k.substeps}, {"cpu_us", cpu},
+                     {"wall_us", wall}});
+    }
+    j["default_scene_step"] = jst;
+  }
   const double secs = bench::wall_seconds() - t_start;
   md << "\nSuite wall time " << bench::fmt("%.0f", secs) << " s.\n";
   std::printf("%s", md.str().c_str());
