@@ -21,11 +21,13 @@ double time_steps(const std::shared_ptr<const sim::Scene>& sc, int warm, int ste
   sim::World w(sc);
   const sim::InputFrame none;
   for (int i = 0; i < warm; ++i) w.step(none);
+  if (w.stopped()) return -1;
   // Best of three blocks: the machine is shared; the minimum is the least disturbed estimate.
   double best = 1e30;
   for (int rep = 0; rep < 3; ++rep) {
     const auto t0 = std::chrono::steady_clock::now();
     for (int i = 0; i < steps; ++i) w.step(none);
+    if (w.stopped()) return -1;  // an unstable world does no work: report it, do not time it
     const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count() / steps;
     best = std::min(best, us);
   }
@@ -69,17 +71,23 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   md << "| L x C per limb | particles | symplectic Euler us | x RT | implicit Euler us | x RT | XPBD us | x RT |\n";
   md << "|---|---|---|---|---|---|---|---|\n";
   nlohmann::json arr = nlohmann::json::array();
+  auto cell = [&](const Row& r) {
+    char c[64];
+    if (r.us_per_step < 0) std::snprintf(c, sizeof c, "unstable | - ");
+    else std::snprintf(c, sizeof c, "%.1f | %.1f ", r.us_per_step, dt_us / r.us_per_step);
+    return std::string(c);
+  };
   for (size_t i = 0; i < rows.size(); i += 3) {
-    char line[256];
-    std::snprintf(line, sizeof line, "| %d x %d | %d | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f |\n", rows[i].L, rows[i].C,
-                  rows[i].particles, rows[i].us_per_step, dt_us / rows[i].us_per_step, rows[i + 1].us_per_step,
-                  dt_us / rows[i + 1].us_per_step, rows[i + 2].us_per_step, dt_us / rows[i + 2].us_per_step);
+    char head[64];
+    std::snprintf(head, sizeof head, "| %d x %d | %d | ", rows[i].L, rows[i].C, rows[i].particles);
+    const std::string line = head + cell(rows[i]) + "| " + cell(rows[i + 1]) + "| " + cell(rows[i + 2]) + "|\n";
     md << line;
-    std::printf("%s", line);
+    std::printf("%s", line.c_str());
   }
   for (const Row& r : rows)
     arr.push_back({{"layers", r.L}, {"per_layer", r.C}, {"particles", r.particles}, {"integrator", r.integrator},
-                   {"us_per_step", r.us_per_step}, {"realtime_factor", dt_us / r.us_per_step}});
+                   {"stable", r.us_per_step >= 0}, {"us_per_step", r.us_per_step},
+                   {"realtime_factor", r.us_per_step > 0 ? dt_us / r.us_per_step : 0.0}});
   j["rows"] = arr;
   if (!opt.results_md.empty()) bench::write_results_section(opt.results_md, "step: time per step", md.str());
   return 0;
