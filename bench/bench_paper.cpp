@@ -57,31 +57,6 @@ double step_us(sim::World& w, int steps, int blocks) {
 
 std::string sps_text(double us) { return std::isfinite(us) ? bench::fmt("%.0f", 1e6 / us) : "unstable"; }
 
-sim::Vec3 link_mid(const sim::State& s, const sim::LimbLayout& lay, int j) {
-  return 0.5 * (s.x[lay.particle(0, j)] + s.x[lay.particle(0, j + 1)]);
-}
-
-// The cut: limb A's in-layer link facing limb B, and B's link nearest to it (as bench split-join).
-sim::FireRequest fire_for(const sim::State& s, const std::vector<sim::LimbLayout>& limbs, int Lc) {
-  const sim::LimbLayout &A = limbs[0], &B = limbs[1];
-  sim::Vec3 dir = B.origin - A.origin;
-  dir = dir - dot(dir, A.axis) * A.axis;
-  sim::FireRequest f;
-  f.layers_cut = Lc;
-  double best = -1e300;
-  for (int j = 0; j < A.per_layer; ++j)
-    if (dot(link_mid(s, A, j) - A.origin, dir) > best + 1e-12) {
-      best = dot(link_mid(s, A, j) - A.origin, dir);
-      f.jc_a = j;
-    }
-  double d = 1e300;
-  for (int j = 0; j < B.per_layer; ++j)
-    if (norm(link_mid(s, B, j) - link_mid(s, A, f.jc_a)) < d - 1e-12) {
-      d = norm(link_mid(s, B, j) - link_mid(s, A, f.jc_a));
-      f.jc_b = j;
-    }
-  return f;
-}
 
 int run(const bench::Options& opt, nlohmann::json& j) {
   const double t_start = bench::wall_seconds();
@@ -213,7 +188,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
     if (opt.quick && !(t.table == 3 && t.layers == 20)) continue;
     const sim::World w(std::make_shared<const sim::Scene>(bench::resized(base, t.L, t.C)));
     const int Lc = std::min(t.layers, t.L - 1);
-    const sim::FireRequest f = fire_for(w.state(), w.limbs(), Lc);
+    const sim::FireRequest f = bench::facing_fire(w.state(), w.limbs(), Lc);
     std::vector<double> split, join, total;
     std::string error;
     for (int k = 0; k < reps + 1 && error.empty(); ++k) {

@@ -28,6 +28,7 @@
 #include <unistd.h>
 
 #include "bench/bench.hpp"
+#include "bench/scenarios.hpp"
 #include "cli/command.hpp"
 #include "cli/data_dir.hpp"
 #include "record/recorder.hpp"
@@ -76,31 +77,6 @@ std::string loadavg() {
   return a + " " + b + " " + c;
 }
 
-sim::Vec3 link_mid(const sim::State& s, const sim::LimbLayout& lay, int j) {
-  return 0.5 * (s.x[lay.particle(0, j)] + s.x[lay.particle(0, j + 1)]);
-}
-
-// The cut links: A's link facing B best, B's link nearest to it (as the stapler would choose).
-sim::FireRequest fire_for(const sim::State& s, const std::vector<sim::LimbLayout>& limbs, int Lc) {
-  const sim::LimbLayout &A = limbs[0], &B = limbs[1];
-  sim::Vec3 dir = B.origin - A.origin;
-  dir = dir - dot(dir, A.axis) * A.axis;
-  sim::FireRequest f;
-  f.layers_cut = Lc;
-  double best = -1e300;
-  for (int j = 0; j < A.per_layer; ++j)
-    if (dot(link_mid(s, A, j) - A.origin, dir) > best + 1e-12) {
-      best = dot(link_mid(s, A, j) - A.origin, dir);
-      f.jc_a = j;
-    }
-  double d = 1e300;
-  for (int j = 0; j < B.per_layer; ++j)
-    if (norm(link_mid(s, B, j) - link_mid(s, A, f.jc_a)) < d - 1e-12) {
-      d = norm(link_mid(s, B, j) - link_mid(s, A, f.jc_a));
-      f.jc_b = j;
-    }
-  return f;
-}
 
 struct FrameTimes {
   std::vector<double> build, render, encode, write, total;  // s per frame
@@ -363,7 +339,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   // expert session's count), then 0.2 s of settling with no input.
   auto scene = std::make_shared<const sim::Scene>(sim::load_scene(cli::data_dir() + "/side_to_side.json"));
   sim::World w(scene);
-  sim::split_and_join(w.mutable_state(), w.limbs(), fire_for(w.state(), w.limbs(), 9));
+  sim::split_and_join(w.mutable_state(), w.limbs(), bench::facing_fire(w.state(), w.limbs(), 9));
   for (int k = 0; k < 200; ++k) w.step(sim::InputFrame{});
   const replay::Camera cam = replay::camera_for(*scene, "");
   replay::FrameGeometry geo;

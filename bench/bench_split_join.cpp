@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "bench/bench.hpp"
+#include "bench/scenarios.hpp"
 #include "cli/data_dir.hpp"
 #include "sim/split_join.hpp"
 #include "sim/world.hpp"
@@ -31,31 +32,6 @@ double median(std::vector<double> v) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-sim::Vec3 link_mid(const sim::State& s, const sim::LimbLayout& lay, int j) {
-  return 0.5 * (s.x[lay.particle(0, j)] + s.x[lay.particle(0, j + 1)]);
-}
-
-// The cut links: A's link facing B best, B's link nearest to it (both crossed by one cutting plane).
-sim::FireRequest fire_for(const sim::State& s, const std::vector<sim::LimbLayout>& limbs, int Lc) {
-  const sim::LimbLayout &A = limbs[0], &B = limbs[1];
-  sim::Vec3 dir = B.origin - A.origin;
-  dir = dir - dot(dir, A.axis) * A.axis;
-  sim::FireRequest f;
-  f.layers_cut = Lc;
-  double best = -1e300;
-  for (int j = 0; j < A.per_layer; ++j)
-    if (dot(link_mid(s, A, j) - A.origin, dir) > best + 1e-12) {
-      best = dot(link_mid(s, A, j) - A.origin, dir);
-      f.jc_a = j;
-    }
-  double d = 1e300;
-  for (int j = 0; j < B.per_layer; ++j)
-    if (norm(link_mid(s, B, j) - link_mid(s, A, f.jc_a)) < d - 1e-12) {
-      d = norm(link_mid(s, B, j) - link_mid(s, A, f.jc_a));
-      f.jc_b = j;
-    }
-  return f;
-}
 
 Row measure(const sim::Scene& base, int table, int L, int C, int layers_paper, double ps, double pj, int reps) {
   sim::Scene sc = base;
@@ -66,7 +42,7 @@ Row measure(const sim::Scene& base, int table, int L, int C, int layers_paper, d
   }
   const sim::World w(std::make_shared<const sim::Scene>(std::move(sc)));
   Row r{table, L, C, layers_paper, std::min(layers_paper, L - 1), 0, 0, 0, ps, pj, 0, 0, 0};
-  const sim::FireRequest f = fire_for(w.state(), w.limbs(), r.Lc);
+  const sim::FireRequest f = bench::facing_fire(w.state(), w.limbs(), r.Lc);
   std::vector<double> split, join, total;
   for (int k = 0; k < reps + 1; ++k) {
     sim::State s = w.state();  // a fresh copy each time (not timed)

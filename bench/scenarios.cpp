@@ -334,4 +334,28 @@ std::string machine_line(const nlohmann::json& j) {
          "; " + str("date") + load;
 }
 
+sim::FireRequest facing_fire(const sim::State& s, const std::vector<sim::LimbLayout>& limbs, int Lc) {
+  auto link_mid = [&](const sim::LimbLayout& lay, int j) {
+    return 0.5 * (s.x[lay.particle(0, j)] + s.x[lay.particle(0, j + 1)]);
+  };
+  const sim::LimbLayout &A = limbs[0], &B = limbs[1];
+  sim::Vec3 dir = B.origin - A.origin;
+  dir = dir - dot(dir, A.axis) * A.axis;
+  sim::FireRequest f;
+  f.layers_cut = Lc;
+  double best = -1e300;
+  for (int j = 0; j < A.per_layer; ++j)
+    if (dot(link_mid(A, j) - A.origin, dir) > best + 1e-12) {
+      best = dot(link_mid(A, j) - A.origin, dir);
+      f.jc_a = j;
+    }
+  double d = 1e300;
+  for (int j = 0; j < B.per_layer; ++j)
+    if (norm(link_mid(B, j) - link_mid(A, f.jc_a)) < d - 1e-12) {
+      d = norm(link_mid(B, j) - link_mid(A, f.jc_a));
+      f.jc_b = j;
+    }
+  return f;
+}
+
 }  // namespace bench

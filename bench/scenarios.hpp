@@ -11,6 +11,7 @@
 #include "sim/integrator.hpp"
 #include "sim/scene.hpp"
 #include "sim/state.hpp"
+#include "sim/tools.hpp"
 #include "sim/world.hpp"
 
 namespace bench {
@@ -108,5 +109,9 @@ double max_strain(const sim::State& s);
 // Markdown helpers.
 std::string fmt(const char* f, ...);
 std::string machine_line(const nlohmann::json& j);
+
+// The cut of a scripted fire on two side-by-side limbs: limb A's layer-0 in-layer link facing limb B,
+// and B's link nearest to it (both crossed by one cutting plane), cutting Lc layers.
+sim::FireRequest facing_fire(const sim::State& s, const std::vector<sim::LimbLayout>& limbs, int Lc);
 
 }  // namespace bench
