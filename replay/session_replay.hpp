@@ -52,6 +52,8 @@ struct VerifyOptions {
   bool force = false;          // replay even if the build looks incompatible
   int64_t from_step = -1;      // start from the checkpoint at or before this step (-1: from the start)
   int64_t to_step = -1;        // stop before this step (-1: all recorded steps)
+  // Worker threads verifying checkpoint segments in parallel (0: one per hardware thread).
+  int jobs = 0;
   std::function<void(int64_t done, int64_t total)> progress;
 };
 
