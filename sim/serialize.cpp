@@ -1,6 +1,8 @@
 #include "sim/serialize.hpp"
 
 #include <cstring>
+#include <type_traits>
+#include <vector>
 
 #include "sim/error.hpp"
 #include "sim/hash.hpp"
@@ -10,7 +12,10 @@ namespace sim {
 namespace {
 
 constexpr uint32_t kMagic = 0x53545354;  // "TSTS"
-constexpr uint32_t kFormat = 1;
+constexpr uint32_t kFormat = 2;  // 2: particle arrays one after another (x, v, inv_mass, mass)
+
+static_assert(sizeof(Vec3) == 3 * sizeof(double) && std::is_trivially_copyable_v<Vec3>,
+              "particle arrays are written and hashed as contiguous doubles");
 
 // Field-by-field, little-endian on every supported target (x86-64, aarch64): memcpy of scalars.
 class Out {
@@ -26,6 +31,14 @@ class Out {
   void vec(const Vec3& v) { pod(v.x); pod(v.y); pod(v.z); }
   void quat(const Quat& q) { pod(q.w); pod(q.x); pod(q.y); pod(q.z); }
   void count(size_t n) { pod(static_cast<uint64_t>(n)); }
+  // Length, then the elements' doubles in order (Vec3: x, y, z).
+  template <class T>
+  void array(const std::vector<T>& a) {
+    count(a.size());
+    const size_t n = s.size(), bytes = a.size() * sizeof(T);
+    s.resize(n + bytes);
+    if (bytes) std::memcpy(&s[n], a.data(), bytes);
+  }
 };
 
 class In {
@@ -46,6 +59,14 @@ class In {
     if (elem_bytes && n > (s_.size() - pos_) / elem_bytes)
       throw InputError(what_, "state", "array length " + std::to_string(n) + " exceeds the data");
     return static_cast<size_t>(n);
+  }
+  // What Out::array wrote (the length is checked against the bytes left).
+  template <class T>
+  void array(std::vector<T>& a) {
+    const size_t n = count(sizeof(T));
+    a.resize(n);
+    if (n) std::memcpy(static_cast<void*>(a.data()), s_.data() + pos_, n * sizeof(T));
+    pos_ += n * sizeof(T);
   }
   bool done() const { return pos_ == s_.size(); }
 
@@ -86,14 +107,12 @@ void walk_topology(W& w, const State& s) {
 
 template <class W>
 void walk_dynamic(W& w, const State& s) {
+  // Particle arrays whole (bulk copies and bulk hashing: this part is hashed every step).
   w.pod(s.step);
-  w.count(s.x.size());
-  for (size_t i = 0; i < s.x.size(); ++i) {
-    w.vec(s.x[i]);
-    w.vec(s.v[i]);
-    w.pod(s.inv_mass[i]);
-    w.pod(s.mass[i]);
-  }
+  w.array(s.x);
+  w.array(s.v);
+  w.array(s.inv_mass);
+  w.array(s.mass);
   w.count(s.anchors.size());
   for (const AnchorSpring& a : s.anchors) {
     w.pod(a.particle); w.pod(a.tool); w.vec(a.local); w.pod(a.stiffness); w.pod(a.damping);
@@ -105,8 +124,7 @@ void walk_dynamic(W& w, const State& s) {
     w.count(t.extra.size());
     for (double d : t.extra) w.pod(d);
   }
-  w.count(s.warm_dv.size());
-  for (const Vec3& d : s.warm_dv) w.vec(d);
+  w.array(s.warm_dv);
   w.pod(s.topology_version);
 }
 
@@ -128,12 +146,21 @@ class HashW {
   void vec(const Vec3& v) { h.f64(v.x); h.f64(v.y); h.f64(v.z); }
   void quat(const Quat& q) { h.f64(q.w); h.f64(q.x); h.f64(q.y); h.f64(q.z); }
   void count(size_t n) { h.u64(n); }
+  template <class T>
+  void array(const std::vector<T>& a) {
+    h.u64(a.size());
+    h.words(a.data(), a.size() * (sizeof(T) / 8));
+  }
 };
 
 }  // namespace
 
 std::string serialize_state(const State& s) {
   Out o;
+  size_t bytes = 128 + s.x.size() * 88 + s.links.size() * 36 + s.quads.size() * 19 + s.cubes.size() * 32 +
+                 s.tools.size() * 200 + s.anchors.size() * 46;  // a bound, so the string grows once
+  for (const SkinnedMesh& m : s.meshes) bytes += 16 + m.bindings.size() * 29 + m.triangles.size() * 12;
+  o.s.reserve(bytes);
   o.pod(kMagic);
   o.pod(kFormat);
   walk(o, s);
@@ -148,11 +175,13 @@ State deserialize_state(const std::string& bytes, const std::string& what) {
   State s;
   // dynamic part
   s.step = in.pod<int64_t>();
-  const size_t np = in.count(64);
-  s.x.resize(np); s.v.resize(np); s.inv_mass.resize(np); s.mass.resize(np);
-  for (size_t i = 0; i < np; ++i) {
-    s.x[i] = in.vec(); s.v[i] = in.vec(); s.inv_mass[i] = in.pod<double>(); s.mass[i] = in.pod<double>();
-  }
+  in.array(s.x);
+  const size_t np = s.x.size();
+  in.array(s.v);
+  in.array(s.inv_mass);
+  in.array(s.mass);
+  if (s.v.size() != np || s.inv_mass.size() != np || s.mass.size() != np)
+    throw InputError(what, "state", "particle arrays of different lengths");
   auto check_particle = [&](uint32_t p, const char* field) {
     if (p >= np) throw InputError(what, field, "particle index " + std::to_string(p) + " out of range");
   };
@@ -172,8 +201,7 @@ State deserialize_state(const std::string& bytes, const std::string& what) {
   }
   for (const AnchorSpring& a : s.anchors)
     if (a.tool >= s.tools.size()) throw InputError(what, "anchors", "tool index out of range");
-  s.warm_dv.resize(in.count(24));
-  for (Vec3& d : s.warm_dv) d = in.vec();
+  in.array(s.warm_dv);
   s.topology_version = in.pod<uint64_t>();
   // topology
   s.links.resize(in.count(36));

@@ -2,9 +2,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
 
 #include "sim/error.hpp"
 #include "sim/grid.hpp"
+#include "sim/hash.hpp"
 #include "sim/serialize.hpp"
 
 namespace {
@@ -114,4 +116,37 @@ TEST(StateHash, CorruptBlobsAreRefusedWithAReason) {
     EXPECT_EQ(e.file(), "ckpt@1000");
     EXPECT_NE(std::string(e.what()).find("magic"), std::string::npos);
   }
+}
+
+// The bulk path of the per-step hasher equals feeding the same words one at a time, from any lane
+// offset, and the algorithm is pinned (a session file stores these digests: changing them silently
+// would make every recorded session diverge).
+TEST(StateHash, LaneHasherBulkEqualsWordByWordAndIsPinned) {
+  std::vector<uint64_t> w(37);
+  for (size_t i = 0; i < w.size(); ++i) w[i] = 0x0123456789ABCDEFull * (i + 1) ^ (i << 40);
+  for (size_t lead = 0; lead < 9; ++lead) {
+    sim::LaneHasher one, bulk;
+    for (size_t i = 0; i < lead; ++i) { one.u64(i); bulk.u64(i); }
+    for (uint64_t v : w) one.u64(v);
+    bulk.words(w.data(), w.size());
+    EXPECT_EQ(bulk.digest(), one.digest()) << "lead " << lead;
+  }
+  sim::LaneHasher pin;
+  for (uint64_t i = 0; i < 100; ++i) pin.u64(i);
+  EXPECT_EQ(pin.digest(), 0x7c3e94a68540779bull) << std::hex << pin.digest();
+}
+
+// Any single changed word changes the digest, wherever it is (each lane update is a bijection).
+TEST(StateHash, LaneHasherEverySingleWordMatters) {
+  std::vector<uint64_t> w(64, 0);
+  sim::LaneHasher h0;
+  h0.words(w.data(), w.size());
+  for (size_t i = 0; i < w.size(); ++i)
+    for (uint64_t bit : {uint64_t{1}, uint64_t{1} << 63}) {
+      std::vector<uint64_t> v = w;
+      v[i] ^= bit;
+      sim::LaneHasher h;
+      h.words(v.data(), v.size());
+      EXPECT_NE(h.digest(), h0.digest()) << "word " << i;
+    }
 }
