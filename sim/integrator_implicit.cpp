@@ -18,44 +18,45 @@
 // right-hand side (a link to a pinned particle only adds B to its free end's diagonal block), so
 // their dv is exactly 0; their velocity is set to 0 as in symplectic Euler.
 //
+// Assembly. One pass over the links computes d, |d| and 1 / |d| once per link and writes both the
+// link's block and its whole right-hand-side share: with beta = dt^2 k g and ab = dt^2 k + dt c - beta
+// (B = beta I + ab n n^T), dt f_a + dt^2 S (v_b - v_a) = beta dv + n (dt k (l - L0) + ab n.dv),
+// dv = v_b - v_a. (sim/forces.cpp's accumulate_forces is the same force model; the symplectic
+// integrator uses it.) Gravity and the anchors are added per particle.
+//
 // Storage and solve. The system matrix is A = blockdiag(D_i) + sum over links between two free
-// particles of the link's block B placed at (a,a), (b,b) and -B at (a,b), (b,a). Every step writes,
-// in link-array order, the six values of each link's symmetric block into a flat array and the
-// diagonal blocks D_i (M, anchors, links to pinned particles); CG applies A through them,
+// particles of the link's block B placed at (a,a), (b,b) and -B at (a,b), (b,a). D_i holds M,
+// anchors and links to pinned particles. A is applied matrix-free from these blocks:
 //   y_i = D_i p_i,  then per coupled link: y_a += B (p_a - p_b), y_b -= B (p_a - p_b),
-// Eigen::ConjugateGradient (Lower|Upper, DiagonalPreconditioner on the exact diagonal of A) running
-// on this operator instead of on an Eigen::SparseMatrix. The values are the same, but the operator
-// touches 6 values per link instead of 36, does half the multiplications, and there is no sparsity
-// pattern to build or keep in step with the topology (split, join, dead links). On the default scene
-// (800 particles, 3080 links, ~5.7 CG iterations per step while it settles) one advance took, as the
-// minimum over 1500 steps on this (shared, loaded) machine: Eigen::SparseMatrix with a pattern cached
-// per topology and values written in place 321 us; the same matrix with a block-wise product 253 us;
-// this operator 210 us. Eigen's sparse product is one serial multiply-add chain per row
-// (latency-bound, ~27 us per product here); this one is ~12 us.
-// Determinism: fixed summation order everywhere (Eigen's CG with EIGEN_DONT_VECTORIZE has fixed-order
-// reductions). CG is warm-started from State::warm_dv and the solution stored back there (part of the
-// state and the hash). The integrator keeps no other state: a fresh one (checkpoint restore) gives
-// the same bits as one that has been running.
-#include <Eigen/IterativeLinearSolvers>
-#include <Eigen/SparseCore>
+// (6 values per link instead of the 36 of a sparse matrix, half the multiplications, and no sparsity
+// pattern to keep in step with the topology: split, join, dead links), and the same pass gives
+// p.Ap = sum_i p_i.D_i p_i + sum_links d.B d, d = p_a - p_b.
+//
+// Conjugate gradient with the Jacobi preconditioner (exact diagonal of A; 1 where it is 0), warm
+// started from State::warm_dv, written here rather than Eigen::ConjugateGradient: the algorithm and
+// its stopping rule are Eigen's (stop when |r|^2 < max(tol^2 |b|^2, DBL_MIN), at most max iterations;
+// IntegratorStats::iterations counts as Eigen does), but the passes are fused (the product with the
+// p update and p.Ap; the x and r update with |r|^2, the preconditioner and r.z) and every reduction
+// has four independent accumulators combined in a fixed order, written out in code, so the bits do
+// not depend on the compiler. The default scene settles at ~3.5 iterations per step, so the
+// per-iteration and per-step passes, not the iteration count, dominate; Eigen's reductions (one
+// serial add chain each, EIGEN_DONT_VECTORIZE) and unfused vector expressions cost more than the
+// product. Measured on the 60 s expert session (sessions/expert.trajectory.json, thread CPU time per
+// whole World::step, same load window): see the commit messages and bench step; the reason for not
+// using the library is that measured difference.
+// Determinism: fixed summation order everywhere. The solution is stored back in State::warm_dv (part
+// of the state and the hash). The integrator keeps no other state: a fresh one (checkpoint restore)
+// gives the same bits as one that has been running.
 #include <algorithm>
+#include <cfloat>
 #include <cmath>
 #include <vector>
+#if defined(__SSE2__) && !defined(STAPLESIM_SCALAR)
+#include <emmintrin.h>
+#endif
 
 #include "sim/forces.hpp"
 #include "sim/integrator.hpp"
-
-namespace sim {
-namespace {
-class LinkBlockOperator;
-}  // namespace
-}  // namespace sim
-
-namespace Eigen::internal {
-// A matrix-free operator has a sparse matrix's traits (Eigen's matrix-free solver recipe).
-template <>
-struct traits<sim::LinkBlockOperator> : public traits<Eigen::SparseMatrix<double, Eigen::ColMajor, int>> {};
-}  // namespace Eigen::internal
 
 namespace sim {
 
@@ -66,270 +67,378 @@ struct Sym3 {
   double xx = 0, yy = 0, zz = 0, xy = 0, xz = 0, yz = 0;
 };
 
-inline Sym3& operator+=(Sym3& a, const Sym3& b) {
-  a.xx += b.xx; a.yy += b.yy; a.zz += b.zz;
-  a.xy += b.xy; a.xz += b.xz; a.yz += b.yz;
-  return a;
-}
-
-// The block of a link between two free particles.
-struct LinkBlock {
-  uint32_t a = 0, b = 0;
-  Sym3 B;
+// The block B of a link between two free particles, laid out for the SSE2 product as the columns
+// (xx, xy), (xy, yy), (xz, yz) and zz (one cache line).
+struct alignas(64) CoupledLink {
+  double xx, xy;
+  double xy1, yy;  // xy1 == xy
+  double xz, yz;
+  double zz;
+  uint32_t a, b;
 };
 
-class LinkBlockOperator : public Eigen::EigenBase<LinkBlockOperator> {
- public:
-  using Scalar = double;
-  using RealScalar = double;
-  using StorageIndex = int;
-  enum { ColsAtCompileTime = Eigen::Dynamic, MaxColsAtCompileTime = Eigen::Dynamic, IsRowMajor = false };
-
-  Eigen::Index dim = 0;
-  const std::vector<Sym3>* diag = nullptr;        // D_i per particle
-  const std::vector<LinkBlock>* links = nullptr;  // coupled links, link-array order
-  const std::vector<double>* main_diag = nullptr; // exact diagonal of A (3 per particle)
-
-  Eigen::Index rows() const { return dim; }
-  Eigen::Index cols() const { return dim; }
-  Eigen::Index outerSize() const { return dim; }
-
-  template <typename Rhs>
-  Eigen::Product<LinkBlockOperator, Rhs, Eigen::AliasFreeProduct> operator*(const Eigen::MatrixBase<Rhs>& x) const {
-    return Eigen::Product<LinkBlockOperator, Rhs, Eigen::AliasFreeProduct>(*this, x.derived());
-  }
-
-  // For Eigen::DiagonalPreconditioner: column j's only visited entry is its diagonal.
-  class InnerIterator {
-   public:
-    InnerIterator(const LinkBlockOperator& m, Eigen::Index j) : value_((*m.main_diag)[j]), j_(j) {}
-    explicit operator bool() const { return !done_; }
-    InnerIterator& operator++() { done_ = true; return *this; }
-    Eigen::Index index() const { return j_; }
-    double value() const { return value_; }
-
-   private:
-    double value_;
-    Eigen::Index j_;
-    bool done_ = false;
-  };
-
-  // y = A p (y must not alias p).
-  void product(const double* p, double* t) const {
-    const std::vector<Sym3>& D = *diag;
-    const size_t n = D.size();
-    for (size_t i = 0; i < n; ++i) {
-      const Sym3& d = D[i];
-      const double px = p[3 * i], py = p[3 * i + 1], pz = p[3 * i + 2];
-      t[3 * i] = (d.xx * px + d.xy * py) + d.xz * pz;
-      t[3 * i + 1] = (d.xy * px + d.yy * py) + d.yz * pz;
-      t[3 * i + 2] = (d.xz * px + d.yz * py) + d.zz * pz;
-    }
-    for (const LinkBlock& l : *links) {
-      const double* pa = p + 3 * l.a;
-      const double* pb = p + 3 * l.b;
-      const double dx = pa[0] - pb[0], dy = pa[1] - pb[1], dz = pa[2] - pb[2];
-      const Sym3& B = l.B;
-      const double bx = (B.xx * dx + B.xy * dy) + B.xz * dz;
-      const double by = (B.xy * dx + B.yy * dy) + B.yz * dz;
-      const double bz = (B.xz * dx + B.yz * dy) + B.zz * dz;
-      double* ta = t + 3 * l.a;
-      double* tb = t + 3 * l.b;
-      ta[0] += bx; ta[1] += by; ta[2] += bz;
-      tb[0] -= bx; tb[1] -= by; tb[2] -= bz;
-    }
-  }
-
-  // y += alpha A p.
-  void add_product(const double* p, double alpha, double* y) const {
-    tmp_.resize(static_cast<size_t>(dim));
-    product(p, tmp_.data());
-    for (Eigen::Index k = 0; k < dim; ++k) y[k] += alpha * tmp_[k];
-  }
-
- private:
-  mutable std::vector<double> tmp_;
+// Four accumulators, combined in a fixed order.
+struct Sum4 {
+  double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+  double total() const { return (s0 + s1) + (s2 + s3); }
 };
-
-}  // namespace
-}  // namespace sim
-
-namespace Eigen::internal {
-template <typename Rhs>
-struct generic_product_impl<sim::LinkBlockOperator, Rhs, SparseShape, DenseShape, GemvProduct>
-    : generic_product_impl_base<sim::LinkBlockOperator, Rhs, generic_product_impl<sim::LinkBlockOperator, Rhs>> {
-  using Scalar = typename Product<sim::LinkBlockOperator, Rhs>::Scalar;
-  // dst = A rhs, written directly (the base class would zero dst and add).
-  template <typename Dest>
-  static void evalTo(Dest& dst, const sim::LinkBlockOperator& lhs, const Rhs& rhs) {
-    const Eigen::Ref<const Eigen::VectorXd> p(rhs);
-    Eigen::Ref<Eigen::VectorXd> y(dst);
-    if (y.data() == p.data()) {  // aliasing (Eigen's CG never does this): through a temporary
-      Eigen::VectorXd t(y.size());
-      lhs.product(p.data(), t.data());
-      y = t;
-      return;
-    }
-    lhs.product(p.data(), y.data());
-  }
-  template <typename Dest>
-  static void scaleAndAddTo(Dest& dst, const sim::LinkBlockOperator& lhs, const Rhs& rhs, const Scalar& alpha) {
-    const Eigen::Ref<const Eigen::VectorXd> p(rhs);  // no copy for a plain vector
-    Eigen::Ref<Eigen::VectorXd> y(dst);
-    lhs.add_product(p.data(), alpha, y.data());
-  }
-};
-}  // namespace Eigen::internal
-
-namespace sim {
-
-namespace {
 
 class ImplicitEuler final : public Integrator {
  public:
-  explicit ImplicitEuler(const IntegratorParams& p) {
-    cg_.setTolerance(p.cg_tolerance);
-    cg_.setMaxIterations(p.cg_max_iterations);
-    op_.diag = &diag_;
-    op_.links = &blocks_;
-    op_.main_diag = &main_diag_;
-  }
-  ImplicitEuler(const ImplicitEuler&) = delete;  // op_ and cg_ point into this object
-  ImplicitEuler& operator=(const ImplicitEuler&) = delete;
+  explicit ImplicitEuler(const IntegratorParams& p) : tol_(p.cg_tolerance), max_it_(p.cg_max_iterations) {}
 
   void advance(const Scene& sc, State& s, IntegratorStats* stats) override {
     const size_t n = s.x.size();
-    const Eigen::Index dim = static_cast<Eigen::Index>(3 * n);
+    const size_t dim = 3 * n;
     const double dt = sc.dt;
     const double dt2 = dt * dt;
     if (s.warm_dv.size() != n) s.warm_dv.assign(n, Vec3{});
-
-    for (size_t i = 0; i < n; ++i)
-      if (s.inv_mass[i] == 0) s.v[i] = {};
-    accumulate_forces(sc, s, s.x, s.v, f_);
-
-    // Diagonal blocks: M (free) or I (pinned); right-hand side dt f0 (free) or 0 (pinned).
     diag_.resize(n);
     b_.resize(dim);
+    main_diag_.resize(dim);
+    inv_diag_.resize(dim);
+    x_.resize(dim);
+    r_.resize(dim);
+    p_.resize(dim);
+    q_.resize(dim);
+    coupled_.resize(s.links.size());
+
+    // Particles: D_i = M (free) or I (pinned); rhs dt m g (free) or 0 (pinned); main_diag_ collects
+    // the coupled links' share of the diagonal.
+    const Vec3 g = sc.gravity;
     for (size_t i = 0; i < n; ++i) {
       const bool freep = s.inv_mass[i] > 0;
+      if (!freep) s.v[i] = {};
       const double m = freep ? s.mass[i] : 1.0;
       diag_[i] = Sym3{m, m, m, 0, 0, 0};
-      const Vec3 bi = freep ? f_[i] * dt : Vec3{};
+      const Vec3 bi = freep ? (g * m) * dt : Vec3{};
       b_[3 * i] = bi.x;
       b_[3 * i + 1] = bi.y;
       b_[3 * i + 2] = bi.z;
+      main_diag_[3 * i] = 0;
+      main_diag_[3 * i + 1] = 0;
+      main_diag_[3 * i + 2] = 0;
     }
-    main_diag_.assign(static_cast<size_t>(dim), 0.0);  // coupled links' share of the diagonal
 
-    // Links: B = dt^2 S + dt c n n^T = beta I + (alpha - beta) n n^T; rhs += dt^2 K v0, i.e.
-    // +dt^2 S (v_b - v_a) on a and the opposite on b.
-    blocks_.clear();
-    for (const Link& l : s.links) {
+    // Links: force and Jacobian together (file comment). First the links that act, with |d|^2;
+    // then |d| and 1 / |d| of all of them (two at a time: sqrt and division are the long-latency
+    // part); then the blocks and the right-hand side, in runs of equal a (as in product()).
+    const Vec3* X = s.x.data();
+    const Vec3* V = s.v.data();
+    const double* im = s.inv_mass.data();
+    const Link* links = s.links.data();
+    sel_.resize(s.links.size());
+    len_.resize(s.links.size() + 1);
+    inv_len_.resize(s.links.size() + 1);
+    size_t ns = 0;
+    for (uint32_t li = 0; li < s.links.size(); ++li) {
+      const Link& l = links[li];
       if (!l.alive || l.a == l.b) continue;  // a self-link has no direction and no force
-      const bool fa = s.inv_mass[l.a] > 0, fb = s.inv_mass[l.b] > 0;
-      if (!fa && !fb) continue;
-      const Vec3 d = s.x[l.b] - s.x[l.a];
-      const double len = norm(d);
-      if (!(len > 0)) continue;  // coincident particles: no force (forces.cpp), so no Jacobian either
-      const double inv_len = 1.0 / len;
-      const Vec3 u = d * inv_len;
-      const double g = std::max(0.0, 1.0 - l.rest * inv_len);
-      const double ks = dt2 * l.stiffness;
-      const double beta = ks * g;
-      const double ab = (ks + dt * l.damping) - beta;
-      Sym3 B;
-      B.xx = beta + ab * u.x * u.x;
-      B.yy = beta + ab * u.y * u.y;
-      B.zz = beta + ab * u.z * u.z;
-      B.xy = ab * u.x * u.y;
-      B.xz = ab * u.x * u.z;
-      B.yz = ab * u.y * u.z;
-      const Vec3 dv = s.v[l.b] - s.v[l.a];
-      const Vec3 kv = dv * beta + u * ((ks - beta) * dot(u, dv));  // dt^2 S (v_b - v_a)
-      if (fa) {
-        b_[3 * l.a] += kv.x;
-        b_[3 * l.a + 1] += kv.y;
-        b_[3 * l.a + 2] += kv.z;
+      if (!(im[l.a] > 0) && !(im[l.b] > 0)) continue;
+      sel_[ns] = li;
+      len_[ns] = norm2(X[l.b] - X[l.a]);
+      ++ns;
+    }
+    {
+      size_t m = 0;
+#if defined(__SSE2__) && !defined(STAPLESIM_SCALAR)
+      const __m128d one = _mm_set1_pd(1.0);
+      for (; m + 2 <= ns; m += 2) {
+        const __m128d l2 = _mm_sqrt_pd(_mm_loadu_pd(&len_[m]));
+        _mm_storeu_pd(&len_[m], l2);
+        _mm_storeu_pd(&inv_len_[m], _mm_div_pd(one, l2));
       }
-      if (fb) {
-        b_[3 * l.b] -= kv.x;
-        b_[3 * l.b + 1] -= kv.y;
-        b_[3 * l.b + 2] -= kv.z;
-      }
-      if (fa && fb) {
-        blocks_.push_back({l.a, l.b, B});
-        double* da = &main_diag_[3 * l.a];
-        double* db = &main_diag_[3 * l.b];
-        da[0] += B.xx; da[1] += B.yy; da[2] += B.zz;
-        db[0] += B.xx; db[1] += B.yy; db[2] += B.zz;
-      } else {
-        diag_[fa ? l.a : l.b] += B;
+#endif
+      for (; m < ns; ++m) {
+        len_[m] = std::sqrt(len_[m]);
+        inv_len_[m] = 1.0 / len_[m];
       }
     }
+    size_t nc = 0;
+    size_t m = 0;
+    while (m < ns) {
+      const uint32_t a = links[sel_[m]].a;
+      const bool fa = im[a] > 0;
+      double bax = b_[3 * a], bay = b_[3 * a + 1], baz = b_[3 * a + 2];
+      double dax = main_diag_[3 * a], day = main_diag_[3 * a + 1], daz = main_diag_[3 * a + 2];
+      do {
+        const Link& l = links[sel_[m]];
+        const double len = len_[m], inv_len = inv_len_[m];
+        ++m;
+        if (!(len > 0)) continue;  // coincident particles: no direction, no force, no Jacobian
+        const bool fb = im[l.b] > 0;
+        const Vec3 d = X[l.b] - X[a];
+        const Vec3 u = d * inv_len;
+        const double gc = std::max(0.0, 1.0 - l.rest * inv_len);
+        const double ks = dt2 * l.stiffness;
+        const double beta = ks * gc;
+        const double ab = (ks + dt * l.damping) - beta;
+        const double bxx = beta + ab * u.x * u.x, byy = beta + ab * u.y * u.y, bzz = beta + ab * u.z * u.z;
+        const double bxy = ab * u.x * u.y, bxz = ab * u.x * u.z, byz = ab * u.y * u.z;
+        const Vec3 dv = V[l.b] - V[a];
+        const Vec3 rhs = dv * beta + u * (dt * l.stiffness * (len - l.rest) + ab * dot(u, dv));
+        if (fa) {
+          bax += rhs.x; bay += rhs.y; baz += rhs.z;
+        }
+        if (fb) {
+          double* bb = &b_[3 * l.b];
+          bb[0] -= rhs.x; bb[1] -= rhs.y; bb[2] -= rhs.z;
+        }
+        if (fa && fb) {
+          coupled_[nc++] = CoupledLink{bxx, bxy, bxy, byy, bxz, byz, bzz, a, l.b};
+          dax += bxx; day += byy; daz += bzz;
+          double* db = &main_diag_[3 * l.b];
+          db[0] += bxx; db[1] += byy; db[2] += bzz;
+        } else {  // one end pinned: B on the free end's diagonal block
+          Sym3& D = diag_[fa ? a : l.b];
+          D.xx += bxx; D.yy += byy; D.zz += bzz;
+          D.xy += bxy; D.xz += bxz; D.yz += byz;
+        }
+      } while (m < ns && links[sel_[m]].a == a);
+      b_[3 * a] = bax; b_[3 * a + 1] = bay; b_[3 * a + 2] = baz;
+      main_diag_[3 * a] = dax; main_diag_[3 * a + 1] = day; main_diag_[3 * a + 2] = daz;
+    }
+    nc_ = nc;
 
-    // Anchors: -dt^2 K - dt D = (dt^2 k + dt c) I; rhs += dt^2 (-k v0).
+    // Anchors: force dt (k (target - x) + c (target_v - v)), Jacobian (dt^2 k + dt c) I, rhs
+    // += dt^2 (-k v0).
     for (const AnchorSpring& a : s.anchors) {
       const uint32_t p = a.particle;
-      if (!(s.inv_mass[p] > 0)) continue;
+      if (!(im[p] > 0)) continue;
+      const Vec3 f = (anchor_target(s, a) - X[p]) * a.stiffness + (anchor_target_velocity(s, a) - V[p]) * a.damping;
       const double dd = dt2 * a.stiffness + dt * a.damping;
       diag_[p].xx += dd;
       diag_[p].yy += dd;
       diag_[p].zz += dd;
-      const double kk = dt2 * a.stiffness;
-      b_[3 * p] -= kk * s.v[p].x;
-      b_[3 * p + 1] -= kk * s.v[p].y;
-      b_[3 * p + 2] -= kk * s.v[p].z;
+      const Vec3 add = f * dt - V[p] * (dt2 * a.stiffness);
+      b_[3 * p] += add.x;
+      b_[3 * p + 1] += add.y;
+      b_[3 * p + 2] += add.z;
     }
+
+    // Jacobi preconditioner (as Eigen's DiagonalPreconditioner: 1 where the diagonal is 0), and
+    // max |b| for the scaling below.
+    double bmax = 0;
     for (size_t i = 0; i < n; ++i) {
-      main_diag_[3 * i] = diag_[i].xx + main_diag_[3 * i];
-      main_diag_[3 * i + 1] = diag_[i].yy + main_diag_[3 * i + 1];
-      main_diag_[3 * i + 2] = diag_[i].zz + main_diag_[3 * i + 2];
+      const double dg[3] = {diag_[i].xx, diag_[i].yy, diag_[i].zz};
+      for (int c = 0; c < 3; ++c) {
+        const double a = dg[c] + main_diag_[3 * i + c];
+        inv_diag_[3 * i + c] = a != 0 ? 1.0 / a : 1.0;
+        bmax = std::max(bmax, std::fabs(b_[3 * i + c]));
+      }
     }
 
     // Solve for dv / 2^e with b / 2^e, 2^e ~ max |b|: scaling by a power of two is exact, so in the
     // normal range CG takes bit-identical steps, but a system at rest (|b| ~ 1e-150 and below) cannot
     // underflow CG's squared norms and stall it at the iteration limit.
-    double bmax = 0;
-    for (Eigen::Index r = 0; r < dim; ++r) bmax = std::max(bmax, std::fabs(b_[r]));
     int e = 0;
     if (bmax > 0 && std::isfinite(bmax)) std::frexp(bmax, &e);
     e = std::clamp(e, -1000, 1000);  // 2^-e must stay finite (subnormal bmax has e down to -1073)
     const double down = std::ldexp(1.0, -e), up = std::ldexp(1.0, e);
-    dv_.resize(dim);
     for (size_t i = 0; i < n; ++i) {
-      const bool freep = s.inv_mass[i] > 0;
-      dv_[3 * i] = freep ? s.warm_dv[i].x * down : 0.0;
-      dv_[3 * i + 1] = freep ? s.warm_dv[i].y * down : 0.0;
-      dv_[3 * i + 2] = freep ? s.warm_dv[i].z * down : 0.0;
+      const bool freep = im[i] > 0;
+      x_[3 * i] = freep ? s.warm_dv[i].x * down : 0.0;
+      x_[3 * i + 1] = freep ? s.warm_dv[i].y * down : 0.0;
+      x_[3 * i + 2] = freep ? s.warm_dv[i].z * down : 0.0;
     }
-    b_ *= down;
-    op_.dim = dim;
-    cg_.compute(op_);
-    dv_ = cg_.solveWithGuess(b_, dv_);
+    for (size_t k = 0; k < dim; ++k) b_[k] *= down;
+
+    int iterations = 0;
+    double residual = 0;
+    solve(n, &iterations, &residual);
 
     for (size_t i = 0; i < n; ++i) {
-      const Vec3 dv{dv_[3 * i] * up, dv_[3 * i + 1] * up, dv_[3 * i + 2] * up};
+      const Vec3 dv{x_[3 * i] * up, x_[3 * i + 1] * up, x_[3 * i + 2] * up};
       s.warm_dv[i] = dv;
-      if (s.inv_mass[i] == 0) { s.v[i] = {}; continue; }
+      if (im[i] == 0) { s.v[i] = {}; continue; }
       s.v[i] += dv;
       s.x[i] += s.v[i] * dt;
     }
     if (stats) {
-      stats->iterations = static_cast<int>(cg_.iterations());
-      stats->residual = cg_.error();
+      stats->iterations = iterations;
+      stats->residual = residual;
     }
   }
 
  private:
+  // y = A p; returns p.Ap when Quad (sum of the block quadratic forms, file comment). With Update,
+  // first p = M^-1 r + beta p (CG's direction update, fused into the particle pass).
+  // Links come in runs of equal a (sim/grid.cpp: each particle's links are consecutive): y_a is kept
+  // in registers over a run, in the same order of additions as one link at a time.
+  template <bool Quad, bool Update>
+  double product(size_t n, double* p, double* y, const double* r = nullptr, double beta = 0) const {
+    Sum4 qs;
+    const double* md = inv_diag_.data();
+    auto particle = [&](size_t k) {
+      const Sym3& d = diag_[k];
+      double* pk = p + 3 * k;
+      if (Update) {
+        pk[0] = md[3 * k] * r[3 * k] + beta * pk[0];
+        pk[1] = md[3 * k + 1] * r[3 * k + 1] + beta * pk[1];
+        pk[2] = md[3 * k + 2] * r[3 * k + 2] + beta * pk[2];
+      }
+      const double px = pk[0], py = pk[1], pz = pk[2];
+      const double yx = (d.xx * px + d.xy * py) + d.xz * pz;
+      const double yy = (d.xy * px + d.yy * py) + d.yz * pz;
+      const double yz = (d.xz * px + d.yz * py) + d.zz * pz;
+      y[3 * k] = yx;
+      y[3 * k + 1] = yy;
+      y[3 * k + 2] = yz;
+      return Quad ? (px * yx + py * yy) + pz * yz : 0.0;
+    };
+    size_t i = 0;
+    for (; i + 4 <= n; i += 4) {
+      qs.s0 += particle(i);
+      qs.s1 += particle(i + 1);
+      qs.s2 += particle(i + 2);
+      qs.s3 += particle(i + 3);
+    }
+    for (; i < n; ++i) qs.s0 += particle(i);
+    double ql[4] = {0, 0, 0, 0};  // lane k mod 4 of the links' quadratic forms
+    const CoupledLink* L = coupled_.data();
+    size_t k = 0;
+    while (k < nc_) {
+      const uint32_t a = L[k].a;
+      const double paz = p[3 * a + 2];
+      double yaz = y[3 * a + 2];
+#if defined(__SSE2__) && !defined(STAPLESIM_SCALAR)
+      // (x, y) in one register: lane by lane the same operations, so the same bits, as below.
+      const __m128d paxy = _mm_loadu_pd(p + 3 * a);
+      __m128d yaxy = _mm_loadu_pd(y + 3 * a);
+      do {
+        const CoupledLink& l = L[k];
+        const double* pb = p + 3 * l.b;
+        const __m128d dxy = _mm_sub_pd(paxy, _mm_loadu_pd(pb));
+        const double dz = paz - pb[2];
+        const __m128d dzz = _mm_set1_pd(dz);
+        const __m128d bxy = _mm_add_pd(_mm_add_pd(_mm_mul_pd(_mm_load_pd(&l.xx), _mm_unpacklo_pd(dxy, dxy)),
+                                                  _mm_mul_pd(_mm_load_pd(&l.xy1), _mm_unpackhi_pd(dxy, dxy))),
+                                       _mm_mul_pd(_mm_load_pd(&l.xz), dzz));
+        const __m128d t = _mm_mul_pd(_mm_load_pd(&l.xz), dxy);
+        const double bz = (_mm_cvtsd_f64(t) + _mm_cvtsd_f64(_mm_unpackhi_pd(t, t))) + l.zz * dz;
+        yaxy = _mm_add_pd(yaxy, bxy);
+        yaz += bz;
+        double* yb = y + 3 * l.b;
+        _mm_storeu_pd(yb, _mm_sub_pd(_mm_loadu_pd(yb), bxy));
+        yb[2] -= bz;
+        if (Quad) {
+          const __m128d w = _mm_mul_pd(dxy, bxy);
+          ql[k & 3] += (_mm_cvtsd_f64(w) + _mm_cvtsd_f64(_mm_unpackhi_pd(w, w))) + dz * bz;
+        }
+        ++k;
+      } while (k < nc_ && L[k].a == a);
+      _mm_storeu_pd(y + 3 * a, yaxy);
+      y[3 * a + 2] = yaz;
+#else
+      const double pax = p[3 * a], pay = p[3 * a + 1];
+      double yax = y[3 * a], yay = y[3 * a + 1];
+      do {
+        const CoupledLink& l = L[k];
+        const double* pb = p + 3 * l.b;
+        const double dx = pax - pb[0], dy = pay - pb[1], dz = paz - pb[2];
+        const double bx = (l.xx * dx + l.xy * dy) + l.xz * dz;
+        const double by = (l.xy * dx + l.yy * dy) + l.yz * dz;
+        const double bz = (l.xz * dx + l.yz * dy) + l.zz * dz;
+        yax += bx; yay += by; yaz += bz;
+        double* yb = y + 3 * l.b;
+        yb[0] -= bx; yb[1] -= by; yb[2] -= bz;
+        if (Quad) ql[k & 3] += (dx * bx + dy * by) + dz * bz;
+        ++k;
+      } while (k < nc_ && L[k].a == a);
+      y[3 * a] = yax;
+      y[3 * a + 1] = yay;
+      y[3 * a + 2] = yaz;
+#endif
+    }
+    return qs.total() + ((ql[0] + ql[1]) + (ql[2] + ql[3]));
+  }
+
+  // Preconditioned CG on A x = b from the guess in x_ (Eigen's conjugate_gradient, fused).
+  void solve(size_t n, int* iterations, double* residual) {
+    const size_t dim = 3 * n;
+    double* x = x_.data();
+    double* r = r_.data();
+    double* p = p_.data();
+    double* q = q_.data();
+    const double* b = b_.data();
+    const double* md = inv_diag_.data();
+
+    // r = b - A x, |b|^2, |r|^2, p = M^-1 r, r.p.
+    product<false, false>(n, x, q);
+    Sum4 bb, rr, rz;
+    auto init = [&](size_t k, double& b2, double& r2a, double& rza) {
+      const double rk = b[k] - q[k];
+      const double zk = md[k] * rk;
+      r[k] = rk;
+      p[k] = zk;
+      b2 += b[k] * b[k];
+      r2a += rk * rk;
+      rza += rk * zk;
+    };
+    size_t k0 = 0;
+    for (; k0 + 4 <= dim; k0 += 4) {
+      init(k0, bb.s0, rr.s0, rz.s0);
+      init(k0 + 1, bb.s1, rr.s1, rz.s1);
+      init(k0 + 2, bb.s2, rr.s2, rz.s2);
+      init(k0 + 3, bb.s3, rr.s3, rz.s3);
+    }
+    if (k0 < dim) init(k0, bb.s0, rr.s0, rz.s0);
+    if (k0 + 1 < dim) init(k0 + 1, bb.s1, rr.s1, rz.s1);
+    if (k0 + 2 < dim) init(k0 + 2, bb.s2, rr.s2, rz.s2);
+    const double rhs2 = bb.total();
+    if (rhs2 == 0) {
+      std::fill(x_.begin(), x_.end(), 0.0);
+      *iterations = 0;
+      *residual = 0;
+      return;
+    }
+    const double threshold = std::max(tol_ * tol_ * rhs2, DBL_MIN);
+    double r2 = rr.total();
+    double abs_new = rz.total();
+    int i = 0;
+    if (!(r2 < threshold)) {
+      double beta = 0;
+      while (i < max_it_) {
+        const double alpha = abs_new / (i == 0 ? product<true, false>(n, p, q) : product<true, true>(n, p, q, r, beta));
+        Sum4 r2s, rzs;
+        size_t k = 0;
+        auto upd = [&](size_t j, double& a2, double& az) {
+          x[j] += alpha * p[j];
+          const double rj = r[j] - alpha * q[j];
+          r[j] = rj;
+          a2 += rj * rj;
+          az += rj * (md[j] * rj);
+        };
+        for (; k + 4 <= dim; k += 4) {
+          upd(k, r2s.s0, rzs.s0);
+          upd(k + 1, r2s.s1, rzs.s1);
+          upd(k + 2, r2s.s2, rzs.s2);
+          upd(k + 3, r2s.s3, rzs.s3);
+        }
+        if (k < dim) upd(k, r2s.s0, rzs.s0);
+        if (k + 1 < dim) upd(k + 1, r2s.s1, rzs.s1);
+        if (k + 2 < dim) upd(k + 2, r2s.s2, rzs.s2);
+        r2 = r2s.total();
+        if (r2 < threshold) break;
+        const double abs_old = abs_new;
+        abs_new = rzs.total();
+        beta = abs_new / abs_old;
+        ++i;
+      }
+    }
+    *iterations = i;
+    *residual = std::sqrt(r2 / rhs2);
+  }
+
+  double tol_;
+  int max_it_;
   // Scratch, rewritten every step (not state).
-  std::vector<Vec3> f_;
   std::vector<Sym3> diag_;
-  std::vector<LinkBlock> blocks_;
-  std::vector<double> main_diag_;
-  Eigen::VectorXd b_, dv_;
-  LinkBlockOperator op_;
-  Eigen::ConjugateGradient<LinkBlockOperator, Eigen::Lower | Eigen::Upper, Eigen::DiagonalPreconditioner<double>> cg_;
+  std::vector<CoupledLink> coupled_;
+  std::vector<uint32_t> sel_;         // links that act this step
+  std::vector<double> len_, inv_len_;  // their |d| (first |d|^2) and 1 / |d|
+  size_t nc_ = 0;
+  std::vector<double> b_, main_diag_, inv_diag_, x_, r_, p_, q_;
 };
 
 }  // namespace

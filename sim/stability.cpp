@@ -4,7 +4,10 @@
 
 namespace sim {
 
-StabilityReport check_stability(const Scene& sc, const State& s) {
+namespace {
+
+// The full check, listing the offenders.
+StabilityReport report(const Scene& sc, const State& s) {
   StabilityReport r;
   constexpr size_t kMaxListed = 8;
   auto flag = [&](const char* why, uint32_t p, double value) {
@@ -27,6 +30,34 @@ StabilityReport check_stability(const Scene& sc, const State& s) {
     }
   }
   return r;
+}
+
+}  // namespace
+
+// Every step: one pass over the particles and one over the links that only asks whether anything
+// is wrong, with squared compares that can only err towards "look closer"; report() then decides,
+// so the outcome is that of report() alone.
+StabilityReport check_stability(const Scene& sc, const State& s) {
+  const double vmax2 = sc.stability.max_speed * sc.stability.max_speed;
+  bool suspect = false;
+  for (size_t i = 0; i < s.x.size(); ++i) {
+    const Vec3& x = s.x[i];
+    const Vec3& v = s.v[i];
+    // Non-finite x or v makes the sum NaN (or it overflows to inf: a false alarm, report() decides).
+    const double sum = ((x.x + x.y) + (x.z + v.x)) + (v.y + v.z);
+    suspect |= !(sum - sum == 0) || norm2(v) > vmax2;
+  }
+  // ratio = |d| / rest > max_stretch is checked by report(); here |d|^2 against (max_stretch rest)^2
+  // shrunk by 1e-9 relative, far more than the rounding of either form; a rest length so small that
+  // its square underflows only gives false alarms.
+  const double ms2 = sc.stability.max_stretch * sc.stability.max_stretch * (1 - 1e-9);
+  for (const Link& l : s.links) {
+    if (!l.alive || l.rest <= 0) continue;
+    const double d2 = norm2(s.x[l.b] - s.x[l.a]);
+    suspect |= d2 > ms2 * (l.rest * l.rest) || d2 > 1e300;  // (the threshold itself may overflow)
+  }
+  if (!suspect) return {};
+  return report(sc, s);
 }
 
 }  // namespace sim

@@ -167,6 +167,72 @@ void push_link_outside(State& s, uint32_t pa, uint32_t pb, double u, const Vec3&
   tool_force -= (dva * s.mass[pa] + dvb * s.mass[pb]) / dt;
 }
 
+// World-space bounding box (centre c, half extents h) of a collider's reach, for the broadphase.
+struct Bounds {
+  Vec3 c, h;
+  bool all = false;  // test everything (a tool orientation too far from a unit quaternion)
+  bool near(const Vec3& x) const {
+    return all || (std::fabs(x.x - c.x) < h.x && std::fabs(x.y - c.y) < h.y && std::fabs(x.z - c.z) < h.z);
+  }
+  // Does the segment [a, b] (its bounding box) come near?
+  bool near_segment(const Vec3& a, const Vec3& b) const {
+    if (all) return true;
+    for (int k = 0; k < 3; ++k) {
+      const double lo = std::min(a[k], b[k]), hi = std::max(a[k], b[k]);
+      if (lo >= c[k] + h[k] || hi <= c[k] - h[k]) return false;
+    }
+    return true;
+  }
+};
+
+// Margin over the rounding of the narrow phase (coordinates of magnitude up to `scale`).
+double bounds_margin(double scale) { return 1e-6 + 1e-9 * scale; }
+
+// A box inflated by `grow` (particle radius + reach): a point that the narrow phase (local frame,
+// |local_k| < half_k + grow) can touch lies within these world bounds.
+Bounds box_bounds(const Box& b, double grow) {
+  Bounds o;
+  const double qn2 = b.q.w * b.q.w + b.q.x * b.q.x + b.q.y * b.q.y + b.q.z * b.q.z;
+  if (!(std::fabs(qn2 - 1) < 1e-10)) {
+    o.all = true;
+    return o;
+  }
+  o.c = b.origin + rotate(b.q, b.centre_local());
+  const Vec3 cols[3] = {rotate(b.q, Vec3{1, 0, 0}), rotate(b.q, Vec3{0, 1, 0}), rotate(b.q, Vec3{0, 0, 1})};
+  const double margin = bounds_margin(std::fabs(b.origin.x) + std::fabs(b.origin.y) + std::fabs(b.origin.z) +
+                                      2 * (b.half.x + b.half.y + b.half.z) + grow);
+  for (int j = 0; j < 3; ++j) {
+    double h = margin;
+    for (int k = 0; k < 3; ++k) h += std::fabs(cols[k][j]) * (b.half[k] + grow);
+    o.h[j] = h;
+  }
+  return o;
+}
+
+// Capsules (world segments) grown by `grow` (particle radius): bounds of all of them.
+Bounds capsule_bounds(const std::vector<Capsule>& caps, double grow) {
+  Bounds o;
+  if (caps.empty()) {
+    o.h = {-1, -1, -1};  // nothing is near
+    return o;
+  }
+  Vec3 lo = caps[0].a, hi = caps[0].a;
+  double rad = 0, scale = 0;
+  for (const Capsule& c : caps) {
+    for (const Vec3& e : {c.a, c.b})
+      for (int k = 0; k < 3; ++k) {
+        lo[k] = std::min(lo[k], e[k]);
+        hi[k] = std::max(hi[k], e[k]);
+        scale = std::max(scale, std::fabs(e[k]));
+      }
+    rad = std::max(rad, c.radius);
+  }
+  const double m = bounds_margin(scale + rad + grow);
+  o.c = (lo + hi) * 0.5;
+  o.h = (hi - lo) * 0.5 + Vec3{rad + grow + m, rad + grow + m, rad + grow + m};
+  return o;
+}
+
 }  // namespace
 
 void resolve_tool_contacts(const ToolContext& ctx, State& s) {
@@ -201,6 +267,15 @@ void resolve_tool_contacts(const ToolContext& ctx, State& s) {
       // the fork meets every particle as a plain rounded box.
       inserted_limb[t] = static_cast<int>(s.tools[t].extra[kExtraLimb]);
     }
+  }
+
+  double rmax = 0;
+  for (double r : ctx.particle_radius) rmax = std::max(rmax, r);
+  std::vector<Bounds> cap_bounds(nt);
+  std::vector<std::vector<Bounds>> box_bounds_of(nt);
+  for (size_t t = 0; t < nt; ++t) {
+    cap_bounds[t] = capsule_bounds(col[t].capsules, rmax);
+    for (const Box& b : col[t].boxes) box_bounds_of[t].push_back(box_bounds(b, rmax + kOutsideReach));
   }
 
   // One particle against the jaw capsules of tool t.
@@ -289,10 +364,11 @@ void resolve_tool_contacts(const ToolContext& ctx, State& s) {
     if (s.inv_mass[p] == 0) continue;
     for (size_t t = 0; t < nt; ++t) {
       if (!held[t].empty() && held[t][p]) continue;
-      capsules(p, t);
+      if (cap_bounds[t].near(s.x[p])) capsules(p, t);
       // A fork in a lumen touches only the wall around it: other limbs' tissue lies outside that wall.
       if (inserted_limb[t] >= 0 && ctx.particle_limb[p] != inserted_limb[t]) continue;
-      for (const Box& b : col[t].boxes) box(p, t, b);
+      for (size_t bi = 0; bi < col[t].boxes.size(); ++bi)
+        if (box_bounds_of[t][bi].near(s.x[p])) box(p, t, col[t].boxes[bi]);
     }
   }
   // Forks in a lumen: the stretch in-layer links of that limb stay outside the fork too. Pushing a
@@ -305,18 +381,22 @@ void resolve_tool_contacts(const ToolContext& ctx, State& s) {
     if (lim < 0 || lim >= static_cast<int>(ctx.limbs.size())) continue;
     const LimbLayout& lay = ctx.limbs[lim];
     for (int round = 0; round < kLumenRounds; ++round)
-      for (const Box& b : col[t].boxes) {
+      for (size_t bi = 0; bi < col[t].boxes.size(); ++bi) {
+        const Box& b = col[t].boxes[bi];
+        const Bounds& bb = box_bounds_of[t][bi];
         for (uint32_t li = lay.first_link; li < s.links.size(); ++li) {
           const Link& l = s.links[li];
           if (!l.alive || l.ring != 1 || l.kind != LinkKind::InLayer) continue;
           if (ctx.particle_limb[l.a] != lim || ctx.particle_limb[l.b] != lim) continue;
+          // The samples lie on the segment; a sample that does not move leaves it as it is.
+          if (!bb.near_segment(s.x[l.a], s.x[l.b])) continue;
           const double r = 0.5 * (ctx.particle_radius[l.a] + ctx.particle_radius[l.b]);
           const Vec3 ext = b.half + Vec3{r, r, r};
           for (double u : kLinkSamples)
             push_link_outside(s, l.a, l.b, u, lay.axis, b, ext, s.tools[t].velocity, mu[t], dt, force[t]);
         }
         for (uint32_t p = lay.first_particle; p < lay.first_particle + lay.particle_count(); ++p)
-          if (s.inv_mass[p] > 0) box(p, t, b);
+          if (s.inv_mass[p] > 0 && bb.near(s.x[p])) box(p, t, b);
       }
   }
   for (size_t t = 0; t < nt; ++t) s.tools[t].force = force[t];
