@@ -52,7 +52,7 @@ std::optional<int64_t> query_opt(const Db& db, const std::string& sql, const std
 SessionSpan span_of(const Db& db) {
   SessionSpan sp;
   sp.first_step = query_opt(db, "SELECT min(step) FROM checkpoints", "checkpoints").value_or(0);
-  const std::optional<int64_t> last = query_opt(db, "SELECT max(step) FROM hashes", "hashes");
+  const std::optional<int64_t> last = query_opt(db, "SELECT max(first_step + count) - 1 FROM hash_runs", "hash_runs");
   sp.end_step = last ? *last + 1 : sp.first_step;
   return sp;
 }
@@ -179,8 +179,16 @@ ExcerptResult write_excerpt(const std::string& source, const std::string& out, c
 
     // 3. Only the window's rows.
     const std::string lo = std::to_string(start), hi = std::to_string(o.to_step);
-    for (const char* t : {"samples", "rejected_samples", "events", "hashes"})
+    for (const char* t : {"samples", "rejected_samples", "events"})
       db.exec(std::string("DELETE FROM ") + t + " WHERE step < " + lo + " OR step >= " + hi, t);
+    // Hash runs: drop those outside the window, cut the ones across its ends (SET sees the old row).
+    db.exec("DELETE FROM hash_runs WHERE first_step + count <= " + lo + " OR first_step >= " + hi, "hash_runs");
+    db.exec("UPDATE hash_runs SET hashes = substr(hashes, 8 * (" + lo + " - first_step) + 1), count = count - (" + lo +
+                " - first_step), first_step = " + lo + " WHERE first_step < " + lo,
+            "hash_runs");
+    db.exec("UPDATE hash_runs SET hashes = substr(hashes, 1, 8 * (" + hi + " - first_step)), count = " + hi +
+                " - first_step WHERE first_step + count > " + hi,
+            "hash_runs");
     db.exec("DELETE FROM checkpoints WHERE step < " + lo + " OR step > " + hi, "checkpoints");
     db.exec("DELETE FROM questionnaire", "questionnaire");
     if (db.query_i64("SELECT count(*) FROM checkpoints WHERE base_step IS NOT NULL AND base_step NOT IN "
@@ -194,7 +202,7 @@ ExcerptResult write_excerpt(const std::string& source, const std::string& out, c
     res.counts.samples = db.query_i64("SELECT count(*) FROM samples");
     res.counts.rejected_samples = db.query_i64("SELECT count(*) FROM rejected_samples");
     res.counts.events = db.query_i64("SELECT count(*) FROM events");
-    res.counts.hashes = db.query_i64("SELECT count(*) FROM hashes");
+    res.counts.hashes = db.query_i64("SELECT coalesce(sum(count), 0) FROM hash_runs");
     res.counts.checkpoints = db.query_i64("SELECT count(*) FROM checkpoints");
     res.counts.questionnaire = 0;
     Stmt put_text = db.prepare("INSERT OR REPLACE INTO meta(key, value) VALUES (?1, ?2)", "meta");

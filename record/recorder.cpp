@@ -56,50 +56,97 @@ std::string sample_to_json(const sim::HapticSample& s) {
   return j.dump();
 }
 
-Recorder::Recorder(const std::string& path, const sim::World& world, const RecorderOptions& options)
-    : writer_(SessionWriter::create(path, meta_for(world, options, interval_for(world, options)), options.writer)),
-      interval_(interval_for(world, options)) {
-  writer_.add_checkpoint(world.state().step, sim::serialize_state(world.state()));
-  last_checkpoint_ = world.state().step;
+namespace {
+std::vector<std::string> tool_names(const sim::World& world) {
+  std::vector<std::string> out;
+  for (const sim::ToolSpec& t : world.scene().tools) out.push_back(t.name);
+  return out;
 }
+}  // namespace
+
+Recorder::Recorder(const std::string& path, const sim::World& world, const RecorderOptions& options)
+    : batch_steps_(options.writer.batch_steps), interval_(interval_for(world, options)) {
+  SessionWriter w = SessionWriter::create(path, meta_for(world, options, interval_), options.writer);
+  w.add_checkpoint(world.state().step, sim::serialize_state(world.state()));  // committed before the first step
+  last_checkpoint_ = world.state().step;
+  const int64_t max_queued = options.max_queued_steps > 0 ? options.max_queued_steps : 3 * interval_;
+  thread_ = std::make_unique<WriterThread>(std::move(w), tool_names(world), max_queued);
+  batch_ = thread_->take_batch();
+}
+
+Recorder::~Recorder() {
+  if (finished_ || !thread_) return;
+  try {
+    if (batch_ && (batch_->steps() > 0 || batch_->checkpoint)) push_batch();
+  } catch (...) {
+    // A destructor must not throw; what was committed stays valid.
+  }
+  thread_.reset();  // drains the queue, commits, joins
+}
+
+void Recorder::push_batch() {
+  thread_->push(std::move(batch_));
+  batch_ = thread_->take_batch();
+}
+
+WriterThreadStats Recorder::stats() const { return finished_ ? final_stats_ : thread_->stats(); }
 
 void Recorder::on_step(const sim::World& world, const sim::InputFrame& frame, const sim::StepResult& r,
                        const std::vector<sim::MalformedLine>& malformed) {
+  if (finished_) throw std::logic_error("Recorder::on_step after finish");
+  thread_->check();  // a failed writer thread stops the recording here
   const int64_t k = world.state().step - 1;
   // One outcome per frame sample (a stopped world returns none: nothing was consumed).
   if (r.samples.size() != frame.samples.size())
     throw std::logic_error("Recorder::on_step: " + std::to_string(frame.samples.size()) + " samples in the frame, " +
                            std::to_string(r.samples.size()) + " outcomes (a step of a stopped world?)");
+  StepBatch& b = *batch_;
+  if (b.steps() == 0) b.first_step = k;
+  else if (k != b.first_step + b.steps())
+    throw std::logic_error("Recorder::on_step: step " + std::to_string(k) + " after step " +
+                           std::to_string(b.first_step + b.steps() - 1));
   int32_t seq = 0;
   for (size_t i = 0; i < frame.samples.size(); ++i, ++seq) {
     const sim::HapticSample& s = frame.samples[i];
     const sim::SampleOutcome& o = r.samples[i];
     if (o.accepted) {
-      writer_.add_sample(k, seq, s.tool, sim::quantize(s), o.applied);
+      b.samples.push_back({k, seq, o.tool, sim::quantize(s)});
       ++samples_;
     } else {
-      writer_.add_rejected(k, seq, s.tool, sample_to_json(s), o.reason);
+      b.rejected.push_back({k, seq, s.tool, sample_to_json(s), o.reason});
       ++rejected_;
     }
   }
   for (const sim::MalformedLine& m : malformed) {
-    writer_.add_rejected(k, seq++, "", m.raw, m.reason);
+    b.rejected.push_back({k, seq++, "", m.raw, m.reason});
     ++rejected_;
   }
-  for (size_t e = 0; e < r.events.size(); ++e) writer_.add_event(r.events[e], static_cast<int32_t>(e));
-  writer_.add_hash(k, world.hash());
+  for (size_t e = 0; e < r.events.size(); ++e) b.events.push_back({r.events[e], static_cast<int32_t>(e)});
+  b.hashes.push_back(world.hash());
+  bool due = b.steps() >= batch_steps_;
   if (world.state().step % interval_ == 0 && state_finite(world.state())) {
-    writer_.add_checkpoint(world.state().step, sim::serialize_state(world.state()));
+    b.checkpoint = sim::serialize_state(world.state());
+    b.checkpoint_step = world.state().step;
     last_checkpoint_ = world.state().step;
+    due = true;
   }
-  writer_.end_step(k);
+  if (due) push_batch();
 }
 
 void Recorder::finish(const sim::World& world, const std::string& status) {
+  if (finished_) throw std::logic_error("Recorder::finish called twice");
   // Never a non-finite state in the file: after a blow-up the last good checkpoint stands.
-  if (state_finite(world.state()) && last_checkpoint_ != world.state().step)
-    writer_.add_checkpoint(world.state().step, sim::serialize_state(world.state()));
-  writer_.finish(status);
+  if (state_finite(world.state()) && last_checkpoint_ != world.state().step) {
+    if (batch_->steps() == 0) batch_->first_step = world.state().step;
+    batch_->checkpoint = sim::serialize_state(world.state());
+    batch_->checkpoint_step = world.state().step;
+    last_checkpoint_ = world.state().step;
+  }
+  if (batch_->steps() > 0 || batch_->checkpoint) push_batch();
+  finished_ = true;  // from here on the destructor has nothing to hand over
+  SessionWriter& w = thread_->drain();
+  final_stats_ = thread_->stats();
+  w.finish(status);
 }
 
 }  // namespace record

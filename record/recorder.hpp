@@ -6,12 +6,23 @@
 // consumes frame k and yields the state with State::step == k + 1. samples.step, events.step and
 // hashes.step are k (the hash is of the state after step k); checkpoints.step is State::step of the
 // stored state, so checkpoint s is the state after step s - 1 and replay resumes with step s.
+//
+// Threading: the SessionWriter runs on a writer thread (record/writer_thread.hpp). on_step, on the
+// simulation thread, only copies the step's samples (on the grid), rejected samples, events and
+// the state hash (and, once per checkpoint interval, the serialised state) into a batch; every
+// writer batch (batch_steps) or checkpoint the batch is queued for the writer thread, which does
+// the inserts, commits and checkpoint encoding. The queue holds at most max_queued_steps; beyond
+// that on_step waits (counted in stats().stalls). A write error on the writer thread is rethrown
+// (same type and message) by the next on_step or finish; what was committed stays. finish() drains
+// the queue, then finishes the file on the calling thread. Without finish() (an exception, a
+// destructor) what was handed over is committed and meta.status stays 'recording'.
 #pragma once
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "record/session_writer.hpp"
+#include "record/writer_thread.hpp"
 #include "sim/input_source.hpp"
 #include "sim/world.hpp"
 
@@ -21,6 +32,7 @@ struct RecorderOptions {
   std::string participant, cohort;
   int64_t attempt = 1;
   int64_t checkpoint_interval = 0;  // steps; 0 = one simulated second
+  int64_t max_queued_steps = 0;     // writer queue bound in steps; 0 = three checkpoint intervals
   WriterOptions writer;
 };
 
@@ -33,18 +45,29 @@ class Recorder {
   // After every World::step.
   void on_step(const sim::World& world, const sim::InputFrame& frame, const sim::StepResult& result,
                const std::vector<sim::MalformedLine>& malformed);
-  // Final checkpoint and status ('completed', or 'failed:<reason>').
+  // Final checkpoint and status ('completed', or 'failed:<reason>'): drains the writer queue, then
+  // marks the file finished (VACUUM, WAL folded in) on the calling thread.
   void finish(const sim::World& world, const std::string& status);
+  ~Recorder();
+  Recorder(const Recorder&) = delete;
+  Recorder& operator=(const Recorder&) = delete;
 
-  SessionWriter& writer() { return writer_; }
   int64_t samples() const { return samples_; }
   int64_t rejected() const { return rejected_; }
+  // Queue and writer-thread figures (writer_cpu_seconds once finish() has joined the thread).
+  WriterThreadStats stats() const;
 
  private:
-  SessionWriter writer_;
+  void push_batch();
+
+  std::unique_ptr<WriterThread> thread_;
+  std::unique_ptr<StepBatch> batch_;
+  int64_t batch_steps_;
   int64_t interval_;
   int64_t samples_ = 0, rejected_ = 0;
   int64_t last_checkpoint_ = -1;
+  bool finished_ = false;
+  WriterThreadStats final_stats_;
 };
 
 // A rejected sample as text for the rejected_samples table (what the world was given).

@@ -123,20 +123,27 @@ std::string synthetic_smooth_doubles(size_t n, int64_t step) {
   return std::move(b.s);
 }
 
-sim::QuantizedSample synthetic_sample(int tool, int64_t step) {
+sim::QuantizedSample synthetic_sample(int tool, int64_t step, bool noisy) {
   const double t = static_cast<double>(step) * kStepSeconds;
   const double k = tool;
+  const uint64_t r = splitmix(static_cast<uint64_t>(step) * 8 + static_cast<uint64_t>(tool));
   sim::QuantizedSample q;
-  q.device_time_us = step * 1000 - 50 - 100 * tool;
+  q.device_time_us = (step + 1) * 1000;  // the end of step `step`'s input window at dt = 1 ms
+  if (noisy) q.device_time_us -= static_cast<int64_t>(r % 1000);
   const double pos_mm[3] = {40 * std::sin(0.5 * t + k) + 20 * k, 30 * std::cos(0.3 * t + k), 60 + 20 * std::sin(0.7 * t)};
-  for (int c = 0; c < 3; ++c) q.pos_um[c] = std::llround(pos_mm[c] * sim::kPositionQuantumPerMm);
-  // Rotation about a slowly turning axis, angle up to ~70 degrees.
-  const double ang = 0.6 + 0.6 * std::sin(0.4 * t + k);
-  const double ax[3] = {std::cos(0.2 * t), std::sin(0.2 * t) * 0.6, 0.8};
-  const double an = std::sqrt(ax[0] * ax[0] + ax[1] * ax[1] + ax[2] * ax[2]);
-  const double qd[4] = {std::cos(ang / 2), std::sin(ang / 2) * ax[0] / an, std::sin(ang / 2) * ax[1] / an,
-                        std::sin(ang / 2) * ax[2] / an};
-  for (int c = 0; c < 4; ++c) q.quat[c] = static_cast<int32_t>(std::lround(qd[c] * sim::kQuatQuantum));
+  for (int c = 0; c < 3; ++c) {
+    q.pos_um[c] = std::llround(pos_mm[c] * sim::kPositionQuantumPerMm);
+    if (noisy) q.pos_um[c] += static_cast<int64_t>((r >> (10 + 8 * c)) % 61) - 30;  // +-30 um
+  }
+  if (noisy) {
+    // Rotation about a slowly turning axis, angle up to ~70 degrees.
+    const double ang = 0.6 + 0.6 * std::sin(0.4 * t + k);
+    const double ax[3] = {std::cos(0.2 * t), std::sin(0.2 * t) * 0.6, 0.8};
+    const double an = std::sqrt(ax[0] * ax[0] + ax[1] * ax[1] + ax[2] * ax[2]);
+    const double qd[4] = {std::cos(ang / 2), std::sin(ang / 2) * ax[0] / an, std::sin(ang / 2) * ax[1] / an,
+                          std::sin(ang / 2) * ax[2] / an};
+    for (int c = 0; c < 4; ++c) q.quat[c] = static_cast<int32_t>(std::lround(qd[c] * sim::kQuatQuantum));
+  }
   q.jaw = static_cast<int32_t>(std::lround((0.5 + 0.5 * std::sin(1.1 * t + k)) * sim::kJawQuantum));
   q.buttons = (step / 700) % 7 == 0 ? 1u : 0u;
   return q;
@@ -147,7 +154,7 @@ SizeBenchResult bench_session_size(const SizeBenchParams& p) {
   std::vector<sim::QuantizedSample> samples;
   samples.reserve(static_cast<size_t>(p.steps) * static_cast<size_t>(p.tools));
   for (int64_t s = 1; s <= p.steps; ++s)
-    for (int k = 0; k < p.tools; ++k) samples.push_back(synthetic_sample(k, s));
+    for (int k = 0; k < p.tools; ++k) samples.push_back(synthetic_sample(k, s, p.noisy_samples));
   std::vector<std::string> blobs;
   for (int64_t s = p.checkpoint_every; s <= p.steps; s += p.checkpoint_every)
     blobs.push_back(p.all_dynamic_checkpoints ? synthetic_smooth_doubles(p.checkpoint_doubles, s)
@@ -172,7 +179,7 @@ SizeBenchResult bench_session_size(const SizeBenchParams& p) {
     SessionWriter w = SessionWriter::create(p.path, meta, opt);
     size_t si = 0, bi = 0;
     for (int64_t s = 1; s <= p.steps; ++s) {
-      for (int k = 0; k < p.tools; ++k) w.add_sample(s, k, tool_names[static_cast<size_t>(k)], samples[si++], true);
+      for (int k = 0; k < p.tools; ++k) w.add_sample(s, k, tool_names[static_cast<size_t>(k)], samples[si++]);
       w.add_hash(s, splitmix(static_cast<uint64_t>(s)));
       if (s % p.checkpoint_every == 0) {
         const auto c0 = std::chrono::steady_clock::now();

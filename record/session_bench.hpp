@@ -19,13 +19,17 @@ namespace record {
 std::string synthetic_state_blob(int particles, int links, int64_t step);
 // `n` doubles that all change smoothly with `step` (worst case: nothing repeats between checkpoints).
 std::string synthetic_smooth_doubles(size_t n, int64_t step);
-// The grid sample of tool `tool` (0, 1, 2 ...) at `step` for a smooth synthetic hand motion.
-sim::QuantizedSample synthetic_sample(int tool, int64_t step);
+// The grid sample of tool `tool` (0, 1, 2 ...) at `step` (dt = 1 ms) for a smooth synthetic hand
+// motion. Not noisy: like the shipped trajectories (identity orientation, the device time on the end
+// of the step's input window). Noisy: like a real device (every quaternion component turning, a
+// device clock not aligned with the steps, a few micrometres of position noise).
+sim::QuantizedSample synthetic_sample(int tool, int64_t step, bool noisy = false);
 
 struct SizeBenchParams {
   std::string path;               // written (overwritten) and left in place
   int64_t steps = 60000;          // one simulated minute at dt = 1 ms
-  int tools = 2;                  // samples per step (one per tool at 1 kHz)
+  int tools = 3;                  // samples per step (one per tool at 1 kHz; the default scene has 3)
+  bool noisy_samples = false;     // synthetic_sample(..., noisy)
   int64_t checkpoint_every = 1000;
   bool all_dynamic_checkpoints = false;  // synthetic_smooth_doubles instead of synthetic_state_blob
   size_t checkpoint_doubles = 150 * 1024 / 8;  // with all_dynamic_checkpoints

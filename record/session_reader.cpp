@@ -11,6 +11,7 @@
 #include "record/schema.hpp"
 #include "record/sqlite_db.hpp"
 #include "sim/error.hpp"
+#include "sim/world.hpp"
 
 namespace record {
 
@@ -136,7 +137,12 @@ struct SessionReader::Impl {
       fail("user_version", "session format version " + std::to_string(version) +
                                " is newer than this build supports (" + std::to_string(kFormatVersion) +
                                "); open it with a newer staplesim");
-    if (version < 1) fail("user_version", "session format version " + std::to_string(version) + " is not valid");
+    if (version == 1)
+      fail("user_version", "session format version 1 was written only by pre-release builds of staplesim and is "
+                           "not supported (this build reads version " + std::to_string(kFormatVersion) +
+                           "); record the session again");
+    if (version < 1 || version != kFormatVersion)
+      fail("user_version", "session format version " + std::to_string(version) + " is not valid");
 
     {
       std::vector<std::string> problems;
@@ -385,16 +391,35 @@ std::vector<std::string> SessionReader::tools() const {
 void SessionReader::for_each_sample(int64_t from, int64_t to, const std::function<void(const SampleRow&)>& fn) const {
   const Impl& r = *impl_;
   const auto names = r.tool_names();
+  const double dt = parse_number<double>(meta_value("dt"), r.path, "dt");
+  if (!(dt > 0)) r.fail("meta.dt", "time step must be positive, is " + meta_value("dt"));
   Stmt s = r.db.prepare(
-      "SELECT step, seq, tool, device_time_us, pos_x_um, pos_y_um, pos_z_um, quat_w, quat_x, quat_y, quat_z, jaw,"
-      " buttons, applied FROM samples WHERE step >= ?1 AND step < ?2 ORDER BY step, seq",
+      "SELECT step, seq, tool, time_before_end_us, pos_x_um, pos_y_um, pos_z_um, quat_w, quat_x, quat_y, quat_z, jaw,"
+      " buttons FROM samples WHERE step >= ?1 AND step < ?2 ORDER BY step, seq",
       "samples");
   s.bind(1, from).bind(2, to);
-  SampleRow row;
   static const char* kQuat[4] = {"quat_w", "quat_x", "quat_y", "quat_z"};
   static const char* kPos[3] = {"pos_x_um", "pos_y_um", "pos_z_um"};
+  // The rows of one step are held back until the step is complete: a sample is the applied one
+  // when no later sample of its step drives the same tool.
+  std::vector<SampleRow> step_rows;
+  std::vector<int64_t> step_tools;
+  auto emit = [&] {
+    for (size_t i = 0; i < step_rows.size(); ++i) {
+      bool last = true;
+      for (size_t j = i + 1; j < step_rows.size() && last; ++j) last = step_tools[j] != step_tools[i];
+      step_rows[i].applied = last;
+      fn(step_rows[i]);
+    }
+    step_rows.clear();
+    step_tools.clear();
+  };
+  int64_t end_us = 0;
   while (s.step()) {
+    SampleRow row;
     row.step = r.get_int(s, 0, "samples", "step", 0);
+    if (!step_rows.empty() && row.step != step_rows.front().step) emit();
+    if (step_rows.empty()) end_us = sim::step_end_time_us(dt, row.step);
     row.seq = r.get_ranged<int32_t>(s, 1, "samples", "seq", row.step);
     const int64_t tid = r.get_int(s, 2, "samples", "tool", row.step);
     auto it = names.find(tid);
@@ -402,18 +427,15 @@ void SessionReader::for_each_sample(int64_t from, int64_t to, const std::functio
       r.fail("samples.tool", "tool id " + std::to_string(tid) + " at step " + std::to_string(row.step) +
                                  " is not in table tools");
     row.tool = it->second;
-    row.q.device_time_us = r.get_int(s, 3, "samples", "device_time_us", row.step);
+    row.q.device_time_us = end_us - r.get_int(s, 3, "samples", "time_before_end_us", row.step);
     for (int k = 0; k < 3; ++k) row.q.pos_um[k] = r.get_int(s, 4 + k, "samples", kPos[k], row.step);
     for (int k = 0; k < 4; ++k) row.q.quat[k] = r.get_ranged<int32_t>(s, 7 + k, "samples", kQuat[k], row.step);
     row.q.jaw = r.get_ranged<int32_t>(s, 11, "samples", "jaw", row.step);
     row.q.buttons = r.get_ranged<uint32_t>(s, 12, "samples", "buttons", row.step);
-    const int64_t applied = r.get_int(s, 13, "samples", "applied", row.step);
-    if (applied != 0 && applied != 1)
-      r.fail("samples.applied", "value " + std::to_string(applied) + " at step " + std::to_string(row.step) +
-                                    " is not 0 or 1");
-    row.applied = applied == 1;
-    fn(row);
+    step_rows.push_back(std::move(row));
+    step_tools.push_back(tid);
   }
+  emit();
 }
 
 std::vector<SampleRow> SessionReader::samples(int64_t from, int64_t to) const {
@@ -457,24 +479,54 @@ sim::Events SessionReader::events(int64_t from, int64_t to) const {
   return out;
 }
 
+namespace {
+uint64_t le64(const unsigned char* p) {
+  uint64_t v = 0;
+  for (int b = 7; b >= 0; --b) v = v << 8 | p[b];
+  return v;
+}
+}  // namespace
+
 std::vector<HashRow> SessionReader::hashes(int64_t from, int64_t to) const {
   const Impl& r = *impl_;
   std::vector<HashRow> out;
-  Stmt s = r.db.prepare("SELECT step, hash FROM hashes WHERE step >= ?1 AND step < ?2 ORDER BY step", "hashes");
+  Stmt s = r.db.prepare(
+      "SELECT first_step, count, hashes FROM hash_runs WHERE first_step < ?2 AND first_step + count > ?1"
+      " ORDER BY first_step",
+      "hash_runs");
   s.bind(1, from).bind(2, to);
+  int64_t next = std::numeric_limits<int64_t>::min();
   while (s.step()) {
-    const int64_t step = r.get_int(s, 0, "hashes", "step", 0);
-    out.push_back({step, static_cast<uint64_t>(r.get_int(s, 1, "hashes", "hash", step))});
+    const int64_t first = r.get_int(s, 0, "hash_runs", "first_step", 0);
+    const int64_t n = r.get_int(s, 1, "hash_runs", "count", first);
+    if (s.type(2) != SQLITE_BLOB) r.fail("hash_runs.hashes", "not a BLOB at first_step " + std::to_string(first));
+    const std::string b = s.blob(2);
+    if (n < 1 || static_cast<int64_t>(b.size()) != 8 * n)
+      r.fail("hash_runs.hashes", std::to_string(b.size()) + " bytes for count " + std::to_string(n) +
+                                     " at first_step " + std::to_string(first));
+    if (first < next) r.fail("hash_runs.first_step", "run at step " + std::to_string(first) + " overlaps the previous one");
+    next = first + n;
+    const auto* p = reinterpret_cast<const unsigned char*>(b.data());
+    for (int64_t i = std::max<int64_t>(0, from - first); i < n && first + i < to; ++i)
+      out.push_back({first + i, le64(p + 8 * i)});
   }
   return out;
 }
 
 std::optional<uint64_t> SessionReader::hash_at(int64_t step) const {
   const Impl& r = *impl_;
-  Stmt s = r.db.prepare("SELECT hash FROM hashes WHERE step = ?1", "hashes");
+  Stmt s = r.db.prepare(
+      "SELECT first_step, count, substr(hashes, 8 * (?1 - first_step) + 1, 8) FROM hash_runs WHERE first_step <= ?1"
+      " ORDER BY first_step DESC LIMIT 1",
+      "hash_runs");
   s.bind(1, step);
   if (!s.step()) return std::nullopt;
-  return static_cast<uint64_t>(r.get_int(s, 0, "hashes", "hash", step));
+  const int64_t first = r.get_int(s, 0, "hash_runs", "first_step", step);
+  const int64_t n = r.get_int(s, 1, "hash_runs", "count", step);
+  if (step >= first + n) return std::nullopt;
+  const std::string b = s.blob(2);
+  if (b.size() != 8) r.fail("hash_runs.hashes", "too short for step " + std::to_string(step));
+  return le64(reinterpret_cast<const unsigned char*>(b.data()));
 }
 
 std::vector<CheckpointInfo> SessionReader::checkpoints() const {
@@ -531,7 +583,7 @@ TableCounts SessionReader::counts() const {
   c.samples = n("samples");
   c.rejected_samples = n("rejected_samples");
   c.events = n("events");
-  c.hashes = n("hashes");
+  c.hashes = db.query_i64("SELECT coalesce(sum(count), 0) FROM hash_runs", "hash_runs");
   c.checkpoints = n("checkpoints");
   c.questionnaire = n("questionnaire");
   return c;

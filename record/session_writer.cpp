@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cmath>
 #include <charconv>
 #include <chrono>
 #include <cstdio>
@@ -20,6 +21,7 @@
 #include "record/session_reader.hpp"
 #include "record/sqlite_db.hpp"
 #include "sim/error.hpp"
+#include "sim/world.hpp"
 
 namespace record {
 
@@ -83,8 +85,13 @@ struct SessionWriter::Impl {
   std::string path;
   WriterOptions opt;
   Db db;
-  Stmt ins_sample, ins_rejected, ins_event, ins_hash, ins_checkpoint, ins_meta, ins_tool,
+  Stmt ins_sample, ins_rejected, ins_event, ins_hash_run, ins_checkpoint, ins_meta, ins_tool,
       ins_question;
+  double dt = 1e-3;  // s, for the samples' input windows (sim::step_end_time_us)
+  // The run of consecutive hashes not yet inserted (one hash_runs row at the next commit).
+  int64_t run_first = 0;
+  std::string run_bytes;  // 8 bytes little-endian per step
+  std::optional<int64_t> last_hash_step;
   std::map<std::string, int64_t> tools;
   bool in_txn = false;
   bool finished = false;
@@ -100,13 +107,13 @@ struct SessionWriter::Impl {
 
   void prepare_statements() {
     ins_sample = db.prepare(
-        "INSERT INTO samples(step, seq, tool, device_time_us, pos_x_um, pos_y_um, pos_z_um, quat_w, quat_x, quat_y,"
-        " quat_z, jaw, buttons, applied) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14)",
+        "INSERT INTO samples(step, seq, tool, time_before_end_us, pos_x_um, pos_y_um, pos_z_um, quat_w, quat_x, quat_y,"
+        " quat_z, jaw, buttons) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)",
         "samples");
     ins_rejected = db.prepare(
         "INSERT INTO rejected_samples(step, seq, tool, raw, reason) VALUES (?1, ?2, ?3, ?4, ?5)", "rejected_samples");
     ins_event = db.prepare("INSERT INTO events(step, seq, kind, payload) VALUES (?1, ?2, ?3, ?4)", "events");
-    ins_hash = db.prepare("INSERT INTO hashes(step, hash) VALUES (?1, ?2)", "hashes");
+    ins_hash_run = db.prepare("INSERT INTO hash_runs(first_step, count, hashes) VALUES (?1, ?2, ?3)", "hash_runs");
     ins_checkpoint = db.prepare(
         "INSERT INTO checkpoints(step, encoding, base_step, size, digest, state) VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
         "checkpoints");
@@ -124,8 +131,15 @@ struct SessionWriter::Impl {
       in_txn = true;
     }
   }
+  void flush_hashes() {
+    if (run_bytes.empty()) return;
+    begin();
+    ins_hash_run.bind(1, run_first).bind(2, static_cast<int64_t>(run_bytes.size() / 8)).bind_blob(3, run_bytes).run();
+    run_bytes.clear();
+  }
   void do_commit() {
     begin();
+    flush_hashes();
     meta_int("steps", steps_done);
     db.exec("COMMIT");
     in_txn = false;
@@ -158,7 +172,7 @@ SessionWriter& SessionWriter::operator=(SessionWriter&&) noexcept = default;
 SessionWriter::~SessionWriter() {
   if (!impl_ || impl_->finished) return;
   try {
-    if (impl_->in_txn) impl_->do_commit();
+    if (impl_->in_txn || !impl_->run_bytes.empty()) impl_->do_commit();
   } catch (...) {
     // A destructor must not throw; what was committed before stays valid.
   }
@@ -188,6 +202,7 @@ SessionWriter SessionWriter::create(const std::string& path, const SessionMeta& 
   auto impl = std::make_unique<Impl>();
   impl->path = path;
   impl->opt = options;
+  impl->dt = meta.dt;
   try {
     impl->db = Db(detail::file_uri(std::filesystem::absolute(path).string(), ""), SQLITE_OPEN_READWRITE,
                   ErrorKind::Runtime, path);
@@ -216,6 +231,15 @@ SessionWriter SessionWriter::create(const std::string& path, const SessionMeta& 
     w.meta_text("scene_json", meta.scene_json);
     w.meta_text("seed", std::to_string(meta.seed));
     w.meta_text("dt", shortest_decimal(meta.dt));
+    {
+      // The microseconds sim::step_end_time_us works with (whole when within 1e-6 of a whole number),
+      // for the samples_full view: INTEGER when whole, else the exact double as REAL.
+      double dt_us = meta.dt * 1e6;
+      const double r = std::nearbyint(dt_us);
+      if (std::fabs(dt_us - r) < 1e-6) dt_us = r;
+      if (dt_us == r && std::fabs(r) < 9e15) w.meta_int("dt_us", static_cast<int64_t>(r));
+      else w.ins_meta.bind_text(1, "dt_us").bind(2, dt_us).run();
+    }
     w.meta_text("integrator", meta.integrator);
     w.meta_text("participant", meta.participant);
     w.meta_text("cohort", meta.cohort);
@@ -241,16 +265,16 @@ SessionWriter SessionWriter::create(const std::string& path, const SessionMeta& 
   return SessionWriter(std::move(impl));
 }
 
-void SessionWriter::add_sample(int64_t step, int32_t seq, const std::string& tool, const sim::QuantizedSample& q,
-                               bool applied) {
+void SessionWriter::add_sample(int64_t step, int32_t seq, const std::string& tool, const sim::QuantizedSample& q) {
   Impl& w = *impl_;
   w.check_step(step, "sample");
   w.begin();
   const int64_t tid = w.tool_id(tool);
-  w.ins_sample.bind(1, step).bind(2, int64_t{seq}).bind(3, tid).bind(4, q.device_time_us);
+  // Relative to the end of the step's window: 0 (no bytes in the record) for a sample on it.
+  w.ins_sample.bind(1, step).bind(2, int64_t{seq}).bind(3, tid).bind(4, sim::step_end_time_us(w.dt, step) - q.device_time_us);
   for (int k = 0; k < 3; ++k) w.ins_sample.bind(5 + k, q.pos_um[k]);
   for (int k = 0; k < 4; ++k) w.ins_sample.bind(8 + k, int64_t{q.quat[k]});
-  w.ins_sample.bind(12, int64_t{q.jaw}).bind(13, int64_t{q.buttons}).bind(14, int64_t{applied ? 1 : 0});
+  w.ins_sample.bind(12, int64_t{q.jaw}).bind(13, int64_t{q.buttons});
   w.ins_sample.run();
 }
 
@@ -272,8 +296,16 @@ void SessionWriter::add_event(const sim::Event& e, int32_t seq) {
 void SessionWriter::add_hash(int64_t step, uint64_t hash) {
   Impl& w = *impl_;
   w.check_step(step, "hash");
+  if (w.last_hash_step && step <= *w.last_hash_step)
+    throw std::logic_error(w.path + ": hash for step " + std::to_string(step) + " after the hash of step " +
+                           std::to_string(*w.last_hash_step));
   w.begin();
-  w.ins_hash.bind(1, step).bind(2, static_cast<int64_t>(hash)).run();
+  if (!w.run_bytes.empty() && step != w.run_first + static_cast<int64_t>(w.run_bytes.size() / 8)) w.flush_hashes();
+  if (w.run_bytes.empty()) w.run_first = step;
+  char le[8];
+  for (int b = 0; b < 8; ++b) le[b] = static_cast<char>((hash >> (8 * b)) & 0xff);
+  w.run_bytes.append(le, 8);
+  w.last_hash_step = step;
 }
 
 void SessionWriter::add_checkpoint(int64_t step, const std::string& state) {
@@ -359,8 +391,10 @@ void SessionWriter::finish(const std::string& status) {
   w.begin();
   w.meta_text("status", status);
   w.meta_text("finished_utc", utc_now_iso8601());
-  for (const char* t : {"samples", "rejected_samples", "events", "hashes", "checkpoints"})
+  w.flush_hashes();
+  for (const char* t : {"samples", "rejected_samples", "events", "checkpoints"})
     w.meta_int(std::string("count_") + t, w.db.query_i64(std::string("SELECT count(*) FROM ") + t, t));
+  w.meta_int("count_hashes", w.db.query_i64("SELECT coalesce(sum(count), 0) FROM hash_runs", "hash_runs"));
   w.do_commit();
   // Fold the WAL into the main file and leave the file in rollback-journal mode: a finished session
   // is then a single self-contained file that opens read-only without -wal/-shm side files. If
@@ -369,7 +403,7 @@ void SessionWriter::finish(const std::string& status) {
   w.ins_sample = {};
   w.ins_rejected = {};
   w.ins_event = {};
-  w.ins_hash = {};
+  w.ins_hash_run = {};
   w.ins_checkpoint = {};
   w.ins_meta = {};
   w.ins_tool = {};
@@ -381,6 +415,24 @@ void SessionWriter::finish(const std::string& status) {
   sqlite3_exec(w.db.get(), "PRAGMA journal_mode = DELETE", nullptr, nullptr, nullptr);
   w.db.close();
   w.finished = true;
+}
+
+void SessionWriter::abandon() noexcept {
+  if (!impl_ || impl_->finished) return;
+  Impl& w = *impl_;
+  if (w.in_txn) sqlite3_exec(w.db.get(), "ROLLBACK", nullptr, nullptr, nullptr);
+  w.in_txn = false;
+  w.run_bytes.clear();
+  w.ins_sample = {};
+  w.ins_rejected = {};
+  w.ins_event = {};
+  w.ins_hash_run = {};
+  w.ins_checkpoint = {};
+  w.ins_meta = {};
+  w.ins_tool = {};
+  w.ins_question = {};
+  w.db.close();
+  w.finished = true;  // nothing more is written, also not by the destructor
 }
 
 const std::string& SessionWriter::path() const { return impl_->path; }

@@ -6,8 +6,14 @@
 // database holding every committed batch, marked 'recording' (not completed); a power loss may
 // also lose the last batches since the last WAL checkpoint, but never corrupts the file.
 //
-// One writer per file; not thread-safe. SQLite errors while writing (disk full, I/O) and misuse
-// (a duplicate (step, seq), a step after it ended) throw std::runtime_error / std::logic_error.
+// Storage (format 2): a sample's device time is stored relative to the end of its step's input
+// window (meta.dt_us) and its applied flag is not stored (derived: the last sample of its tool in its
+// step); the hashes of consecutive steps are packed into one hash_runs row per committed batch.
+//
+// One writer per file, used by one thread at a time; not thread-safe by itself (record::Recorder
+// drives it from its writer thread, see record/writer_thread.hpp). SQLite errors while writing
+// (disk full, I/O) and misuse (a duplicate (step, seq), a step after it ended, a hash step not
+// after the previous one) throw std::runtime_error / std::logic_error.
 #pragma once
 #include <cstdint>
 #include <memory>
@@ -25,8 +31,11 @@ struct WriterOptions {
   int64_t batch_steps = 100;    // ended steps per committed transaction (100 = 0.1 s at dt = 1 ms)
   CheckpointEncoding checkpoint_encoding = CheckpointEncoding::Compact;
   // Compact: a self-contained checkpoint (keyframe) at least every this many checkpoints; the ones
-  // between are deltas against it (decoding any checkpoint costs at most two inflates).
-  int keyframe_every = 30;
+  // between are deltas against it (decoding any checkpoint costs at most two inflates). A new
+  // keyframe also starts when the state's length changes (split, join) or a delta would not be
+  // clearly smaller than a keyframe. Measured on the default scene: deltas against a base 60 s old
+  // are as small as against one 30 s old (the changing doubles dominate), so 60 saves keyframes.
+  int keyframe_every = 60;
   // finish(): VACUUM the file, repacking b-tree pages that in-order appends leave ~88 % full
   // (~10 % smaller file; ~0.15 s per simulated minute of session).
   bool vacuum_on_finish = true;
@@ -47,10 +56,12 @@ class SessionWriter {
 
   // Rows of step `step`; a step must not have ended yet (end_step). (step, seq) is unique per
   // table; seq is the arrival order within the step, shared by samples and rejected samples.
-  void add_sample(int64_t step, int32_t seq, const std::string& tool, const sim::QuantizedSample& q, bool applied);
+  // (Whether a sample was applied is not an argument: the format derives it, see above.)
+  void add_sample(int64_t step, int32_t seq, const std::string& tool, const sim::QuantizedSample& q);
   void add_rejected(int64_t step, int32_t seq, const std::string& tool, const std::string& raw,
                     const std::string& reason);
   void add_event(const sim::Event& e, int32_t seq);
+  // Steps strictly increase from one call to the next (consecutive ones share a hash_runs row).
   void add_hash(int64_t step, uint64_t hash);
   // Stores the serialised state after `step` (opaque bytes, e.g. sim::serialize_state) and commits.
   void add_checkpoint(int64_t step, const std::string& state);
@@ -66,6 +77,9 @@ class SessionWriter {
   // commits, then (best effort) VACUUMs, folds the WAL into the file, leaves it in rollback-journal
   // mode and closes.
   void finish(const std::string& status = "completed");
+  // After a write error: rolls back the open batch and closes without writing anything more (what
+  // was committed stays; meta.status stays 'recording'). Never throws.
+  void abandon() noexcept;
 
   const std::string& path() const;
   int64_t commits() const;        // transactions committed so far, creation included

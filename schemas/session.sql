@@ -1,23 +1,36 @@
--- staplesim session database, format version 1 (DESIGN.md section 4).
+-- staplesim session database, format version 2 (DESIGN.md section 4).
 --
 -- One SQLite file per recorded session. It is the unit of exchange: it embeds the scene JSON and
 -- the bytes of every mesh the scene names, so the file alone rebuilds the run bit for bit. The
 -- stock `sqlite3` shell reads it, e.g.
 --   sqlite3 -readonly session.db "SELECT key, value FROM meta"
 --   sqlite3 -readonly session.db "SELECT count(*) FROM samples"
+--   sqlite3 -readonly session.db "SELECT * FROM samples_full WHERE step = 1234"
+-- Tables are stored compactly (samples relative to their step, hashes packed per batch); the views
+-- samples_full and hashes give them back as plain rows.
 --
--- This text is the single source of the format: record/session_schema.cpp embeds it verbatim (a
--- test keeps the two byte-identical) and the writer executes it to create a session. The reader
+-- This text is the single source of the format: the build embeds it verbatim (CMake generates
+-- record/session_schema.cpp in the build directory from this file) and the writer executes it to
+-- create a session. The reader
 -- applies it to an in-memory database to learn which tables and columns a valid file must have.
 --
 -- Identification: application_id 0x5354504C (ASCII 'STPL'); user_version = format version. A
--- reader refuses a file with another application_id or a newer user_version.
+-- reader refuses a file with another application_id or another user_version (version 1 was
+-- written only by pre-release builds and is refused with a message saying so).
 --
 -- Writing (record::SessionWriter): WAL journal, synchronous = NORMAL, batched transactions (by
 -- default one commit per 100 steps = 100 ms of simulated time at dt = 1 ms, and one after every
 -- checkpoint and at the end). meta.status = 'recording' is committed before the first step.
+-- record::Recorder runs the writer on its own thread: the simulation thread only copies each
+-- step's rows (and the serialised checkpoint bytes) into a bounded queue (at most a few simulated
+-- seconds; the simulation waits when it is full), the writer thread inserts, commits and encodes.
+-- What is committed is therefore up to that queue behind the simulation, never ahead of it.
 --   * The writer process killed (SIGKILL, crash): nothing committed is lost. The file and its -wal
---     hold every batch up to the last commit and meta.status stays 'recording'.
+--     hold every batch up to the last commit and meta.status stays 'recording'; the steps still in
+--     the queue are lost.
+--   * A write error on the writer thread (disk full, I/O): the open batch is rolled back, nothing
+--     more is written (committed batches stay, status 'recording') and the error is raised on the
+--     simulation thread by the next Recorder call.
 --   * Power loss or OS crash: WAL + NORMAL does not fsync at each commit, so the last committed
 --     batches (since the last WAL checkpoint) may be lost, but the database is never corrupt.
 --   (synchronous = FULL would fsync every batch: ~10 fsyncs per simulated second for a guarantee
@@ -37,11 +50,11 @@
 -- and a replay from it continues with step s.
 
 PRAGMA application_id = 1398034508;  -- 0x5354504C, 'STPL'
-PRAGMA user_version = 1;             -- format version
+PRAGMA user_version = 2;             -- format version
 
 -- Everything about the session as key/value pairs (values TEXT or INTEGER, see each key).
 --   format               'staplesim-session'
---   format_version       1 (INTEGER; equals user_version)
+--   format_version       2 (INTEGER; equals user_version)
 --   build_version        staplesim version of the recording build
 --   build_compiler       compiler id and version
 --   build_flags          compile flags of the determinism-relevant code
@@ -53,6 +66,9 @@ PRAGMA user_version = 1;             -- format version
 --   scene_json           the exact scene JSON text the session was run with
 --   seed                 session seed, unsigned decimal TEXT (may exceed int64)
 --   dt                   time step in seconds, shortest round-trip decimal TEXT
+--   dt_us                the time step in microseconds as the simulator uses it for its input
+--                        windows (sim::step_end_time_us): INTEGER when whole (1000 at dt = 1 ms),
+--                        else REAL; step k's window ends at end(k) = floor((k + 1) * dt_us)
 --   integrator           integrator name
 --   participant          participant id (may be empty)
 --   cohort               cohort label, e.g. novice / intermediate / expert / synthetic (may be empty)
@@ -85,13 +101,17 @@ CREATE TABLE tools (
   name TEXT NOT NULL UNIQUE  -- tool name as declared in the scene
 );
 
--- Every haptic sample the simulator consumed, on the integer grid of sim::QuantizedSample, so the
--- stored values are exactly the ones the simulator used.
+-- Every haptic sample the simulator consumed (accepted), on the integer grid of
+-- sim::QuantizedSample, so the stored values are exactly the ones the simulator used. One row per
+-- sample (edit one with the shell and replay diverges at its step). Stored compactly: the device
+-- time relative to the end of its step's input window (0 bytes for a sample on the window's end,
+-- as a device at the step rate delivers them), and no applied flag (the last sample of its tool in
+-- its step is the applied one). View samples_full gives the absolute time and the flag back.
 CREATE TABLE samples (
   step           INTEGER NOT NULL,  -- step whose input frame held the sample
   seq            INTEGER NOT NULL,  -- arrival order within the step (shared with rejected_samples)
   tool           INTEGER NOT NULL REFERENCES tools(id),  -- tools.id of the tool it drives
-  device_time_us INTEGER NOT NULL,  -- device clock, microseconds
+  time_before_end_us INTEGER NOT NULL,  -- end(step) - device time (us, see meta.dt_us); >= 0 in window
   pos_x_um       INTEGER NOT NULL,  -- position x, micrometres, world frame
   pos_y_um       INTEGER NOT NULL,  -- position y, micrometres
   pos_z_um       INTEGER NOT NULL,  -- position z, micrometres
@@ -101,9 +121,18 @@ CREATE TABLE samples (
   quat_z         INTEGER NOT NULL,  -- quaternion z, units of 1e-7
   jaw            INTEGER NOT NULL,  -- jaw opening, units of 1e-4 (0 closed, 10000 open)
   buttons        INTEGER NOT NULL,  -- button bits (bit 0 = fire)
-  applied        INTEGER NOT NULL,  -- 1 for the last sample of its tool in its step (the one applied), else 0
   PRIMARY KEY (step, seq)
 ) WITHOUT ROWID;
+
+-- The samples as plain rows: the tool's name, the absolute device time (microseconds) and
+-- applied = 1 for the last sample of its tool in its step (the one the simulator applied), else 0.
+CREATE VIEW samples_full AS
+  SELECT s.step, s.seq, s.tool, t.name AS tool_name,
+         CAST((s.step + 1) * (SELECT value FROM meta WHERE key = 'dt_us') AS INTEGER) - s.time_before_end_us
+           AS device_time_us,
+         s.pos_x_um, s.pos_y_um, s.pos_z_um, s.quat_w, s.quat_x, s.quat_y, s.quat_z, s.jaw, s.buttons,
+         s.seq = max(s.seq) OVER (PARTITION BY s.step, s.tool) AS applied
+  FROM samples s JOIN tools t ON t.id = s.tool;
 
 -- Every sample that was received and rejected, as received.
 CREATE TABLE rejected_samples (
@@ -124,11 +153,32 @@ CREATE TABLE events (
   PRIMARY KEY (step, seq)
 );
 
--- The state hash after every recorded step (sim::state_hash).
-CREATE TABLE hashes (
-  step INTEGER PRIMARY KEY,  -- step k (the hash is of the state after it)
-  hash INTEGER NOT NULL      -- 64-bit state hash, as signed int64 bits
+-- The state hash after every recorded step (sim::state_hash), packed: one row per run of
+-- consecutive steps (the writer writes one per committed batch). View hashes gives one row per step.
+CREATE TABLE hash_runs (
+  first_step INTEGER PRIMARY KEY,  -- step of the first hash in the run
+  count      INTEGER NOT NULL CHECK (count >= 1),  -- number of consecutive steps in the run
+  hashes     BLOB NOT NULL,        -- count 64-bit hashes, each 8 bytes little-endian, in step order
+  CHECK (length(hashes) = 8 * count)  -- one hash per step of the run
 );
+
+-- One row per step: step k and the hash of the state after it (signed int64 with the hash's bits).
+CREATE VIEW hashes(step, hash) AS
+  WITH RECURSIVE h(first_step, n, i, b) AS (
+    SELECT first_step, count, 0, hashes FROM hash_runs
+    UNION ALL
+    SELECT first_step, n, i + 1, b FROM h WHERE i + 1 < n),
+  hx(step, x) AS (SELECT first_step + i, hex(substr(b, 8 * i + 1, 8)) FROM h)
+  SELECT step,
+         (((instr('0123456789ABCDEF', substr(x, 1, 1)) - 1) * 16 + instr('0123456789ABCDEF', substr(x, 2, 1)) - 1) << 0) |
+         (((instr('0123456789ABCDEF', substr(x, 3, 1)) - 1) * 16 + instr('0123456789ABCDEF', substr(x, 4, 1)) - 1) << 8) |
+         (((instr('0123456789ABCDEF', substr(x, 5, 1)) - 1) * 16 + instr('0123456789ABCDEF', substr(x, 6, 1)) - 1) << 16) |
+         (((instr('0123456789ABCDEF', substr(x, 7, 1)) - 1) * 16 + instr('0123456789ABCDEF', substr(x, 8, 1)) - 1) << 24) |
+         (((instr('0123456789ABCDEF', substr(x, 9, 1)) - 1) * 16 + instr('0123456789ABCDEF', substr(x, 10, 1)) - 1) << 32) |
+         (((instr('0123456789ABCDEF', substr(x, 11, 1)) - 1) * 16 + instr('0123456789ABCDEF', substr(x, 12, 1)) - 1) << 40) |
+         (((instr('0123456789ABCDEF', substr(x, 13, 1)) - 1) * 16 + instr('0123456789ABCDEF', substr(x, 14, 1)) - 1) << 48) |
+         (((instr('0123456789ABCDEF', substr(x, 15, 1)) - 1) * 16 + instr('0123456789ABCDEF', substr(x, 16, 1)) - 1) << 56)
+  FROM hx;
 
 -- Serialised states (sim::serialize_state) for seeking and for locating a divergence.
 -- Encodings (the pipeline that turns the serialised bytes into `state`):

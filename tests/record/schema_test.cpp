@@ -47,8 +47,13 @@ TEST(SessionSchema, SetsApplicationIdVersionAndTheTables) {
   ASSERT_EQ(sqlite3_prepare_v2(db, "SELECT name FROM sqlite_schema WHERE type = 'table'", -1, &s, nullptr), SQLITE_OK);
   while (sqlite3_step(s) == SQLITE_ROW) tables.insert(reinterpret_cast<const char*>(sqlite3_column_text(s, 0)));
   sqlite3_finalize(s);
-  EXPECT_EQ(tables, (std::set<std::string>{"meta", "meshes", "tools", "samples", "rejected_samples", "events", "hashes",
-                                           "checkpoints", "questionnaire"}));
+  EXPECT_EQ(tables, (std::set<std::string>{"meta", "meshes", "tools", "samples", "rejected_samples", "events",
+                                           "hash_runs", "checkpoints", "questionnaire"}));
+  std::set<std::string> views;
+  ASSERT_EQ(sqlite3_prepare_v2(db, "SELECT name FROM sqlite_schema WHERE type = 'view'", -1, &s, nullptr), SQLITE_OK);
+  while (sqlite3_step(s) == SQLITE_ROW) views.insert(reinterpret_cast<const char*>(sqlite3_column_text(s, 0)));
+  sqlite3_finalize(s);
+  EXPECT_EQ(views, (std::set<std::string>{"samples_full", "hashes"}));
   sqlite3_close(db);
 }
 
@@ -78,7 +83,7 @@ TEST(SessionSchema, EveryTableAndColumnIsCommented) {
     previous = line;
   }
   EXPECT_EQ(tables, 9);
-  EXPECT_EQ(columns, 44);  // 2 + 4 + 2 + 14 + 5 + 4 + 2 + 6 + 5
+  EXPECT_EQ(columns, 44);  // 2 + 4 + 2 + 13 + 5 + 4 + 3 + 6 + 5
 }
 
 }  // namespace

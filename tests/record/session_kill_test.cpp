@@ -42,8 +42,8 @@ void child_writes_then_dies(const std::string& path, Death how) {
     opt.batch_steps = 100;
     SessionWriter w = SessionWriter::create(path, meta, opt);
     for (int64_t s = 1; s <= 1050; ++s) {
-      w.add_sample(s, 0, "forceps", synthetic_sample(0, s), true);
-      w.add_sample(s, 1, "stapler", synthetic_sample(1, s), true);
+      w.add_sample(s, 0, "forceps", synthetic_sample(0, s));
+      w.add_sample(s, 1, "stapler", synthetic_sample(1, s));
       if (s == 1050) break;  // mid-step
       w.add_hash(s, static_cast<uint64_t>(s) * 0x9E3779B97F4A7C15ull);
       if (s == 1020) w.add_checkpoint(s, synthetic_state_blob(100, 300, s));

@@ -45,8 +45,8 @@ const std::string& valid_session() {
     meta.scene_json = "{\"name\":\"refuse\"}";
     SessionWriter w = SessionWriter::create(p, meta);
     for (int64_t s = 1; s <= 2000; ++s) {
-      w.add_sample(s, 0, "forceps", synthetic_sample(0, s), true);
-      w.add_sample(s, 1, "stapler", synthetic_sample(1, s), true);
+      w.add_sample(s, 0, "forceps", synthetic_sample(0, s));
+      w.add_sample(s, 1, "stapler", synthetic_sample(1, s));
       w.add_hash(s, static_cast<uint64_t>(s) * 31);
       if (s % 1000 == 0) w.add_checkpoint(s, synthetic_state_blob(200, 600, s));
       w.end_step(s);
@@ -126,18 +126,20 @@ TEST(SessionRefuse, WrongApplicationId) {
 
 TEST(SessionRefuse, NewerFormatVersion) {
   const std::string p = copy_of_valid("newer.db");
-  modify_with_sqlite(p, "PRAGMA user_version = 2;");
-  expect_refused(p, "user_version", "session format version 2 is newer than this build supports (1)");
+  modify_with_sqlite(p, "PRAGMA user_version = 3;");
+  expect_refused(p, "user_version", "session format version 3 is newer than this build supports (2)");
+  modify_with_sqlite(p, "PRAGMA user_version = 1;");
+  expect_refused(p, "user_version", "session format version 1 was written only by pre-release builds");
   modify_with_sqlite(p, "PRAGMA user_version = 0;");
   expect_refused(p, "user_version", "session format version 0 is not valid");
 }
 
 TEST(SessionRefuse, MissingTableColumnOrFormat) {
   const std::string t = copy_of_valid("no_table.db");
-  modify_with_sqlite(t, "DROP TABLE hashes;");
-  expect_refused(t, "hashes", "missing table");
+  modify_with_sqlite(t, "DROP TABLE hash_runs;");
+  expect_refused(t, "hash_runs", "missing table");
   const std::string c = copy_of_valid("no_column.db");
-  modify_with_sqlite(c, "ALTER TABLE samples DROP COLUMN buttons;");
+  modify_with_sqlite(c, "DROP VIEW samples_full; ALTER TABLE samples DROP COLUMN buttons;");
   expect_refused(c, "samples.buttons", "missing column");
   const std::string f = copy_of_valid("format.db");
   modify_with_sqlite(f, "UPDATE meta SET value = 'other-format' WHERE key = 'format';");
@@ -210,7 +212,7 @@ TEST(SessionRefuse, CorruptedCheckpointIsFoundWhenLoaded) {
 TEST(SessionRefuse, BadValuesInRowsNameTheColumn) {
   const std::string p = copy_of_valid("bad_values.db");
   modify_with_sqlite(p, "UPDATE samples SET quat_w = 3000000000 WHERE step = 5 AND seq = 0;"
-                        "UPDATE hashes SET hash = 'abc' WHERE step = 9;"
+                        "UPDATE hash_runs SET count = 1, hashes = 'abcdefgh' WHERE first_step = 1;"
                         "UPDATE meta SET value = 'x1' WHERE key = 'seed';");
   SessionReader r(p);
   auto expect_field = [&](auto&& f, const std::string& field, const std::string& what) {
@@ -223,7 +225,7 @@ TEST(SessionRefuse, BadValuesInRowsNameTheColumn) {
     }
   };
   expect_field([&] { r.samples(); }, "samples.quat_w", "value 3000000000 at step 5 is out of range");
-  expect_field([&] { r.hashes(); }, "hashes.hash", "expected an INTEGER at step 9, found 'abc'");
+  expect_field([&] { r.hashes(); }, "hash_runs.hashes", "not a BLOB at first_step 1");
   expect_field([&] { r.session_meta(); }, "meta.seed", "'x1' is not a valid number");
   EXPECT_EQ(r.samples(6, 10).size(), 8u);  // the rest stays readable
 }

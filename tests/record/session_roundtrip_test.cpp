@@ -91,7 +91,7 @@ Expected write_session(const std::string& path, WriterOptions opt = {}) {
     const bool twice = s % 3 == 0;
     auto add = [&](const std::string& tool, int64_t b, bool applied) {
       SampleRow r{s, seq++, tool, sample_with(b), applied};
-      w.add_sample(r.step, r.seq, r.tool, r.q, r.applied);
+      w.add_sample(r.step, r.seq, r.tool, r.q);
       x.samples.push_back(r);
     };
     add("forceps_left", s * 10, !twice);
@@ -166,7 +166,8 @@ TEST(SessionRoundTrip, EveryTableReadsBackExactly) {
   EXPECT_EQ(r.steps_recorded(), 12);
   const auto meta = r.meta();
   EXPECT_EQ(meta.at("format"), "staplesim-session");
-  EXPECT_EQ(meta.at("format_version"), "1");
+  EXPECT_EQ(meta.at("format_version"), "2");
+  EXPECT_EQ(meta.at("dt_us"), "1000");
   EXPECT_EQ(meta.at("seed"), "18446744073709551610");
   EXPECT_EQ(meta.at("dt"), "0.001");
   EXPECT_EQ(meta.at("layout_hash"), "0xfedcba9876543210");
@@ -310,7 +311,7 @@ TEST(SessionRoundTrip, BatchesCommitEveryNStepsAndOnCheckpoints) {
   const std::vector<int64_t> commit_after_end = {10, 20, 32};
   int64_t committed_hashes = 0, committed_steps = 0, expected_commits = 1;
   for (int64_t s = 1; s <= 38; ++s) {
-    w.add_sample(s, 0, "forceps", sample_with(s), true);
+    w.add_sample(s, 0, "forceps", sample_with(s));
     w.add_hash(s, static_cast<uint64_t>(s));
     if (s == 23) {
       w.add_checkpoint(s, synthetic_state_blob(20, 40, s));  // commits the rows of steps 21..23 at once
@@ -386,8 +387,8 @@ TEST(SessionRoundTrip, FailedStatusAndMisuse) {
   w.end_step(1);
   EXPECT_THROW(w.add_hash(1, 2), std::logic_error);       // step 1 already ended
   EXPECT_THROW(w.end_step(1), std::logic_error);
-  w.add_sample(2, 0, "t", sample_with(1), true);
-  EXPECT_THROW(w.add_sample(2, 0, "t", sample_with(2), true), std::runtime_error);  // duplicate (step, seq)
+  w.add_sample(2, 0, "t", sample_with(1));
+  EXPECT_THROW(w.add_sample(2, 0, "t", sample_with(2)), std::runtime_error);  // duplicate (step, seq)
   EXPECT_THROW(w.finish("done"), std::invalid_argument);
   EXPECT_THROW(w.finish("failed:"), std::invalid_argument);
   EXPECT_THROW(w.add_questionnaire({"P", "q", 5, 6, ""}), sim::InputError);
@@ -450,8 +451,8 @@ TEST(SessionRoundTrip, StockSqliteShellListsTablesAndCountsSamples) {
   const Expected x = write_session(path);
   const uint64_t before = file_digest(path);
   const std::string tables = run_shell("'" + path + "' '.tables'");
-  for (const char* t : {"meta", "meshes", "tools", "samples", "rejected_samples", "events", "hashes", "checkpoints",
-                        "questionnaire"})
+  for (const char* t : {"meta", "meshes", "tools", "samples", "samples_full", "rejected_samples", "events", "hash_runs",
+                        "hashes", "checkpoints", "questionnaire"})
     EXPECT_NE(tables.find(t), std::string::npos) << t << " not in: " << tables;
   EXPECT_EQ(run_shell("'" + path + "' 'SELECT count(*) FROM samples'"), std::to_string(x.samples.size()) + "\n");
   EXPECT_EQ(run_shell("'" + path + "' \"SELECT value FROM meta WHERE key = 'status'\""), "completed\n");
@@ -459,6 +460,19 @@ TEST(SessionRoundTrip, StockSqliteShellListsTablesAndCountsSamples) {
   EXPECT_EQ(run_shell("'" + path + "' 'PRAGMA integrity_check'"), "ok\n");
   EXPECT_EQ(run_shell("'" + path + "' 'SELECT pos_x_um, quat_z, buttons FROM samples WHERE step = 1 AND seq = 0'"),
             "-310|2147483647|1\n");
+  // The views give back plain rows: the absolute device time and the applied flag as fed, one hash
+  // row per step with the hash's bits (as signed int64).
+  std::string want_samples, want_hashes;
+  for (const SampleRow& r : x.samples)
+    want_samples += std::to_string(r.step) + "|" + std::to_string(r.seq) + "|" + r.tool + "|" +
+                    std::to_string(r.q.device_time_us) + "|" + std::to_string(r.q.pos_um[0]) + "|" +
+                    (r.applied ? "1" : "0") + "\n";
+  for (const HashRow& h : x.hashes) want_hashes += std::to_string(h.step) + "|" + std::to_string(static_cast<int64_t>(h.hash)) + "\n";
+  EXPECT_EQ(run_shell("'" + path + "' 'SELECT step, seq, tool_name, device_time_us, pos_x_um, applied FROM samples_full"
+                      " ORDER BY step, seq'"),
+            want_samples);
+  EXPECT_EQ(run_shell("'" + path + "' 'SELECT count(*) FROM hashes'"), std::to_string(x.hashes.size()) + "\n");
+  EXPECT_EQ(run_shell("'" + path + "' 'SELECT step, hash FROM hashes ORDER BY step'"), want_hashes);
   EXPECT_EQ(file_digest(path), before);
 }
 
