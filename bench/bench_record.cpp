@@ -1,9 +1,11 @@
 // staplesim bench record: what recording costs and what replay gives, on the default scene driven by
 // the shipped expert trajectory (sessions/expert.trajectory.json; a generated 60 s trajectory moving
 // all three tools if it is absent):
-//   - step time without and with recording; the recorder's own time per step (samples, events, the
-//     state hash, batched commits) measured around Recorder::on_step, the checkpoint steps (serialise
-//     + encode + commit once a simulated second) reported separately;
+//   - step time without and with recording; the recorder's time on the simulation thread per step
+//     (copying the step's rows, the state hash, handing batches to the writer thread) measured around
+//     Recorder::on_step, the checkpoint steps (serialise once a simulated second) reported
+//     separately; the writer thread's CPU time (inserts, commits, checkpoint encoding; on the other
+//     core) per step; the wall-clock of the two runs;
 //   - the session file per simulated minute, by table (SQLite's dbstat, or page counts without it);
 //   - headless verification speed (replay::verify: re-simulation, hash of every step, events), and
 //     seeking (world_at) and excerpt cost.
@@ -11,6 +13,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cinttypes>
 #include <cstdio>
 #include <filesystem>
@@ -82,7 +85,34 @@ struct RunTimes {
   // The state hash alone, timed by a second World::hash call right after on_step (not counted in
   // the recorder's time): the same work the recorder does for the hashes table, under the same load.
   std::vector<double> block_hash_us;
+  double wall_s = 0;  // the whole run: create .. finish
+  record::WriterThreadStats writer;
 };
+
+// A noisier input (what a real device gives): every quaternion component slightly turned, the
+// device clock anywhere in the step's input window, +-30 um of position noise. Deterministic.
+void jitter(sim::InputFrame& f, int64_t k, double dt) {
+  const int64_t lo = sim::step_end_time_us(dt, k - 1), hi = sim::step_end_time_us(dt, k);
+  uint64_t i = 0;
+  for (sim::HapticSample& s : f.samples) {
+    uint64_t r = static_cast<uint64_t>(k) * 0x9E3779B97F4A7C15ull + (++i) * 0xBF58476D1CE4E5B9ull;
+    r ^= r >> 31;
+    r *= 0x94D049BB133111EBull;
+    r ^= r >> 29;
+    auto u = [&](int sh) { return static_cast<double>((r >> sh) & 0xffff) / 65535.0 - 0.5; };  // [-0.5, 0.5]
+    const int64_t span = hi - lo;
+    if (span > 1) s.device_time_us = std::max(lo + 1, hi - static_cast<int64_t>(r % static_cast<uint64_t>(span)));
+    s.position_mm.x += 0.06 * u(0);
+    s.position_mm.y += 0.06 * u(16);
+    s.position_mm.z += 0.06 * u(32);
+    sim::Quat q = s.orientation;
+    q.x += 0.02 * u(48);
+    q.y += 0.02 * u(8);
+    q.z += 0.02 * u(24);
+    const double n = std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
+    s.orientation = {q.w / n, q.x / n, q.y / n, q.z / n};
+  }
+}
 
 double median(std::vector<double> v) {
   if (v.empty()) return 0;
@@ -92,8 +122,9 @@ double median(std::vector<double> v) {
 
 // Steps the scene with the trajectory until it ends (or max_steps); records into `db` if not empty.
 RunTimes timed_run(const std::shared_ptr<const sim::Scene>& sc, const Input& in, int64_t max_steps,
-                   const std::string& db) {
+                   const std::string& db, bool noisy = false) {
   RunTimes t;
+  const auto w0 = Clock::now();
   auto src = sim::open_trajectory_text(in.text, in.name, *sc);
   sim::World w(sc);
   std::unique_ptr<record::Recorder> rec;
@@ -113,6 +144,7 @@ RunTimes timed_run(const std::shared_ptr<const sim::Scene>& sc, const Input& in,
     f.samples.clear();
     const auto a = Clock::now();
     if (!src->next(w.step_count(), f) && max_steps < 0) break;
+    if (noisy) jitter(f, w.step_count(), sc->dt);
     const sim::StepResult r = w.step(f);
     const auto b = Clock::now();
     t.step_s += secs(a, b);
@@ -156,7 +188,9 @@ RunTimes timed_run(const std::shared_ptr<const sim::Scene>& sc, const Input& in,
     const auto a = Clock::now();
     rec->finish(w, t.status);
     t.finish_s = secs(a, Clock::now());
+    t.writer = rec->stats();
   }
+  t.wall_s = secs(w0, Clock::now());
   return t;
 }
 
@@ -209,35 +243,51 @@ int run(const bench::Options& opt, nlohmann::json& j) {
     load = load.substr(0, load.find(' '));
   }
   std::fprintf(stderr, "bench record: %s on %s\n", in.name.c_str(), scene_path.c_str());
-  std::fprintf(stderr, "  1/4 stepping without recording ...\n");
+  std::fprintf(stderr, "  1/5 stepping without recording ...\n");
   const RunTimes base = timed_run(sc, in, max_steps, "");
-  std::fprintf(stderr, "  2/4 stepping with recording ...\n");
+  std::fprintf(stderr, "  2/5 stepping with recording ...\n");
   const RunTimes rec = timed_run(sc, in, max_steps, db);
   const double sim_s = rec.steps * sc->dt, minutes = sim_s / 60;
 
-  // Per-step costs (us). The overhead is relative to the step time of the same run (same load).
+  // Per-step costs (us) on the simulation thread. The overhead is relative to the step time of the
+  // same run (same load).
   const double step_base = base.step_s * 1e6 / base.steps, step_rec = rec.step_s * 1e6 / rec.steps;
   const int64_t plain_steps = rec.steps - rec.checkpoint_steps;
   const double rec_plain = plain_steps ? rec.record_s * 1e6 / plain_steps : 0;
   const double rec_ckpt_each = rec.checkpoint_steps ? rec.checkpoint_s * 1e6 / rec.checkpoint_steps : 0;
   const double rec_all = (rec.record_s + rec.checkpoint_s + rec.finish_s) * 1e6 / rec.steps;
   const double ckpt_amortised = rec.checkpoint_s * 1e6 / rec.steps;
-  // The target is judged on medians over 100-step blocks (each block holds one batched commit).
+  // The target is judged on medians over 100-step blocks (each block holds one hand-over).
   const double step_base_med = median(base.block_step_us), step_rec_med = median(rec.block_step_us);
   const double rec_plain_med = median(rec.block_record_us);
   const double best_step = std::min(step_base_med, step_rec_med);  // the least disturbed estimate
   const double overhead_plain = 100 * rec_plain_med / step_rec_med;
   const double overhead_all = 100 * (rec_plain_med + ckpt_amortised) / step_rec_med;
-  const double overhead_wall = 100 * ((rec.step_s + rec.record_s + rec.checkpoint_s + rec.finish_s) - base.step_s) /
-                               base.step_s * base.steps / rec.steps;
+  // The writer thread, on the other core: its CPU time over the run (inserts, commits, encoding).
+  const double writer_us = rec.writer.writer_cpu_seconds * 1e6 / rec.steps;
+  // Wall-clock of the whole loop (stepping, recording, create and finish) against the plain run.
+  const double wall_base = base.wall_s * 1e6 / base.steps, wall_rec = rec.wall_s * 1e6 / rec.steps;
+  const double overhead_wall = 100 * (wall_rec - wall_base) / wall_base;
 
   // File size.
-  const int64_t file_bytes = static_cast<int64_t>(fs::file_size(db));
-  const std::vector<TableBytes> tables = bytes_by_table(db);
-  int64_t mesh_bytes = 0;
-  for (const TableBytes& t : tables)
-    if (t.name == "meshes") mesh_bytes = t.bytes;
-  const double per_minute = minutes > 0 ? (file_bytes - mesh_bytes) / minutes : 0;  // meshes: once per file
+  struct Size {
+    int64_t file_bytes = 0, mesh_bytes = 0;
+    double per_minute = 0;
+    std::vector<TableBytes> tables;
+  };
+  auto size_of = [&](const std::string& path, double mins) {
+    Size z;
+    z.file_bytes = static_cast<int64_t>(fs::file_size(path));
+    z.tables = bytes_by_table(path);
+    for (const TableBytes& t : z.tables)
+      if (t.name == "meshes") z.mesh_bytes = t.bytes;
+    z.per_minute = mins > 0 ? (z.file_bytes - z.mesh_bytes) / mins : 0;  // meshes: once per file
+    return z;
+  };
+  const Size size = size_of(db, minutes);
+  const int64_t file_bytes = size.file_bytes, mesh_bytes = size.mesh_bytes;
+  const double per_minute = size.per_minute;
+  const std::vector<TableBytes>& tables = size.tables;
   record::TableCounts counts;
   std::vector<record::CheckpointInfo> cps;
   {
@@ -245,25 +295,39 @@ int run(const bench::Options& opt, nlohmann::json& j) {
     counts = r.counts();
     cps = r.checkpoints();
   }
-  int64_t keyframes = 0, ckpt_stored = 0, ckpt_raw = 0;
+  int64_t keyframes = 0, ckpt_stored = 0, ckpt_raw = 0, delta_stored = 0, deltas = 0;
   for (const auto& c : cps) {
     keyframes += !c.base_step.has_value();
     ckpt_stored += c.stored_bytes;
     ckpt_raw += c.size;
+    if (c.base_step) delta_stored += c.stored_bytes, ++deltas;
   }
 
-  // Verification speed.
-  std::fprintf(stderr, "  3/4 replay verification ...\n");
-  const auto v0 = Clock::now();
-  const replay::VerifyReport vr = replay::verify(db, {});
+  // The same scene and trajectory with device-like noise (jitter above): the realistic size.
+  std::fprintf(stderr, "  3/5 recording a jittered input ...\n");
+  const std::string db_noisy = (fs::path(opt.out_dir) / "bench_record_noisy.db").string();
+  const RunTimes noisy = timed_run(sc, in, max_steps, db_noisy, true);
+  const Size size_noisy = size_of(db_noisy, noisy.steps * sc->dt / 60);
+
+  // Verification speed: one worker, and one per hardware thread (VerifyOptions::jobs = 0).
+  std::fprintf(stderr, "  4/5 replay verification ...\n");
+  replay::VerifyOptions vo1;
+  vo1.jobs = 1;
+  auto v0 = Clock::now();
+  const replay::VerifyReport vr1 = replay::verify(db, vo1);
+  const double verify1_s = secs(v0, Clock::now());
+  replay::VerifyOptions vo;
+  vo.jobs = 0;
+  v0 = Clock::now();
+  const replay::VerifyReport vr = replay::verify(db, vo);
   const double verify_s = secs(v0, Clock::now());
-  const double verify_x = sim_s / verify_s;
+  const double verify_x = sim_s / verify_s, verify1_x = sim_s / verify1_s;
   const double verify_us = verify_s * 1e6 / std::max<int64_t>(1, vr.steps_checked);
 
   const double hash_us = median(rec.block_hash_us);
 
   // Seeking and an excerpt.
-  std::fprintf(stderr, "  4/4 seeking and excerpt ...\n");
+  std::fprintf(stderr, "  5/5 seeking and excerpt ...\n");
   double seek_ms = 0;
   int seeks = 0;
   {
@@ -298,23 +362,28 @@ int run(const bench::Options& opt, nlohmann::json& j) {
     << fmt("%.1f", step_base_med) << " / " << fmt("%.1f", step_base) << " us |  |\n";
   t << "| step time in the recording run, median / mean | " << fmt("%.1f", step_rec_med) << " / " << fmt("%.1f", step_rec)
     << " us |  |\n";
-  t << "| recorder per ordinary step (rows, state hash, batched commits), median / mean | " << fmt("%.2f", rec_plain_med)
-    << " / " << fmt("%.2f", rec_plain) << " us = " << fmt("%.2f", overhead_plain) << " % of a step | <= 5 % |\n";
+  t << "| recorder on the simulation thread per ordinary step (copy rows, state hash, hand-over), median / mean | "
+    << fmt("%.2f", rec_plain_med) << " / " << fmt("%.2f", rec_plain) << " us = " << fmt("%.2f", overhead_plain)
+    << " % of a step | <= 5 % |\n";
   t << "| &nbsp; of which the state hash (sim::state_hash; timed alone in the same run, median) | " << fmt("%.2f", hash_us) << " us = "
     << fmt("%.2f", 100 * hash_us / step_rec_med) << " % of a step |  |\n";
-  t << "| &nbsp; of which the rows and commits (the rest) | " << fmt("%.2f", rec_plain_med - hash_us) << " us = "
+  t << "| &nbsp; of which copying and handing over (the rest) | " << fmt("%.2f", rec_plain_med - hash_us) << " us = "
     << fmt("%.2f", 100 * (rec_plain_med - hash_us) / step_rec_med) << " % of a step |  |\n";
-  t << "| recorder per checkpoint step (serialise, encode, commit; once per simulated second) | "
+  t << "| recorder on the simulation thread per checkpoint step (serialise; once per simulated second) | "
     << fmt("%.0f", rec_ckpt_each) << " us = " << fmt("%.2f", ckpt_amortised) << " us per step amortised = "
     << fmt("%.2f", 100 * ckpt_amortised / step_rec_med) << " % |  |\n";
-  t << "| recorder all in: ordinary steps + checkpoints (median based) | "
+  t << "| recorder on the simulation thread all in: ordinary steps + checkpoints (median based) | "
     << fmt("%.2f", rec_plain_med + ckpt_amortised) << " us per step = " << fmt("%.2f", overhead_all)
     << " % | <= 5 % |\n";
-  t << "| recorder all in, means, incl. create " << fmt("%.0f", rec.create_s * 1e3) << " ms and finish "
-    << fmt("%.0f", rec.finish_s * 1e3) << " ms | " << fmt("%.2f", rec_all) << " us per step = "
-    << fmt("%.2f", 100 * rec_all / step_rec) << " % |  |\n";
-  t << "| wall-clock difference of the two runs (noisy on a shared machine) | " << fmt("%+.1f", overhead_wall)
-    << " % |  |\n";
+  t << "| recorder on the simulation thread, means, incl. create " << fmt("%.0f", rec.create_s * 1e3)
+    << " ms and finish (drain, VACUUM) " << fmt("%.0f", rec.finish_s * 1e3) << " ms | " << fmt("%.2f", rec_all)
+    << " us per step = " << fmt("%.2f", 100 * rec_all / step_rec) << " % |  |\n";
+  t << "| writer thread CPU time (inserts, commits, checkpoint encoding; other core), per step | "
+    << fmt("%.2f", writer_us) << " us = " << fmt("%.2f", 100 * writer_us / step_rec_med) << " % of a step; "
+    << rec.writer.batches << " batches, " << rec.writer.stalls << " stalls (" << fmt("%.3f", rec.writer.stall_seconds)
+    << " s), queue at most " << rec.writer.max_queued_steps << " steps |  |\n";
+  t << "| wall-clock of the whole loop, recording vs not (noisy on a shared machine) | " << fmt("%.1f", wall_rec) << " vs "
+    << fmt("%.1f", wall_base) << " us per step = " << fmt("%+.1f", overhead_wall) << " % |  |\n";
   t << "| session file | " << fmt("%.2f", file_bytes / 1e6) << " MB for " << fmt("%.1f", sim_s) << " s |  |\n";
   t << "| per simulated minute (without the " << fmt("%.2f", mesh_bytes / 1e6) << " MB of embedded meshes, once per file) | "
     << fmt("%.2f", per_minute / 1e6) << " MB | <= 10 MB |\n";
@@ -323,8 +392,24 @@ int run(const bench::Options& opt, nlohmann::json& j) {
       t << "| &nbsp; table " << tb.name << " | " << fmt("%.2f", tb.bytes / 1e6) << " MB"
         << (tb.name == "meshes" ? " (per file)" : " = " + fmt("%.2f", tb.bytes / 1e6 / minutes) + " MB/min") << " |  |\n";
   t << "| &nbsp; checkpoints stored / serialised | " << fmt("%.2f", ckpt_stored / 1e6) << " / "
-    << fmt("%.1f", ckpt_raw / 1e6) << " MB |  |\n";
-  t << "| replay verification (headless, every hash and event) | " << fmt("%.1f", verify_s) << " s = "
+    << fmt("%.1f", ckpt_raw / 1e6) << " MB (" << keyframes << " keyframes, " << deltas << " deltas of "
+    << fmt("%.1f", deltas ? delta_stored / 1e3 / deltas : 0) << " KB on average) |  |\n";
+  t << "| jittered input (device-like: every quaternion component, clock anywhere in the window, +-30 um), per "
+       "simulated minute | "
+    << fmt("%.2f", size_noisy.per_minute / 1e6) << " MB (";
+  {
+    const double nm = noisy.steps * sc->dt / 60;
+    bool first = true;
+    for (const TableBytes& tb : size_noisy.tables)
+      if (tb.bytes >= 16384 && tb.name != "meshes") {
+        t << (first ? "" : ", ") << tb.name << " " << fmt("%.2f", tb.bytes / 1e6 / nm);
+        first = false;
+      }
+  }
+  t << "; status " << noisy.status << ") | (not the target) |\n";
+  t << "| replay verification, 1 job (headless, every hash and event) | " << fmt("%.1f", verify1_s) << " s = "
+    << fmt("%.1f", verify1_x) << "x real time (" << (vr1.ok ? "bit-for-bit" : "DIVERGED") << ") |  |\n";
+  t << "| replay verification, jobs = 0 (one per hardware thread) | " << fmt("%.1f", verify_s) << " s = "
     << fmt("%.1f", verify_x) << "x real time (" << fmt("%.1f", verify_us) << " us per step; " << (vr.ok ? "bit-for-bit" : "DIVERGED")
     << ") | >= 10x |\n";
   t << "| upper bound of re-simulation speed (dt / the faster of the two median step times) | "
@@ -349,6 +434,14 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   j["recorder_us_per_checkpoint_step"] = rec_ckpt_each;
   j["state_hash_us"] = hash_us;
   j["recorder_us_per_step_all_in"] = rec_all;
+  j["writer_thread_cpu_us_per_step"] = writer_us;
+  j["writer_stalls"] = rec.writer.stalls;
+  j["writer_stall_seconds"] = rec.writer.stall_seconds;
+  j["writer_max_queued_steps"] = rec.writer.max_queued_steps;
+  j["wall_us_per_step_recording"] = wall_rec;
+  j["wall_us_per_step_not_recording"] = wall_base;
+  j["noisy_input_bytes_per_simulated_minute_without_meshes"] = size_noisy.per_minute;
+  j["verify_seconds_jobs_1"] = verify1_s;
   j["overhead_percent_plain"] = overhead_plain;
   j["overhead_percent_all_in"] = overhead_all;
   j["overhead_percent_wall_difference"] = overhead_wall;
@@ -378,21 +471,23 @@ int run(const bench::Options& opt, nlohmann::json& j) {
     std::ostringstream md;
     md << "Command: `staplesim bench record" << (opt.quick ? " --quick" : "") << " --results bench/RESULTS.md`  \n";
     md << "Machine: " << j["machine"]["cpu"].get<std::string>() << " (" << j["machine"]["hardware_threads"].get<int>()
-       << " hardware threads, shared; one used), " << j["machine"]["compiler"].get<std::string>() << " "
+       << " hardware threads, shared; two used: simulation and writer thread), " << j["machine"]["compiler"].get<std::string>() << " "
        << j["machine"]["build_type"].get<std::string>() << " " << j["machine"]["flags"].get<std::string>() << "; "
        << j["machine"]["date"].get<std::string>() << "\n\n";
     md << "Default scene (" << sim::integrator_name(sc->integrator.kind) << ", dt = " << dt_us << " us), every sample, every step's hash, "
-          "a checkpoint once a simulated second (compact: deltas against a keyframe), WAL with a commit every 100 steps. "
-          "The recorder's time is measured around each Recorder::on_step call; the overhead is relative to the "
-          "step time of the same run.\n\n";
+          "a checkpoint once a simulated second (compact: deltas against a keyframe), WAL with a commit every 100 steps, "
+          "SQLite on a writer thread. "
+          "The recorder's time on the simulation thread is measured around each Recorder::on_step call; the overhead "
+          "is relative to the step time of the same run. The writer thread's CPU time is its thread CPU clock.\n\n";
     md << "Load average (1 min) at the start: " << (load.empty() ? "unknown" : load) << ".\n\n";
     md << t.str();
     md << "\nTargets: recording overhead <= 5 %: " << (overhead_all <= 5 ? "met" : "not met") << " ("
-       << fmt("%.1f", overhead_all) << " %; the state hash of every step alone is " << fmt("%.1f", 100 * hash_us / step_rec_med)
-       << " %, the rows and commits " << fmt("%.1f", 100 * (rec_plain_med - hash_us) / step_rec_med)
+       << fmt("%.1f", overhead_all) << " % on the simulation thread, plus " << fmt("%.1f", writer_us)
+       << " us per step of writer-thread CPU on the other core; the state hash of every step alone is " << fmt("%.1f", 100 * hash_us / step_rec_med)
+       << " %, copying and hand-over " << fmt("%.1f", 100 * (rec_plain_med - hash_us) / step_rec_med)
        << " %, the checkpoints " << fmt("%.1f", 100 * ckpt_amortised / step_rec_med) << " %); size <= 10 MB per minute: "
        << (per_minute <= 10e6 ? "met" : "not met") << " (" << fmt("%.2f", per_minute / 1e6)
-       << " MB); replay >= 10x real time: " << (verify_x >= 10 ? "met" : "not met") << " (" << fmt("%.1f", verify_x)
+       << " MB; a jittered, device-like input: " << fmt("%.2f", size_noisy.per_minute / 1e6) << " MB); replay >= 10x real time: " << (verify_x >= 10 ? "met" : "not met") << " (" << fmt("%.1f", verify_x)
        << "x; re-simulation cannot beat dt / step time = " << fmt("%.1f", dt_us / best_step) << "x on this machine).\n";
     bench::write_results_section(opt.results_md, "record: recording overhead, session size, replay speed", md.str());
   }
@@ -400,7 +495,8 @@ int run(const bench::Options& opt, nlohmann::json& j) {
     fs::remove(db + x);
     fs::remove(ex + x);
   }
-  return vr.ok && evr.ok ? 0 : 3;
+  for (const char* x : {"", "-wal", "-shm", "-journal"}) fs::remove(db_noisy + x);
+  return vr.ok && vr1.ok && evr.ok ? 0 : 3;
 }
 
 bench::BenchRegistrar reg({"record",

@@ -283,15 +283,17 @@ TEST(Excerpt, ExcerptOfAnExcerptAndTamperedExcerpt) {
 
   fs::copy_file(first, bad);
   // A step with an applied sample, some way into the excerpt.
-  const int64_t k = sqlite_count(first, "SELECT min(step) FROM samples WHERE applied = 1 AND step >= " +
+  const int64_t k = sqlite_count(first, "SELECT min(step) FROM samples_full WHERE applied = 1 AND step >= " +
                                             std::to_string(start + 321));
   ASSERT_GT(k, start);
   ASSERT_EQ(sqlite_shell(bad,
                          "UPDATE samples SET pos_z_um = pos_z_um + 500 WHERE step = " + std::to_string(k) +
-                             " AND seq = (SELECT min(seq) FROM samples WHERE step = " + std::to_string(k) +
+                             " AND seq = (SELECT min(seq) FROM samples_full WHERE step = " + std::to_string(k) +
                              " AND applied = 1); SELECT changes();",
                          false),
             "1");
+  // The excerpt's views still give one hash row per step of its window.
+  EXPECT_EQ(sqlite_count(first, "SELECT count(*) FROM hashes"), sqlite_count(first, "SELECT sum(count) FROM hash_runs"));
   const auto r = run("replay " + bad + " --json");
   EXPECT_EQ(r.code, 3) << r.out << r.err;
   const json j = json::parse(r.out);
