@@ -95,6 +95,7 @@ void Recorder::on_step(const sim::World& world, const sim::InputFrame& frame, co
                        const std::vector<sim::MalformedLine>& malformed) {
   if (finished_) throw std::logic_error("Recorder::on_step after finish");
   thread_->check();  // a failed writer thread stops the recording here
+  if (!batch_) batch_ = thread_->take_batch();
   const int64_t k = world.state().step - 1;
   // One outcome per frame sample (a stopped world returns none: nothing was consumed).
   if (r.samples.size() != frame.samples.size())
@@ -135,6 +136,8 @@ void Recorder::on_step(const sim::World& world, const sim::InputFrame& frame, co
 
 void Recorder::finish(const sim::World& world, const std::string& status) {
   if (finished_) throw std::logic_error("Recorder::finish called twice");
+  thread_->check();  // a failed writer thread: its error, not a completed file
+  if (!batch_) batch_ = thread_->take_batch();
   // Never a non-finite state in the file: after a blow-up the last good checkpoint stands.
   if (state_finite(world.state()) && last_checkpoint_ != world.state().step) {
     if (batch_->steps() == 0) batch_->first_step = world.state().step;
