@@ -36,6 +36,11 @@ find_package(assimp REQUIRED)
 string(TOUPPER "${CMAKE_BUILD_TYPE}" _bt)
 set(STAPLESIM_FLAGS_STRING "${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${_bt}} -ffp-contract=off -fno-fast-math")
 configure_file(sim/build_info.hpp.in ${PROJECT_BINARY_DIR}/generated/sim/build_info_gen.hpp @ONLY)
+# record::session_schema_sql() is schemas/session.sql itself: record/session_schema.cpp includes this
+# generated literal (an edit of the .sql file re-runs the configure step). Also for the peer build.
+file(READ ${PROJECT_SOURCE_DIR}/schemas/session.sql STAPLESIM_SESSION_SQL)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/schemas/session.sql)
+configure_file(record/session_schema.inc.in ${PROJECT_BINARY_DIR}/generated/record/session_schema.inc @ONLY)
 
 # One static library per folder, sources globbed so a new file needs no CMake edit. A folder whose
 # issue has not landed yet has no sources: it is an interface library until then.
@@ -66,12 +71,6 @@ if(NOT STAPLESIM_ONLY_SIM)
 
   find_package(ZLIB REQUIRED)
   staplesim_library(staplesim_record record PUBLIC_DEPS staplesim_sim SQLite::SQLite3 PRIVATE_DEPS ZLIB::ZLIB)
-  # record::session_schema_sql() is schemas/session.sql itself, embedded at configure time (an edit
-  # of the .sql file re-runs the configure step).
-  file(READ ${PROJECT_SOURCE_DIR}/schemas/session.sql STAPLESIM_SESSION_SQL)
-  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/schemas/session.sql)
-  configure_file(record/session_schema.cpp.in ${PROJECT_BINARY_DIR}/generated/record/session_schema.cpp @ONLY)
-  target_sources(staplesim_record PRIVATE ${PROJECT_BINARY_DIR}/generated/record/session_schema.cpp)
   staplesim_library(staplesim_replay replay PUBLIC_DEPS staplesim_record
                     PRIVATE_DEPS PkgConfig::OSMESA PkgConfig::EGL PNG::PNG)
   staplesim_library(staplesim_scoring scoring PUBLIC_DEPS staplesim_replay)
