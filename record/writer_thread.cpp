@@ -135,6 +135,14 @@ void WriterThread::run() {
     if (!failed_.load(std::memory_order_relaxed)) {
       try {
         write(*b);
+        // Caught up: commit the batch now rather than when batch_steps more steps have ended, so
+        // what the simulation handed over is on disk at once (a batch is at most batch_steps).
+        bool idle;
+        {
+          std::lock_guard<std::mutex> lk(mu_);
+          idle = queue_.empty();
+        }
+        if (idle) writer_.commit();
       } catch (...) {
         writer_.abandon();  // committed batches stay; nothing more is written
         std::lock_guard<std::mutex> lk(mu_);

@@ -6,7 +6,9 @@
 // batch of 100 steps, or a checkpoint). The queue is bounded by a number of steps (a few simulated
 // seconds): when the writer falls that far behind, push() blocks until it catches up and counts a
 // stall. The writer thread replays each batch step by step through the SessionWriter in the order
-// a synchronous recorder would use (rows, hash, checkpoint, end_step), so the file is the same.
+// a synchronous recorder would use (rows, hash, checkpoint, end_step), so the file is the same,
+// and commits when it has caught up with the queue (so a transaction holds at most the steps that
+// piled up, normally one batch; the SessionWriter's own batch_steps commits still apply).
 //
 // Errors on the writer thread (disk full, I/O, a constraint) stop it: the open transaction is
 // rolled back (committed batches stay, meta.status stays 'recording'), later batches are dropped,

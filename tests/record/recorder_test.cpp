@@ -289,6 +289,9 @@ TEST(Recorder, KilledMidBatchKeepsTheCommittedSteps) {
       ro.writer.batch_steps = 100;
       record::Recorder rec(db, world, ro);
       run(world, *src, rec, 1550);  // steps 0 .. 1549
+      // Let the writer thread catch up with what was handed over (batches up to step 1499), so
+      // that what is committed at the kill does not depend on the machine's load.
+      usleep(500 * 1000);
       raise(SIGKILL);
     } catch (...) {
     }
@@ -298,9 +301,10 @@ TEST(Recorder, KilledMidBatchKeepsTheCommittedSteps) {
   ASSERT_EQ(waitpid(pid, &st, 0), pid);
   ASSERT_TRUE(WIFSIGNALED(st) && WTERMSIG(st) == SIGKILL) << st;
 
-  // Commits: the checkpoint at 1000 (state after step 999) commits steps 0 .. 999; then one batch
-  // every 100 ended steps: at the end of steps 1098, 1198, ..., 1498. Steps 1499 .. 1549 are lost.
-  const int64_t committed = 1499;
+  // The simulation thread hands the writer thread a batch every 100 steps (0 .. 99, ..., 900 .. 999
+  // with the checkpoint at 1000, ..., 1400 .. 1499); the writer commits each one. Steps 1500 .. 1549,
+  // still in the simulation thread's batch at the kill, are lost.
+  const int64_t committed = 1500;
   {
     sqlite3* h = nullptr;
     ASSERT_EQ(sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
