@@ -4,6 +4,7 @@
 #include <cinttypes>
 #include <cstdio>
 #include <map>
+#include <optional>
 #include <nlohmann/json.hpp>
 
 #include "cli/command.hpp"
@@ -16,6 +17,7 @@ struct ReplayOptions {
   std::string db;
   bool force = false, json = false;
   double from = -1;
+  int jobs = 0;
 };
 
 int run_replay(const ReplayOptions& o) {
@@ -27,8 +29,14 @@ int run_replay(const ReplayOptions& o) {
     dt = r.session_meta().dt;
   }
   if (o.from >= 0) vo.from_step = static_cast<int64_t>(o.from / dt + 0.5);
-  cli::Progress progress("replay", 0);
+  vo.jobs = o.jobs;
+  std::optional<cli::Progress> progress;  // the total is known once verification starts
+  vo.progress = [&progress](int64_t done, int64_t total) {
+    if (!progress) progress.emplace("replay", total);
+    progress->update(done);
+  };
   const replay::VerifyReport rep = replay::verify(o.db, vo);
+  if (progress) progress->done();
   nlohmann::json j;
   j["session"] = o.db;
   j["bit_for_bit"] = rep.ok;
@@ -38,6 +46,8 @@ int run_replay(const ReplayOptions& o) {
   j["start_step"] = rep.start_step;
   j["steps_checked"] = rep.steps_checked;
   j["events_checked"] = rep.events_checked;
+  j["segments"] = rep.segments;
+  j["jobs"] = rep.jobs;
   if (!rep.ok && !rep.refused) {
     j["first_divergent_step"] = rep.first_divergent_step;
     j["first_divergent_time_s"] = rep.first_divergent_step * dt;
@@ -57,8 +67,9 @@ int run_replay(const ReplayOptions& o) {
   if (rep.ok) {
     if (!o.json)
       std::printf("bit-for-bit: %" PRId64 " steps (from step %" PRId64 ") and %" PRId64
-                  " events reproduced exactly\n",
-                  rep.steps_checked, rep.start_step, rep.events_checked);
+                  " events reproduced exactly (%" PRId64 " checkpoint segments, %d worker%s)\n",
+                  rep.steps_checked, rep.start_step, rep.events_checked, rep.segments, rep.jobs,
+                  rep.jobs == 1 ? "" : "s");
     return cli::kOk;
   }
   if (!o.json) {
@@ -133,6 +144,11 @@ cli::Registrar reg_replay({"replay", "verify a session bit for bit (exit 3 with 
                              app.add_option("db", o->db, "session database")->required()->check(CLI::ExistingFile);
                              app.add_flag("--force", o->force, "replay even if the recording build looks incompatible");
                              app.add_option("--from", o->from, "start at the checkpoint at or before this time (s)");
+                             app.add_option("--jobs,-j", o->jobs,
+                                            "worker threads (default 0: one per hardware thread); each verifies "
+                                            "whole checkpoint segments (one per checkpoint interval) from its "
+                                            "restored checkpoint, with the same result as --jobs 1")
+                                 ->check(CLI::NonNegativeNumber);
                              app.add_flag("--json", o->json, "machine-readable output");
                              return [o] { return run_replay(*o); };
                            }});

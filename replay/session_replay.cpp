@@ -1,10 +1,15 @@
 #include "replay/session_replay.hpp"
 
 #include <algorithm>
-#include <cstring>
+#include <atomic>
 #include <cinttypes>
+#include <cstdio>
+#include <cstring>
+#include <exception>
 #include <map>
+#include <mutex>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "record/fingerprint.hpp"
 #include "sim/error.hpp"
@@ -13,8 +18,6 @@
 namespace replay {
 
 namespace {
-constexpr int64_t kWindowSteps = 20000;
-
 std::string hex(uint64_t v) {
   char b[24];
   std::snprintf(b, sizeof b, "%016" PRIx64, v);
@@ -28,17 +31,6 @@ bool has_unsafe_flags(const std::string& flags) {
   return false;
 }
 
-// Event payload without the wall-clock fields (split/join timings), which no replay reproduces.
-std::string comparable(const sim::Event& e) {
-  if (e.payload.find("timing_us") == std::string::npos) return e.kind + " " + e.payload;
-  nlohmann::json j = nlohmann::json::parse(e.payload, nullptr, false);
-  if (j.is_object()) j.erase("timing_us");
-  return e.kind + " " + j.dump();
-}
-
-// Rejected samples are not fed again (they never change the state), so their events are not
-// regenerated: the rejected_samples table is their record.
-bool replayable(const sim::Event& e) { return e.kind != "rejected-sample"; }
 }  // namespace
 
 Compatibility check_compatibility(const record::SessionReader& r) {
@@ -64,27 +56,14 @@ std::shared_ptr<const sim::Scene> scene_of(const record::SessionReader& r) {
       sim::parse_scene(r.scene_json(), r.path() + ":meta.scene_json", ".", &blobs));
 }
 
-Replayer::Replayer(const std::string& path) : reader_(path), scene_(scene_of(reader_)) {
+Replayer::Replayer(const std::string& path) : reader_(path), scene_(scene_of(reader_)), feed_(reader_) {
   const auto h = reader_.hashes();
   steps_ = h.empty() ? 0 : h.back().step + 1;
 }
 
-void Replayer::load_samples(int64_t from) {
-  window_ = reader_.samples(from, from + kWindowSteps);
-  window_from_ = from;
-  window_to_ = from + kWindowSteps;
-}
+sim::InputFrame Replayer::frame(int64_t k) { return feed_.frame(k); }
 
-sim::InputFrame Replayer::frame(int64_t k) {
-  if (k < window_from_ || k >= window_to_) load_samples(k);
-  auto it = std::lower_bound(window_.begin(), window_.end(), k,
-                             [](const record::SampleRow& r, int64_t step) { return r.step < step; });
-  sim::InputFrame f;
-  for (; it != window_.end() && it->step == k; ++it) f.samples.push_back(sim::dequantize(it->q, it->tool));
-  return f;
-}
-
-sim::StepResult Replayer::step(sim::World& w) { return w.step(frame(w.step_count())); }
+sim::StepResult Replayer::step(sim::World& w) { return w.step(feed_.frame(w.step_count())); }
 
 std::unique_ptr<sim::World> Replayer::world_at(int64_t step) {
   std::unique_ptr<sim::World> w;
@@ -130,8 +109,206 @@ std::vector<std::string> differing_parts(const sim::State& a, const sim::State& 
   if (part(a, 1) != part(b, 1)) d.push_back("mesh bindings");
   if (part(a, 2) != part(b, 2)) d.push_back("tools and grasps");
   if (part(a, 3) != part(b, 3)) d.push_back("solver warm start");
+  // Anything else the serialisation holds (e.g. the topology version).
+  if (d.empty() && sim::serialize_state(a) != sim::serialize_state(b)) d.push_back("other fields");
   return d;
 }
+
+// Bit-for-bit verification over checkpoint segments, serial or parallel (the design is described
+// above VerifyOptions in replay/session_replay.hpp).
+namespace {
+
+constexpr int64_t kProgressEvery = 1000;  // steps
+
+// Event payload without the wall-clock fields (split/join timings), which no replay reproduces.
+std::string comparable(const sim::Event& e) {
+  if (e.payload.find("timing_us") == std::string::npos) return e.kind + " " + e.payload;
+  nlohmann::json j = nlohmann::json::parse(e.payload, nullptr, false);
+  if (j.is_object()) j.erase("timing_us");
+  return e.kind + " " + j.dump();
+}
+
+// Rejected samples are not fed again (they never change the state), so their events are not
+// regenerated: the rejected_samples table is their record.
+bool replayable(const sim::Event& e) { return e.kind != "rejected-sample"; }
+
+std::string where(const record::SessionReader& rd, int64_t checkpoint) {
+  return rd.path() + ":checkpoints@" + std::to_string(checkpoint);
+}
+
+// Steps [from, to); `to` is a checkpoint when chain_link.
+struct Segment {
+  int64_t from = 0, to = 0;
+  bool chain_link = false;
+};
+
+// What verifying one segment found. Everything but Passed ends the verification there.
+struct Outcome {
+  enum class Kind { Pending, Passed, Diverged, Stopped, Error, Cancelled };
+  Kind kind = Kind::Pending;
+  int64_t steps_checked = 0, events_checked = 0;
+  int64_t first_divergent_step = -1;
+  std::string divergence;
+  int64_t compared_checkpoint = -1;
+  std::vector<std::string> differing_parts;
+  std::exception_ptr error;
+  bool final() const { return kind == Kind::Diverged || kind == Kind::Stopped || kind == Kind::Error; }
+};
+
+// State shared by the workers of one verify() call.
+struct Shared {
+  const VerifyOptions* options = nullptr;
+  std::shared_ptr<const sim::Scene> scene;  // immutable: shared by every World
+  std::vector<Segment> segments;
+  std::vector<int64_t> checkpoints;         // every checkpoint's step (locating a divergence)
+  std::vector<Outcome> outcomes;            // one per segment, each written by one worker
+  std::unique_ptr<sim::World> start_world;  // the checked start state, taken by segment 0
+  std::atomic<size_t> next{0};              // the next segment to take
+  // The lowest segment whose outcome is final: later segments cannot matter and stop.
+  std::atomic<size_t> first_final{SIZE_MAX};
+  // Progress: steps done by all workers; the callback runs under the mutex, `done` increasing.
+  std::atomic<int64_t> done{0};
+  int64_t total = 0;
+  std::mutex progress_mutex;
+  int64_t reported = -1;
+
+  void report_progress(int64_t d) {
+    if (!options->progress) return;
+    const std::lock_guard<std::mutex> lock(progress_mutex);
+    if (d <= reported) return;
+    reported = d;
+    options->progress(d, total);
+  }
+  void mark_final(size_t i) {
+    size_t cur = first_final.load();
+    while (i < cur && !first_final.compare_exchange_weak(cur, i)) {
+    }
+  }
+  bool cancelled(size_t i) const { return i > first_final.load(std::memory_order_relaxed); }
+};
+
+// One thread's verifier: its own reader (SQLite connection), sample window and World.
+class Worker {
+ public:
+  Worker(Shared& sh, const record::SessionReader& rd) : sh_(sh), rd_(rd), feed_(rd) {}
+
+  void run() {
+    for (;;) {
+      const size_t i = sh_.next.fetch_add(1);
+      if (i >= sh_.segments.size() || sh_.cancelled(i)) return;
+      Outcome& out = sh_.outcomes[i];
+      try {
+        verify(i, out);
+      } catch (...) {
+        out = Outcome{};
+        out.kind = Outcome::Kind::Error;
+        out.error = std::current_exception();
+      }
+      // Only a World that passed its chain link may be carried over to the next segment.
+      if (out.kind != Outcome::Kind::Passed) world_.reset();
+      if (out.final()) sh_.mark_final(i);
+    }
+  }
+
+ private:
+  void verify(size_t i, Outcome& out) {
+    const Segment& seg = sh_.segments[i];
+    if (i == 0) {
+      world_ = std::move(sh_.start_world);
+    } else if (!world_ || world_->step_count() != seg.from) {
+      // Trusted because segment i - 1's chain link compares the replayed state with these bytes.
+      world_ = std::make_unique<sim::World>(
+          sh_.scene, sim::deserialize_state(rd_.load_checkpoint(seg.from), where(rd_, seg.from)));
+    }
+    feed_.load(seg.from, seg.to);
+    const std::vector<record::HashRow> hashes = rd_.hashes(seg.from, seg.to);
+    std::map<int64_t, std::vector<std::string>> recorded_events;
+    for (const sim::Event& e : rd_.events(seg.from, seg.to))
+      if (replayable(e)) recorded_events[e.step].push_back(comparable(e));
+    static const std::vector<std::string> kNone;
+    std::vector<std::string> got;
+    size_t hi = 0;
+    for (int64_t k = seg.from; k < seg.to; ++k) {
+      if (sh_.cancelled(i)) {
+        out.kind = Outcome::Kind::Cancelled;
+        return;
+      }
+      const sim::StepResult r = world_->step(feed_.frame(k));
+      ++out.steps_checked;
+      got.clear();
+      for (const sim::Event& e : r.events)
+        if (replayable(e)) got.push_back(comparable(e));
+      const auto it = recorded_events.find(k);
+      const std::vector<std::string>& want = it == recorded_events.end() ? kNone : it->second;
+      out.events_checked += static_cast<int64_t>(got.size());
+      while (hi < hashes.size() && hashes[hi].step < k) ++hi;
+      const bool have_hash = hi < hashes.size() && hashes[hi].step == k;
+      if (!have_hash) {
+        diverged(out, k, "the file has no hash for this step");
+        return;
+      }
+      if (const uint64_t h = world_->hash(); hashes[hi].hash != h) {
+        diverged(out, k, "state hash: recorded " + hex(hashes[hi].hash) + ", replayed " + hex(h));
+        return;
+      }
+      if (got != want) {
+        std::string d = "events: recorded " + std::to_string(want.size()) + ", replayed " + std::to_string(got.size());
+        for (size_t j = 0; j < std::max(got.size(), want.size()); ++j) {
+          const std::string& a = j < want.size() ? want[j] : "(none)";
+          const std::string& b = j < got.size() ? got[j] : "(none)";
+          if (a != b) {
+            d += "; first difference: recorded '" + a + "', replayed '" + b + "'";
+            break;
+          }
+        }
+        diverged(out, k, d);
+        return;
+      }
+      const int64_t d = sh_.done.fetch_add(1, std::memory_order_relaxed) + 1;
+      if (d % kProgressEvery == 0) sh_.report_progress(d);
+      if (!r.stable) {  // the recording stopped here too (its hash matched): nothing after it
+        out.kind = Outcome::Kind::Stopped;
+        return;
+      }
+    }
+    if (seg.chain_link) {
+      const std::string recorded = rd_.load_checkpoint(seg.to);
+      if (sim::serialize_state(world_->state()) != recorded) {
+        out.first_divergent_step = seg.to - 1;
+        out.divergence = "checkpoint " + std::to_string(seg.to) + ": the stored state differs from the state replayed "
+                         "through step " + std::to_string(seg.to - 1) + " (every state hash matched)";
+        compare(out, seg.to, recorded);
+        out.kind = Outcome::Kind::Diverged;
+        return;
+      }
+    }
+    out.kind = Outcome::Kind::Passed;
+  }
+
+  // Step k differs: replay on to the first checkpoint after it and name the parts that differ.
+  void diverged(Outcome& out, int64_t k, std::string what) {
+    out.kind = Outcome::Kind::Diverged;
+    out.first_divergent_step = k;
+    out.divergence = std::move(what);
+    const auto c = std::upper_bound(sh_.checkpoints.begin(), sh_.checkpoints.end(), k);
+    if (c == sh_.checkpoints.end()) return;
+    while (world_->step_count() < *c && !world_->stopped()) world_->step(feed_.frame(world_->step_count()));
+    if (world_->step_count() != *c) return;
+    compare(out, *c, rd_.load_checkpoint(*c));
+  }
+
+  void compare(Outcome& out, int64_t checkpoint, const std::string& bytes) {
+    out.compared_checkpoint = checkpoint;
+    out.differing_parts = differing_parts(world_->state(), sim::deserialize_state(bytes, where(rd_, checkpoint)));
+  }
+
+  Shared& sh_;
+  const record::SessionReader& rd_;
+  SampleFeed feed_;
+  std::unique_ptr<sim::World> world_;
+};
+
+}  // namespace
 
 VerifyReport verify(const std::string& path, const VerifyOptions& o) {
   VerifyReport rep;
@@ -142,9 +319,10 @@ VerifyReport verify(const std::string& path, const VerifyOptions& o) {
     rep.refused = true;
     return rep;
   }
+  // The start state, checked against the file.
   std::unique_ptr<sim::World> w;
-  // A session without a checkpoint at step 0 (an excerpt) starts at its earliest checkpoint.
   const std::vector<record::CheckpointInfo> cps = rd.checkpoints();
+  // A session without a checkpoint at step 0 (an excerpt) starts at its earliest checkpoint.
   const bool from_scene = cps.empty() || cps.front().step == 0;
   if (o.from_step > 0 || !from_scene) {
     int64_t s = cps.empty() ? 0 : cps.front().step;
@@ -160,73 +338,75 @@ VerifyReport verify(const std::string& path, const VerifyOptions& o) {
     }
   } else {
     w = std::make_unique<sim::World>(rp.scene());
-    // The state built from the stored scene must be the recorded initial state.
+    // The state built from the stored scene must be the recorded initial state, byte for byte.
     if (rd.checkpoint_at_or_before(0)) {
-      const sim::State s0 = sim::deserialize_state(rd.load_checkpoint(0), path + ":checkpoints@0");
-      if (sim::state_hash(s0) != w->hash()) {
+      const std::string s0 = rd.load_checkpoint(0);
+      if (sim::serialize_state(w->state()) != s0) {
         rep.first_divergent_step = 0;
         rep.divergence = "initial state: the scene stored in the file does not build the recorded initial state";
         rep.compared_checkpoint = 0;
-        rep.differing_parts = differing_parts(w->state(), s0);
+        rep.differing_parts = differing_parts(w->state(), sim::deserialize_state(s0, where(rd, 0)));
         return rep;
       }
     }
   }
   rep.start_step = w->step_count();
   const int64_t end = o.to_step >= 0 ? std::min(o.to_step, rp.recorded_steps()) : rp.recorded_steps();
-  const std::vector<record::HashRow> hashes = rd.hashes(rep.start_step, end);
-  std::map<int64_t, std::vector<std::string>> recorded_events;
-  for (const sim::Event& e : rd.events(rep.start_step, end))
-    if (replayable(e)) recorded_events[e.step].push_back(comparable(e));
-  size_t hi = 0;
-  for (int64_t k = rep.start_step; k < end; ++k) {
-    const sim::StepResult r = rp.step(*w);
-    ++rep.steps_checked;
-    std::vector<std::string> got;
-    for (const sim::Event& e : r.events)
-      if (replayable(e)) got.push_back(comparable(e));
-    auto it = recorded_events.find(k);
-    const std::vector<std::string> want = it == recorded_events.end() ? std::vector<std::string>{} : it->second;
-    rep.events_checked += static_cast<int64_t>(got.size());
-    while (hi < hashes.size() && hashes[hi].step < k) ++hi;
-    const bool have_hash = hi < hashes.size() && hashes[hi].step == k;
-    if (!have_hash) {
-      rep.first_divergent_step = k;
-      rep.divergence = "the file has no hash for this step";
-      break;
-    }
-    if (hashes[hi].hash != w->hash()) {
-      rep.first_divergent_step = k;
-      rep.divergence = "state hash: recorded " + hex(hashes[hi].hash) + ", replayed " + hex(w->hash());
-      break;
-    }
-    if (got != want) {
-      rep.first_divergent_step = k;
-      rep.divergence = "events: recorded " + std::to_string(want.size()) + ", replayed " + std::to_string(got.size());
-      for (size_t i = 0; i < std::max(got.size(), want.size()); ++i) {
-        const std::string a = i < want.size() ? want[i] : "(none)", b = i < got.size() ? got[i] : "(none)";
-        if (a != b) { rep.divergence += "; first difference: recorded '" + a + "', replayed '" + b + "'"; break; }
-      }
-      break;
-    }
-    if (o.progress && (k % 1000 == 0)) o.progress(k - rep.start_step, end - rep.start_step);
-    if (!r.stable) break;
+
+  Shared sh;
+  sh.options = &o;
+  sh.scene = rp.scene();
+  for (const record::CheckpointInfo& c : cps) sh.checkpoints.push_back(c.step);
+  for (int64_t from = rep.start_step; from < end;) {
+    const auto c = std::upper_bound(sh.checkpoints.begin(), sh.checkpoints.end(), from);
+    Segment seg{from, end, false};
+    if (c != sh.checkpoints.end() && *c <= end) seg = {from, *c, true};
+    sh.segments.push_back(seg);
+    from = seg.to;
   }
-  if (rep.first_divergent_step < 0) {
-    rep.ok = true;
-    return rep;
+  sh.outcomes.resize(sh.segments.size());
+  sh.start_world = std::move(w);
+  sh.total = std::max<int64_t>(end - rep.start_step, 0);
+  rep.segments = static_cast<int64_t>(sh.segments.size());
+  const int hw = static_cast<int>(std::thread::hardware_concurrency());
+  int jobs = o.jobs > 0 ? o.jobs : std::max(hw, 1);
+  jobs = static_cast<int>(std::min<int64_t>(jobs, std::max<int64_t>(rep.segments, 1)));
+  rep.jobs = jobs;
+
+  {
+    std::vector<std::jthread> threads;
+    for (int t = 1; t < jobs; ++t)
+      threads.emplace_back([&sh, &path] {
+        // A thread that cannot open the file leaves its share to the others: the calling thread's
+        // worker takes segments until none is left.
+        try {
+          const record::SessionReader r(path);
+          Worker(sh, r).run();
+        } catch (...) {
+        }
+      });
+    Worker(sh, rd).run();
   }
-  // Locate what differs: replay on to the first checkpoint after the divergence and compare.
-  for (const record::CheckpointInfo& c : rd.checkpoints()) {
-    if (c.step <= rep.first_divergent_step) continue;
-    while (w->step_count() < c.step && !w->stopped()) rp.step(*w);
-    if (w->step_count() != c.step) break;
-    const sim::State rec = sim::deserialize_state(rd.load_checkpoint(c.step), path + ":checkpoints@" +
-                                                                                  std::to_string(c.step));
-    rep.compared_checkpoint = c.step;
-    rep.differing_parts = differing_parts(w->state(), rec);
-    break;
+
+  // The outcome of the earliest segment that ended the verification; every segment before it passed.
+  for (const Outcome& out : sh.outcomes) {
+    rep.steps_checked += out.steps_checked;
+    rep.events_checked += out.events_checked;
+    if (out.kind == Outcome::Kind::Passed) continue;
+    if (out.kind == Outcome::Kind::Error) std::rethrow_exception(out.error);
+    if (out.kind == Outcome::Kind::Diverged) {
+      rep.first_divergent_step = out.first_divergent_step;
+      rep.divergence = out.divergence;
+      rep.compared_checkpoint = out.compared_checkpoint;
+      rep.differing_parts = out.differing_parts;
+      return rep;
+    }
+    if (out.kind == Outcome::Kind::Stopped) break;
+    throw std::logic_error("replay::verify: segment " + std::to_string(&out - sh.outcomes.data()) +
+                           " was not verified and nothing before it failed");
   }
+  sh.report_progress(sh.done.load());
+  rep.ok = true;
   return rep;
 }
 

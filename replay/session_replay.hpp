@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "record/session_reader.hpp"
+#include "replay/sample_feed.hpp"
 #include "sim/world.hpp"
 
 namespace replay {
@@ -26,6 +27,8 @@ std::shared_ptr<const sim::Scene> scene_of(const record::SessionReader& r);
 class Replayer {
  public:
   explicit Replayer(const std::string& path);
+  Replayer(const Replayer&) = delete;  // feed_ points at reader_
+  Replayer& operator=(const Replayer&) = delete;
   const record::SessionReader& reader() const { return reader_; }
   std::shared_ptr<const sim::Scene> scene() const { return scene_; }
 
@@ -39,21 +42,51 @@ class Replayer {
   int64_t recorded_steps() const { return steps_; }
 
  private:
-  void load_samples(int64_t from);
   record::SessionReader reader_;
   std::shared_ptr<const sim::Scene> scene_;
   int64_t steps_ = 0;
-  // A window of samples, refilled as replay advances (sessions can hold millions).
-  std::vector<record::SampleRow> window_;
-  int64_t window_from_ = 0, window_to_ = 0;
+  SampleFeed feed_;  // reads reader_
 };
 
+// Bit-for-bit verification (verify below) re-simulates the session from its stored scene (or from
+// a checkpoint) with the recorded samples and compares, at every step, the state hash and the
+// events with the recorded ones, and at every checkpoint the whole serialised state byte for byte.
+//
+// Checkpoint segments. The steps [start, end) are cut at the checkpoints into segments
+// [c_i, c_{i+1}) (the last one may end at `end` without a checkpoint). A segment is verified on its
+// own: the first one starts from the checked start state (the scene's initial state compared byte
+// for byte with checkpoint 0, or the restored --from / excerpt checkpoint compared with the recorded
+// hash of the step before it), a later one from the state restored from c_i. Every step's hash and
+// events are compared; at the end (the chain link) the replayed state must equal checkpoint c_{i+1}
+// byte for byte. The chain link is what makes segment i + 1's start trustworthy: a restored World
+// steps exactly like one that ran from the start, so the segments together prove what one serial
+// replay proves, without resting on the 64-bit hash alone. A chain link that fails after every hash
+// matched is reported as a divergence at step c_{i+1} - 1 (the step whose result checkpoint
+// c_{i+1} stores), with the differing parts.
+//
+// Parallel (jobs > 1). Workers (the calling thread and jobs - 1 threads, each with its own
+// SessionReader and World, sharing the immutable Scene) take segments from a shared counter in step
+// order. The outcome is that of the earliest segment that ends the verification (a divergence, an
+// unstable step, an error): segments after it are cancelled (their results could not be reported),
+// segments before it always finish. So the report is identical to the serial one (jobs = 1, which
+// verifies the segments in order in the calling thread and carries its World over a passed chain
+// link instead of restoring): the same first divergent step, steps_checked and events_checked
+// (sums over the segments up to and including the failing one), compared checkpoint and differing
+// parts. An error (sim::InputError: an unreadable checkpoint) is rethrown when no segment before
+// it failed.
+//
+// Cost per segment, besides its steps: decoding and deserialising c_i (a restore) and c_{i+1}
+// (the chain link), serialising the replayed state, reading the segment's samples, hashes and
+// events: about 1-2 ms against ~1000 steps of 0.2-0.4 ms.
 struct VerifyOptions {
   bool force = false;          // replay even if the build looks incompatible
   int64_t from_step = -1;      // start from the checkpoint at or before this step (-1: from the start)
   int64_t to_step = -1;        // stop before this step (-1: all recorded steps)
-  // Worker threads verifying checkpoint segments in parallel (0: one per hardware thread).
+  // Worker threads verifying checkpoint segments in parallel (0: one per hardware thread; never
+  // more than there are segments).
   int jobs = 0;
+  // Steps verified so far out of the total, after every 1000 steps (summed over the workers) and at
+  // the end; called from one thread at a time with `done` increasing.
   std::function<void(int64_t done, int64_t total)> progress;
 };
 
@@ -69,11 +102,14 @@ struct VerifyReport {
   // Parts of the state that differ at the first checkpoint at or after the divergence.
   int64_t compared_checkpoint = -1;
   std::vector<std::string> differing_parts;  // positions, velocities, topology, bindings, tools, ...
+  int jobs = 1;                        // workers that verified it
+  int64_t segments = 0;                // checkpoint segments in [start_step, end)
 };
 
 VerifyReport verify(const std::string& path, const VerifyOptions& options);
 
-// Compares two states part by part; returns the names of the parts that differ.
+// Compares two states part by part; returns the names of the parts that differ (none: the same
+// serialised bytes).
 std::vector<std::string> differing_parts(const sim::State& a, const sim::State& b);
 
 }  // namespace replay

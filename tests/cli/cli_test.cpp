@@ -26,6 +26,13 @@ TEST(Cli, HelpAndVersion) {
   }
 }
 
+TEST(Cli, ReplayHelpNamesJobs) {
+  const auto r = run("replay --help");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("--jobs"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("checkpoint segments"), std::string::npos) << r.out;
+}
+
 TEST(Cli, UsageErrorsExitOne) {
   EXPECT_EQ(run("").code, 1);
   EXPECT_EQ(run("no-such-verb").code, 1);

@@ -228,6 +228,23 @@ TEST(ReplayCli, RecordedSessionReplaysBitForBit) {
   EXPECT_EQ(j["events_checked"], replayable_events(sh.db));
   EXPECT_FALSE(j.contains("first_divergent_step"));
   EXPECT_TRUE(j["compatibility_problems"].empty());
+  EXPECT_EQ(j["segments"], 3);  // checkpoints every 1000 steps
+
+  // --jobs N: the same report from N workers over the checkpoint segments.
+  json serial;
+  for (int jobs : {1, 2, 3}) {
+    const auto p = run("replay " + sh.db + " --json --jobs " + std::to_string(jobs));
+    ASSERT_EQ(p.code, 0) << jobs << ": " << p.err;
+    json pj = json::parse(p.out);
+    EXPECT_EQ(pj["jobs"], jobs) << jobs;
+    pj.erase("jobs");
+    if (jobs == 1) serial = pj;
+    EXPECT_EQ(pj, serial) << jobs;
+  }
+  const auto p2 = run("replay " + sh.db + " --jobs 2");
+  EXPECT_EQ(p2.code, 0);
+  EXPECT_NE(p2.out.find("reproduced exactly (3 checkpoint segments, 2 workers)"), std::string::npos) << p2.out;
+  EXPECT_EQ(run("replay " + sh.db + " --jobs -1").code, 1);
 }
 
 // One applied sample moved by 1 mm: replay diverges at exactly its step and names what differs at
@@ -275,6 +292,16 @@ TEST(ReplayCli, ChangedSampleDivergesAtItsStep) {
   EXPECT_EQ(t.code, 3);
   EXPECT_NE(t.out.find("DIVERGED at step " + std::to_string(k) + " "), std::string::npos) << t.out;
   EXPECT_NE(t.out.find("tools and grasps"), std::string::npos) << t.out;
+
+  // Serial and two workers: the same report.
+  const auto r1 = run("replay " + db + " --json --jobs 1"), r2 = run("replay " + db + " --json --jobs 2");
+  ASSERT_EQ(r1.code, 3);
+  ASSERT_EQ(r2.code, 3);
+  json j1 = json::parse(r1.out), j2 = json::parse(r2.out);
+  j1.erase("jobs");
+  j2.erase("jobs");
+  EXPECT_EQ(j1, j2);
+  EXPECT_EQ(j1["first_divergent_step"], k);
 }
 
 // The stored scene changed (limb A's stretch stiffness 10 -> 12 N/m): the scene no longer builds the
