@@ -9,6 +9,7 @@
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <thread>
 
 #include "record/fingerprint.hpp"
@@ -171,6 +172,25 @@ struct Shared {
   int64_t total = 0;
   std::mutex progress_mutex;
   int64_t reported = -1;
+  // A checkpoint's bytes decoded by the worker that restored it, kept for the chain link of the
+  // segment before it: decoded once instead of twice, and compared with the very bytes restored.
+  std::mutex decoded_mutex;
+  std::map<int64_t, std::string> decoded;
+  std::vector<int64_t> linked;  // checkpoints whose chain link is done: no one will take them
+
+  void offer_decoded(int64_t c, std::string bytes) {
+    const std::lock_guard<std::mutex> lock(decoded_mutex);
+    if (std::find(linked.begin(), linked.end(), c) == linked.end()) decoded.emplace(c, std::move(bytes));
+  }
+  std::optional<std::string> take_decoded(int64_t c) {
+    const std::lock_guard<std::mutex> lock(decoded_mutex);
+    linked.push_back(c);
+    const auto it = decoded.find(c);
+    if (it == decoded.end()) return std::nullopt;
+    std::string b = std::move(it->second);
+    decoded.erase(it);
+    return b;
+  }
 
   void report_progress(int64_t d) {
     if (!options->progress) return;
@@ -217,8 +237,9 @@ class Worker {
       world_ = std::move(sh_.start_world);
     } else if (!world_ || world_->step_count() != seg.from) {
       // Trusted because segment i - 1's chain link compares the replayed state with these bytes.
-      world_ = std::make_unique<sim::World>(
-          sh_.scene, sim::deserialize_state(rd_.load_checkpoint(seg.from), where(rd_, seg.from)));
+      std::string bytes = rd_.load_checkpoint(seg.from);
+      world_ = std::make_unique<sim::World>(sh_.scene, sim::deserialize_state(bytes, where(rd_, seg.from)));
+      sh_.offer_decoded(seg.from, std::move(bytes));
     }
     feed_.load(seg.from, seg.to);
     const std::vector<record::HashRow> hashes = rd_.hashes(seg.from, seg.to);
@@ -272,7 +293,8 @@ class Worker {
       }
     }
     if (seg.chain_link) {
-      const std::string recorded = rd_.load_checkpoint(seg.to);
+      std::optional<std::string> taken = sh_.take_decoded(seg.to);
+      const std::string recorded = taken ? std::move(*taken) : rd_.load_checkpoint(seg.to);
       if (sim::serialize_state(world_->state()) != recorded) {
         out.first_divergent_step = seg.to - 1;
         out.divergence = "checkpoint " + std::to_string(seg.to) + ": the stored state differs from the state replayed "

@@ -75,9 +75,11 @@ class Replayer {
 // parts. An error (sim::InputError: an unreadable checkpoint) is rethrown when no segment before
 // it failed.
 //
-// Cost per segment, besides its steps: decoding and deserialising c_i (a restore) and c_{i+1}
-// (the chain link), serialising the replayed state, reading the segment's samples, hashes and
-// events: about 1-2 ms against ~1000 steps of 0.2-0.4 ms.
+// Cost per segment besides its steps (60 s expert session, 525 kB states): decoding c_i and
+// restoring it (~3.5 ms; the decoded bytes are handed to the chain link of segment i - 1 instead of
+// decoding them again), reading the segment's samples (~3 ms for 3000 rows), hashes and events
+// (~0.4 ms), serialising the replayed state for the chain link (~0.4 ms): ~7 ms against 1000 steps
+// of 0.2-0.4 ms. jobs = 1 carries the World over and only decodes for the chain link.
 struct VerifyOptions {
   bool force = false;          // replay even if the build looks incompatible
   int64_t from_step = -1;      // start from the checkpoint at or before this step (-1: from the start)
