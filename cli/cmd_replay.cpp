@@ -23,12 +23,7 @@ struct ReplayOptions {
 int run_replay(const ReplayOptions& o) {
   replay::VerifyOptions vo;
   vo.force = o.force;
-  double dt = 0;
-  {
-    const record::SessionReader r(o.db);
-    dt = r.session_meta().dt;
-  }
-  if (o.from >= 0) vo.from_step = static_cast<int64_t>(o.from / dt + 0.5);
+  vo.from_time_s = o.from;
   vo.jobs = o.jobs;
   std::optional<cli::Progress> progress;  // the total is known once verification starts
   vo.progress = [&progress](int64_t done, int64_t total) {
@@ -37,6 +32,7 @@ int run_replay(const ReplayOptions& o) {
   };
   const replay::VerifyReport rep = replay::verify(o.db, vo);
   if (progress) progress->done();
+  const double dt = rep.dt;
   nlohmann::json j;
   j["session"] = o.db;
   j["bit_for_bit"] = rep.ok;
@@ -145,9 +141,10 @@ cli::Registrar reg_replay({"replay", "verify a session bit for bit (exit 3 with 
                              app.add_flag("--force", o->force, "replay even if the recording build looks incompatible");
                              app.add_option("--from", o->from, "start at the checkpoint at or before this time (s)");
                              app.add_option("--jobs,-j", o->jobs,
-                                            "worker threads (default 0: one per hardware thread); each verifies "
-                                            "whole checkpoint segments (one per checkpoint interval) from its "
-                                            "restored checkpoint, with the same result as --jobs 1")
+                                            "worker threads verifying the checkpoint segments (one per checkpoint "
+                                            "interval, each from its restored checkpoint and compared byte for byte "
+                                            "with the next) in parallel; the report is the same for any N "
+                                            "(default 0: one per hardware thread)")
                                  ->check(CLI::NonNegativeNumber);
                              app.add_flag("--json", o->json, "machine-readable output");
                              return [o] { return run_replay(*o); };

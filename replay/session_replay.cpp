@@ -336,19 +336,21 @@ VerifyReport verify(const std::string& path, const VerifyOptions& o) {
   VerifyReport rep;
   Replayer rp(path);
   const record::SessionReader& rd = rp.reader();
+  rep.dt = rd.session_meta().dt;
   rep.compatibility = check_compatibility(rd);
   if (!rep.compatibility.ok && !o.force) {
     rep.refused = true;
     return rep;
   }
+  const int64_t from_step = o.from_time_s >= 0 ? static_cast<int64_t>(o.from_time_s / rep.dt + 0.5) : o.from_step;
   // The start state, checked against the file.
   std::unique_ptr<sim::World> w;
   const std::vector<record::CheckpointInfo> cps = rd.checkpoints();
   // A session without a checkpoint at step 0 (an excerpt) starts at its earliest checkpoint.
   const bool from_scene = cps.empty() || cps.front().step == 0;
-  if (o.from_step > 0 || !from_scene) {
+  if (from_step > 0 || !from_scene) {
     int64_t s = cps.empty() ? 0 : cps.front().step;
-    if (const auto c = rd.checkpoint_at_or_before(std::max<int64_t>(o.from_step, 0))) s = *c;
+    if (const auto c = rd.checkpoint_at_or_before(std::max<int64_t>(from_step, 0))) s = *c;
     w = rp.world_at(s);
     // The restored state must be the recorded one: its hash is that of step s - 1 (when recorded).
     if (const auto h = s > 0 ? rd.hash_at(s - 1) : std::nullopt; h && *h != w->hash()) {

@@ -83,6 +83,7 @@ class Replayer {
 struct VerifyOptions {
   bool force = false;          // replay even if the build looks incompatible
   int64_t from_step = -1;      // start from the checkpoint at or before this step (-1: from the start)
+  double from_time_s = -1;     // the same as a time (s, rounded to a step of the session's dt), if >= 0
   int64_t to_step = -1;        // stop before this step (-1: all recorded steps)
   // Worker threads verifying checkpoint segments in parallel (0: one per hardware thread; never
   // more than there are segments).
@@ -96,6 +97,7 @@ struct VerifyReport {
   bool ok = false;
   bool refused = false;                // incompatible build and not forced
   Compatibility compatibility;
+  double dt = 0;                       // the session's step (s)
   int64_t start_step = 0;              // first step replayed
   int64_t steps_checked = 0;
   int64_t events_checked = 0;
