@@ -73,7 +73,7 @@ Input input_trajectory() {
 }
 
 struct RunTimes {
-  int64_t steps = 0, checkpoint_steps = 0;
+  int64_t steps = 0, checkpoint_steps = 0, record_steps = 0;
   double step_s = 0;        // input frames + World::step
   double record_s = 0;      // Recorder::on_step on steps without a checkpoint
   double checkpoint_s = 0;  // Recorder::on_step on checkpoint steps (includes that step's rows)
@@ -85,7 +85,8 @@ struct RunTimes {
   // The state hash alone, timed by a second World::hash call right after on_step (not counted in
   // the recorder's time): the same work the recorder does for the hashes table, under the same load.
   std::vector<double> block_hash_us;
-  double wall_s = 0;  // the whole run: create .. finish
+  double wall_s = 0;   // the whole run: create .. finish, without probe_s
+  double probe_s = 0;  // the bench's own timed hash calls (hash blocks)
   record::WriterThreadStats writer;
 };
 
@@ -148,32 +149,43 @@ RunTimes timed_run(const std::shared_ptr<const sim::Scene>& sc, const Input& in,
     const sim::StepResult r = w.step(f);
     const auto b = Clock::now();
     t.step_s += secs(a, b);
-    ++t.steps;
     bool checkpoint = false;
+    // Alternate 100-step blocks: in "hash" blocks the state hash is timed alone right after the
+    // step, as the recorder's own call would run (cold cache), and the recorder's time is not
+    // counted (its hash then finds a warm cache); in the other blocks the recorder is timed alone.
+    const bool hash_block = rec && (t.steps / 100) % 2 == 1;
     if (rec) {
+      const bool due = (w.step_count()) % interval == 0;
+      if (hash_block && !due) {
+        const auto h0 = Clock::now();
+        sink ^= w.hash();
+        const double hd = secs(h0, Clock::now());
+        bh += hd;
+        t.probe_s += hd;
+      }
+      const auto c0 = Clock::now();
       rec->on_step(w, f, r, src->take_malformed());
-      const double d = secs(b, Clock::now());
-      checkpoint = w.step_count() % interval == 0;
+      const double d = secs(c0, Clock::now());
+      checkpoint = due;
       if (checkpoint) {
         t.checkpoint_s += d;
         ++t.checkpoint_steps;
-      } else {
+      } else if (!hash_block) {
         t.record_s += d;
+        ++t.record_steps;
         br += d;
-        const auto h0 = Clock::now();
-        sink ^= w.hash();
-        bh += secs(h0, Clock::now());
       }
     }
     if (!checkpoint) {
       bs += secs(a, b);
       ++bn;
     }
+    ++t.steps;
     if (t.steps % 100 == 0) {
       if (bn) {
         t.block_step_us.push_back(bs * 1e6 / bn);
-        t.block_record_us.push_back(br * 1e6 / bn);
-        t.block_hash_us.push_back(bh * 1e6 / bn);
+        if (hash_block) t.block_hash_us.push_back(bh * 1e6 / bn);
+        else if (rec) t.block_record_us.push_back(br * 1e6 / bn);
       }
       bs = br = bh = 0;
       bn = 0;
@@ -190,7 +202,7 @@ RunTimes timed_run(const std::shared_ptr<const sim::Scene>& sc, const Input& in,
     t.finish_s = secs(a, Clock::now());
     t.writer = rec->stats();
   }
-  t.wall_s = secs(w0, Clock::now());
+  t.wall_s = secs(w0, Clock::now()) - t.probe_s;
   return t;
 }
 
@@ -252,10 +264,11 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   // Per-step costs (us) on the simulation thread. The overhead is relative to the step time of the
   // same run (same load).
   const double step_base = base.step_s * 1e6 / base.steps, step_rec = rec.step_s * 1e6 / rec.steps;
-  const int64_t plain_steps = rec.steps - rec.checkpoint_steps;
-  const double rec_plain = plain_steps ? rec.record_s * 1e6 / plain_steps : 0;
+  const double rec_plain = rec.record_steps ? rec.record_s * 1e6 / rec.record_steps : 0;
   const double rec_ckpt_each = rec.checkpoint_steps ? rec.checkpoint_s * 1e6 / rec.checkpoint_steps : 0;
-  const double rec_all = (rec.record_s + rec.checkpoint_s + rec.finish_s) * 1e6 / rec.steps;
+  // Means over all steps: ordinary steps at the mean of the blocks timed, checkpoints, create, finish.
+  const double rec_all =
+      rec_plain * (rec.steps - rec.checkpoint_steps) / rec.steps + (rec.checkpoint_s + rec.finish_s + rec.create_s) * 1e6 / rec.steps;
   const double ckpt_amortised = rec.checkpoint_s * 1e6 / rec.steps;
   // The target is judged on medians over 100-step blocks (each block holds one hand-over).
   const double step_base_med = median(base.block_step_us), step_rec_med = median(rec.block_step_us);
@@ -365,7 +378,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   t << "| recorder on the simulation thread per ordinary step (copy rows, state hash, hand-over), median / mean | "
     << fmt("%.2f", rec_plain_med) << " / " << fmt("%.2f", rec_plain) << " us = " << fmt("%.2f", overhead_plain)
     << " % of a step | <= 5 % |\n";
-  t << "| &nbsp; of which the state hash (sim::state_hash; timed alone in the same run, median) | " << fmt("%.2f", hash_us) << " us = "
+  t << "| &nbsp; of which the state hash (sim::state_hash timed alone right after the step, in alternate blocks, median) | " << fmt("%.2f", hash_us) << " us = "
     << fmt("%.2f", 100 * hash_us / step_rec_med) << " % of a step |  |\n";
   t << "| &nbsp; of which copying and handing over (the rest) | " << fmt("%.2f", rec_plain_med - hash_us) << " us = "
     << fmt("%.2f", 100 * (rec_plain_med - hash_us) / step_rec_med) << " % of a step |  |\n";

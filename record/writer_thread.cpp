@@ -1,5 +1,7 @@
 #include "record/writer_thread.hpp"
 
+#include <pthread.h>
+#include <sched.h>
 #include <time.h>
 
 #include <algorithm>
@@ -94,6 +96,15 @@ WriterThreadStats WriterThread::stats() const {
 }
 
 void WriterThread::run() {
+#ifdef SCHED_BATCH
+  // A batch handed over wakes this thread; as SCHED_BATCH it does not preempt the simulation thread
+  // on wake-up (it still gets its fair share of CPU time). Best effort: ignored where refused.
+  {
+    sched_param sp{};
+    sp.sched_priority = 0;
+    pthread_setschedparam(pthread_self(), SCHED_BATCH, &sp);
+  }
+#endif
   // The batch's steps in the order a synchronous recorder writes them (session_writer.hpp).
   auto write = [this](const StepBatch& b) {
     size_t si = 0, ri = 0, ei = 0;
