@@ -60,6 +60,10 @@ int run(const RecordOptions& o) {
   std::printf("recorded %s: %" PRId64 " steps (%.3f s), %" PRId64 " samples, %" PRId64 " rejected, %zu events, status %s\n",
               o.out.c_str(), sum.steps, world.time(), rec.samples(), rec.rejected(), sum.events.size(),
               status.c_str());
+  // The writer thread fell more than its queue behind (a slow disk): the simulation had to wait.
+  if (const record::WriterThreadStats ws = rec.stats(); ws.stalls > 0)
+    std::fprintf(stderr, "staplesim: the session writer fell behind; the simulation waited %" PRId64 " times (%.3f s)\n",
+                 ws.stalls, ws.stall_seconds);
   if (!sum.stable) {
     std::fprintf(stderr, "staplesim: simulation stopped for instability at step %" PRId64 ": %s (session kept)\n",
                  sum.unstable_step, sum.instability_payload.c_str());

@@ -33,8 +33,10 @@ struct WriterOptions {
   // Compact: a self-contained checkpoint (keyframe) at least every this many checkpoints; the ones
   // between are deltas against it (decoding any checkpoint costs at most two inflates). A new
   // keyframe also starts when the state's length changes (split, join) or a delta would not be
-  // clearly smaller than a keyframe. Measured on the default scene: deltas against a base 60 s old
-  // are as small as against one 30 s old (the changing doubles dominate), so 60 saves keyframes.
+  // clearly smaller than a keyframe. Measured on the default scene: a delta grows slowly with the
+  // age of its base (32.8 KB against a keyframe 1 s old, 40.5 KB against one 29 s old; a keyframe
+  // is ~217 KB), so a keyframe a minute is cheaper than one every 30 s. (In the shipped 60 s
+  // session all 4 keyframes come from length changes: the initial state, split, join, split.)
   int keyframe_every = 60;
   // finish(): VACUUM the file, repacking b-tree pages that in-order appends leave ~88 % full
   // (~10 % smaller file; ~0.15 s per simulated minute of session).
