@@ -39,7 +39,8 @@ struct WriterOptions {
   // session all 4 keyframes come from length changes: the initial state, split, join, split.)
   int keyframe_every = 60;
   // finish(): VACUUM the file, repacking b-tree pages that in-order appends leave ~88 % full
-  // (~10 % smaller file; ~0.15 s per simulated minute of session).
+  // (format 2, synthetic minute of three tools: samples 6.89 -> 6.07 MB, the file 10.74 -> 9.92 MB
+  // per simulated minute, for 0.23 s more at finish).
   bool vacuum_on_finish = true;
 };
 
