@@ -2,7 +2,7 @@
 // velocities by exactly one dt under sim/forces.hpp's model; pinned particles (inv_mass 0) stay.
 //  - symplectic Euler: v += dt M^-1 f(x, v); x += dt v. Explicit: stable only for dt < 2 / omega_max.
 //  - implicit Euler: one Newton step of backward Euler, linearised (Baraff & Witkin 1998), solved by
-//    Eigen's conjugate gradient; compressed springs use a clamped (positive semi-definite) Hessian.
+//    Jacobi-preconditioned conjugate gradient (integrator_implicit.cpp); compressed springs use a clamped (positive semi-definite) Hessian.
 //  - XPBD: substeps with compliant distance constraints (Macklin et al. 2016, 2019).
 #pragma once
 #include <memory>

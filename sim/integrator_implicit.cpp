@@ -18,8 +18,9 @@
 // right-hand side (a link to a pinned particle only adds B to its free end's diagonal block), so
 // their dv is exactly 0; their velocity is set to 0 as in symplectic Euler.
 //
-// Assembly. One pass over the links computes d, |d| and 1 / |d| once per link and writes both the
-// link's block and its whole right-hand-side share: with beta = dt^2 k g and ab = dt^2 k + dt c - beta
+// Assembly. The links that act and their |d|^2, then |d| and 1 / |d| of all of them (two at a time),
+// then one pass that writes each link's block and its whole right-hand-side share (the force is not
+// computed separately): with beta = dt^2 k g and ab = dt^2 k + dt c - beta
 // (B = beta I + ab n n^T), dt f_a + dt^2 S (v_b - v_a) = beta dv + n (dt k (l - L0) + ab n.dv),
 // dv = v_b - v_a. (sim/forces.cpp's accumulate_forces is the same force model; the symplectic
 // integrator uses it.) Gravity and the anchors are added per particle.
@@ -36,14 +37,21 @@
 // started from State::warm_dv, written here rather than Eigen::ConjugateGradient: the algorithm and
 // its stopping rule are Eigen's (stop when |r|^2 < max(tol^2 |b|^2, DBL_MIN), at most max iterations;
 // IntegratorStats::iterations counts as Eigen does), but the passes are fused (the product with the
-// p update and p.Ap; the x and r update with |r|^2, the preconditioner and r.z) and every reduction
-// has four independent accumulators combined in a fixed order, written out in code, so the bits do
-// not depend on the compiler. The default scene settles at ~3.5 iterations per step, so the
-// per-iteration and per-step passes, not the iteration count, dominate; Eigen's reductions (one
-// serial add chain each, EIGEN_DONT_VECTORIZE) and unfused vector expressions cost more than the
-// product. Measured on the 60 s expert session (sessions/expert.trajectory.json, thread CPU time per
-// whole World::step, same load window): see the commit messages and bench step; the reason for not
-// using the library is that measured difference.
+// direction update and p.Ap; the x and r update with |r|^2, the preconditioner and r.z) and every
+// reduction has four independent accumulators combined in a fixed order written out in code (Eigen
+// with EIGEN_DONT_VECTORIZE has one serial add chain per dot product), so the bits do not depend on
+// the compiler. The default scene settles at ~3.5 iterations per step, so the per-iteration and
+// per-step passes, not the iteration count, dominate. Links come in runs of equal first particle
+// (sim/grid.cpp), so the assembly and the product keep that particle's sums in registers over a run
+// (same order of additions as one link at a time), and (x, y) of a block row go through one SSE2
+// register (x86-64 baseline; lane by lane the same IEEE operations as the scalar code kept under
+// STAPLESIM_SCALAR, which gives the same bits).
+// Measured on the 60 s expert session (sessions/expert.trajectory.json, thread CPU time per whole
+// World::step, 2 shared cores under load, alternating runs, minimum of the runs): Eigen's CG on the
+// matrix-free operator with a separate force pass 332-374 us per step; this CG and assembly (with the
+// tool-contact broadphase and the stability fast path in their files) ~140-150 us. Eigen's CG alone
+// took 17 % of the old step and its product 20 %; that measured difference is why the library is not
+// used here.
 // Determinism: fixed summation order everywhere. The solution is stored back in State::warm_dv (part
 // of the state and the hash). The integrator keeps no other state: a fresh one (checkpoint restore)
 // gives the same bits as one that has been running.
@@ -75,6 +83,14 @@ struct alignas(64) CoupledLink {
   double xz, yz;
   double zz;
   uint32_t a, b;
+};
+
+// A particle's diagonal block D_i in the same layout.
+struct alignas(64) DiagBlock {
+  double xx, xy;
+  double xy1, yy;  // xy1 == xy
+  double xz, yz;
+  double zz;
 };
 
 // Four accumulators, combined in a fixed order.
@@ -156,6 +172,82 @@ class ImplicitEuler final : public Integrator {
     }
     size_t nc = 0;
     size_t m = 0;
+#if defined(__SSE2__) && !defined(STAPLESIM_SCALAR)
+    while (m < ns) {
+      // (x, y) in one register: lane by lane the same operations, so the same bits, as the scalar
+      // code below.
+      const uint32_t a = links[sel_[m]].a;
+      const bool fa = im[a] > 0;
+      __m128d baxy = _mm_loadu_pd(&b_[3 * a]);
+      double baz = b_[3 * a + 2];
+      __m128d daxy = _mm_loadu_pd(&main_diag_[3 * a]);
+      double daz = main_diag_[3 * a + 2];
+      const __m128d xaxy = _mm_loadu_pd(&X[a].x), vaxy = _mm_loadu_pd(&V[a].x);
+      const double xaz = X[a].z, vaz = V[a].z;
+      auto hi = [](__m128d v) { return _mm_cvtsd_f64(_mm_unpackhi_pd(v, v)); };
+      do {
+        const Link& l = links[sel_[m]];
+        const double len = len_[m], inv_len = inv_len_[m];
+        ++m;
+        if (!(len > 0)) continue;  // coincident particles: no direction, no force, no Jacobian
+        const bool fb = im[l.b] > 0;
+        const __m128d uxy = _mm_mul_pd(_mm_sub_pd(_mm_loadu_pd(&X[l.b].x), xaxy), _mm_set1_pd(inv_len));
+        const double uz = (X[l.b].z - xaz) * inv_len;
+        const double uy = hi(uxy);
+        const double gc = std::max(0.0, 1.0 - l.rest * inv_len);
+        const double ks = dt2 * l.stiffness;
+        const double beta = ks * gc;
+        const double ab = (ks + dt * l.damping) - beta;
+        const __m128d wxy = _mm_mul_pd(_mm_set1_pd(ab), uxy);                // (ab ux, ab uy)
+        const __m128d t0 = _mm_mul_pd(_mm_unpacklo_pd(wxy, wxy), uxy);       // (ab ux ux, ab ux uy)
+        const __m128d c0 = _mm_add_sd(t0, _mm_set_sd(beta));                  // (xx, xy)
+        const double bxy = hi(t0);
+        const double byy = beta + hi(wxy) * uy;
+        const __m128d c1 = _mm_set_pd(byy, bxy);                              // (xy, yy)
+        const __m128d c2 = _mm_mul_pd(wxy, _mm_set1_pd(uz));                  // (xz, yz)
+        const double bzz = beta + (ab * uz) * uz;
+        const __m128d dvxy = _mm_sub_pd(_mm_loadu_pd(&V[l.b].x), vaxy);
+        const double dvz = V[l.b].z - vaz;
+        const __m128d tt = _mm_mul_pd(uxy, dvxy);
+        const double udv = (_mm_cvtsd_f64(tt) + hi(tt)) + uz * dvz;
+        const double sl = dt * l.stiffness * (len - l.rest) + ab * udv;
+        const __m128d rxy = _mm_add_pd(_mm_mul_pd(dvxy, _mm_set1_pd(beta)), _mm_mul_pd(uxy, _mm_set1_pd(sl)));
+        const double rz = dvz * beta + uz * sl;
+        if (fa) {
+          baxy = _mm_add_pd(baxy, rxy);
+          baz += rz;
+        }
+        if (fb) {
+          double* bb = &b_[3 * l.b];
+          _mm_storeu_pd(bb, _mm_sub_pd(_mm_loadu_pd(bb), rxy));
+          bb[2] -= rz;
+        }
+        if (fa && fb) {
+          CoupledLink& c = coupled_[nc++];
+          _mm_store_pd(&c.xx, c0);
+          _mm_store_pd(&c.xy1, c1);
+          _mm_store_pd(&c.xz, c2);
+          c.zz = bzz;
+          c.a = a;
+          c.b = l.b;
+          const __m128d dxy = _mm_shuffle_pd(c0, c1, 2);  // (xx, yy)
+          daxy = _mm_add_pd(daxy, dxy);
+          daz += bzz;
+          double* db = &main_diag_[3 * l.b];
+          _mm_storeu_pd(db, _mm_add_pd(_mm_loadu_pd(db), dxy));
+          db[2] += bzz;
+        } else {  // one end pinned: B on the free end's diagonal block
+          Sym3& D = diag_[fa ? a : l.b];
+          D.xx += _mm_cvtsd_f64(c0); D.yy += byy; D.zz += bzz;
+          D.xy += bxy; D.xz += _mm_cvtsd_f64(c2); D.yz += hi(c2);
+        }
+      } while (m < ns && links[sel_[m]].a == a);
+      _mm_storeu_pd(&b_[3 * a], baxy);
+      b_[3 * a + 2] = baz;
+      _mm_storeu_pd(&main_diag_[3 * a], daxy);
+      main_diag_[3 * a + 2] = daz;
+    }
+#else
     while (m < ns) {
       const uint32_t a = links[sel_[m]].a;
       const bool fa = im[a] > 0;
@@ -198,6 +290,7 @@ class ImplicitEuler final : public Integrator {
       b_[3 * a] = bax; b_[3 * a + 1] = bay; b_[3 * a + 2] = baz;
       main_diag_[3 * a] = dax; main_diag_[3 * a + 1] = day; main_diag_[3 * a + 2] = daz;
     }
+#endif
     nc_ = nc;
 
     // Anchors: force dt (k (target - x) + c (target_v - v)), Jacobian (dt^2 k + dt c) I, rhs
@@ -219,8 +312,11 @@ class ImplicitEuler final : public Integrator {
     // Jacobi preconditioner (as Eigen's DiagonalPreconditioner: 1 where the diagonal is 0), and
     // max |b| for the scaling below.
     double bmax = 0;
+    dblock_.resize(n);
     for (size_t i = 0; i < n; ++i) {
-      const double dg[3] = {diag_[i].xx, diag_[i].yy, diag_[i].zz};
+      const Sym3& di = diag_[i];
+      dblock_[i] = DiagBlock{di.xx, di.xy, di.xy, di.yy, di.xz, di.yz, di.zz};
+      const double dg[3] = {di.xx, di.yy, di.zz};
       for (int c = 0; c < 3; ++c) {
         const double a = dg[c] + main_diag_[3 * i + c];
         inv_diag_[3 * i + c] = a != 0 ? 1.0 / a : 1.0;
@@ -267,11 +363,34 @@ class ImplicitEuler final : public Integrator {
   // in registers over a run, in the same order of additions as one link at a time.
   template <bool Quad, bool Update>
   double product(size_t n, double* p, double* y, const double* r = nullptr, double beta = 0) const {
-    Sum4 qs;
     const double* md = inv_diag_.data();
-    auto particle = [&](size_t k) {
-      const Sym3& d = diag_[k];
+    const DiagBlock* D = dblock_.data();
+    double qd[4] = {0, 0, 0, 0};  // lane k mod 4 of the particles' quadratic forms
+    for (size_t k = 0; k < n; ++k) {
+      const DiagBlock& d = D[k];
       double* pk = p + 3 * k;
+      double* yk = y + 3 * k;
+#if defined(__SSE2__) && !defined(STAPLESIM_SCALAR)
+      __m128d pxy = _mm_loadu_pd(pk);
+      double pz = pk[2];
+      if (Update) {
+        pxy = _mm_add_pd(_mm_mul_pd(_mm_loadu_pd(md + 3 * k), _mm_loadu_pd(r + 3 * k)), _mm_mul_pd(_mm_set1_pd(beta), pxy));
+        pz = md[3 * k + 2] * r[3 * k + 2] + beta * pz;
+        _mm_storeu_pd(pk, pxy);
+        pk[2] = pz;
+      }
+      const __m128d yxy = _mm_add_pd(_mm_add_pd(_mm_mul_pd(_mm_load_pd(&d.xx), _mm_unpacklo_pd(pxy, pxy)),
+                                                _mm_mul_pd(_mm_load_pd(&d.xy1), _mm_unpackhi_pd(pxy, pxy))),
+                                     _mm_mul_pd(_mm_load_pd(&d.xz), _mm_set1_pd(pz)));
+      const __m128d t = _mm_mul_pd(_mm_load_pd(&d.xz), pxy);
+      const double yz = (_mm_cvtsd_f64(t) + _mm_cvtsd_f64(_mm_unpackhi_pd(t, t))) + d.zz * pz;
+      _mm_storeu_pd(yk, yxy);
+      yk[2] = yz;
+      if (Quad) {
+        const __m128d w = _mm_mul_pd(pxy, yxy);
+        qd[k & 3] += (_mm_cvtsd_f64(w) + _mm_cvtsd_f64(_mm_unpackhi_pd(w, w))) + pz * yz;
+      }
+#else
       if (Update) {
         pk[0] = md[3 * k] * r[3 * k] + beta * pk[0];
         pk[1] = md[3 * k + 1] * r[3 * k + 1] + beta * pk[1];
@@ -281,26 +400,21 @@ class ImplicitEuler final : public Integrator {
       const double yx = (d.xx * px + d.xy * py) + d.xz * pz;
       const double yy = (d.xy * px + d.yy * py) + d.yz * pz;
       const double yz = (d.xz * px + d.yz * py) + d.zz * pz;
-      y[3 * k] = yx;
-      y[3 * k + 1] = yy;
-      y[3 * k + 2] = yz;
-      return Quad ? (px * yx + py * yy) + pz * yz : 0.0;
-    };
-    size_t i = 0;
-    for (; i + 4 <= n; i += 4) {
-      qs.s0 += particle(i);
-      qs.s1 += particle(i + 1);
-      qs.s2 += particle(i + 2);
-      qs.s3 += particle(i + 3);
+      yk[0] = yx;
+      yk[1] = yy;
+      yk[2] = yz;
+      if (Quad) qd[k & 3] += (px * yx + py * yy) + pz * yz;
+#endif
     }
-    for (; i < n; ++i) qs.s0 += particle(i);
-    double ql[4] = {0, 0, 0, 0};  // lane k mod 4 of the links' quadratic forms
+    double ql[4] = {0, 0, 0, 0};  // lane r mod 4: the runs' quadratic forms
+    size_t run = 0;
     const CoupledLink* L = coupled_.data();
     size_t k = 0;
     while (k < nc_) {
       const uint32_t a = L[k].a;
       const double paz = p[3 * a + 2];
       double yaz = y[3 * a + 2];
+      double qrun = 0;  // this run's quadratic forms, in link order
 #if defined(__SSE2__) && !defined(STAPLESIM_SCALAR)
       // (x, y) in one register: lane by lane the same operations, so the same bits, as below.
       const __m128d paxy = _mm_loadu_pd(p + 3 * a);
@@ -323,7 +437,7 @@ class ImplicitEuler final : public Integrator {
         yb[2] -= bz;
         if (Quad) {
           const __m128d w = _mm_mul_pd(dxy, bxy);
-          ql[k & 3] += (_mm_cvtsd_f64(w) + _mm_cvtsd_f64(_mm_unpackhi_pd(w, w))) + dz * bz;
+          qrun += (_mm_cvtsd_f64(w) + _mm_cvtsd_f64(_mm_unpackhi_pd(w, w))) + dz * bz;
         }
         ++k;
       } while (k < nc_ && L[k].a == a);
@@ -342,15 +456,16 @@ class ImplicitEuler final : public Integrator {
         yax += bx; yay += by; yaz += bz;
         double* yb = y + 3 * l.b;
         yb[0] -= bx; yb[1] -= by; yb[2] -= bz;
-        if (Quad) ql[k & 3] += (dx * bx + dy * by) + dz * bz;
+        if (Quad) qrun += (dx * bx + dy * by) + dz * bz;
         ++k;
       } while (k < nc_ && L[k].a == a);
       y[3 * a] = yax;
       y[3 * a + 1] = yay;
       y[3 * a + 2] = yaz;
 #endif
+      if (Quad) ql[run++ & 3] += qrun;
     }
-    return qs.total() + ((ql[0] + ql[1]) + (ql[2] + ql[3]));
+    return ((qd[0] + qd[1]) + (qd[2] + qd[3])) + ((ql[0] + ql[1]) + (ql[2] + ql[3]));
   }
 
   // Preconditioned CG on A x = b from the guess in x_ (Eigen's conjugate_gradient, fused).
@@ -409,12 +524,39 @@ class ImplicitEuler final : public Integrator {
           a2 += rj * rj;
           az += rj * (md[j] * rj);
         };
+#if defined(__SSE2__) && !defined(STAPLESIM_SCALAR)
+        {  // lanes (0, 1) and (2, 3) in two registers: the same operations per lane as upd()
+          const __m128d al = _mm_set1_pd(alpha);
+          __m128d a01 = _mm_setzero_pd(), a23 = _mm_setzero_pd(), z01 = _mm_setzero_pd(), z23 = _mm_setzero_pd();
+          for (; k + 4 <= dim; k += 4) {
+            _mm_storeu_pd(x + k, _mm_add_pd(_mm_loadu_pd(x + k), _mm_mul_pd(al, _mm_loadu_pd(p + k))));
+            _mm_storeu_pd(x + k + 2, _mm_add_pd(_mm_loadu_pd(x + k + 2), _mm_mul_pd(al, _mm_loadu_pd(p + k + 2))));
+            const __m128d r01 = _mm_sub_pd(_mm_loadu_pd(r + k), _mm_mul_pd(al, _mm_loadu_pd(q + k)));
+            const __m128d r23 = _mm_sub_pd(_mm_loadu_pd(r + k + 2), _mm_mul_pd(al, _mm_loadu_pd(q + k + 2)));
+            _mm_storeu_pd(r + k, r01);
+            _mm_storeu_pd(r + k + 2, r23);
+            a01 = _mm_add_pd(a01, _mm_mul_pd(r01, r01));
+            a23 = _mm_add_pd(a23, _mm_mul_pd(r23, r23));
+            z01 = _mm_add_pd(z01, _mm_mul_pd(r01, _mm_mul_pd(_mm_loadu_pd(md + k), r01)));
+            z23 = _mm_add_pd(z23, _mm_mul_pd(r23, _mm_mul_pd(_mm_loadu_pd(md + k + 2), r23)));
+          }
+          r2s.s0 = _mm_cvtsd_f64(a01);
+          r2s.s1 = _mm_cvtsd_f64(_mm_unpackhi_pd(a01, a01));
+          r2s.s2 = _mm_cvtsd_f64(a23);
+          r2s.s3 = _mm_cvtsd_f64(_mm_unpackhi_pd(a23, a23));
+          rzs.s0 = _mm_cvtsd_f64(z01);
+          rzs.s1 = _mm_cvtsd_f64(_mm_unpackhi_pd(z01, z01));
+          rzs.s2 = _mm_cvtsd_f64(z23);
+          rzs.s3 = _mm_cvtsd_f64(_mm_unpackhi_pd(z23, z23));
+        }
+#else
         for (; k + 4 <= dim; k += 4) {
           upd(k, r2s.s0, rzs.s0);
           upd(k + 1, r2s.s1, rzs.s1);
           upd(k + 2, r2s.s2, rzs.s2);
           upd(k + 3, r2s.s3, rzs.s3);
         }
+#endif
         if (k < dim) upd(k, r2s.s0, rzs.s0);
         if (k + 1 < dim) upd(k + 1, r2s.s1, rzs.s1);
         if (k + 2 < dim) upd(k + 2, r2s.s2, rzs.s2);
@@ -435,6 +577,7 @@ class ImplicitEuler final : public Integrator {
   // Scratch, rewritten every step (not state).
   std::vector<Sym3> diag_;
   std::vector<CoupledLink> coupled_;
+  std::vector<DiagBlock> dblock_;     // diag_ in the product's layout
   std::vector<uint32_t> sel_;         // links that act this step
   std::vector<double> len_, inv_len_;  // their |d| (first |d|^2) and 1 / |d|
   size_t nc_ = 0;

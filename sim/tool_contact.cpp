@@ -170,20 +170,34 @@ void push_link_outside(State& s, uint32_t pa, uint32_t pb, double u, const Vec3&
 // World-space bounding box (centre c, half extents h) of a collider's reach, for the broadphase.
 struct Bounds {
   Vec3 c, h;
-  bool all = false;  // test everything (a tool orientation too far from a unit quaternion)
+  bool all = false;   // test everything (a tool orientation too far from a unit quaternion)
+  bool none = false;  // nothing to test (no collider of this kind)
+  // Written as "not provably far", so that a NaN coordinate goes to the narrow phase as before.
   bool near(const Vec3& x) const {
-    return all || (std::fabs(x.x - c.x) < h.x && std::fabs(x.y - c.y) < h.y && std::fabs(x.z - c.z) < h.z);
+    if (none) return false;
+    return all || !(std::fabs(x.x - c.x) >= h.x || std::fabs(x.y - c.y) >= h.y || std::fabs(x.z - c.z) >= h.z);
   }
-  // Does the segment [a, b] (its bounding box) come near?
+  // Does the segment [a, b] come near (both ends beyond one face of the bounds: no)?
   bool near_segment(const Vec3& a, const Vec3& b) const {
+    if (none) return false;
     if (all) return true;
     for (int k = 0; k < 3; ++k) {
-      const double lo = std::min(a[k], b[k]), hi = std::max(a[k], b[k]);
-      if (lo >= c[k] + h[k] || hi <= c[k] - h[k]) return false;
+      const double hi = c[k] + h[k], lo = c[k] - h[k];
+      if ((a[k] >= hi && b[k] >= hi) || (a[k] <= lo && b[k] <= lo)) return false;
     }
     return true;
   }
+  // Does the box [lo, hi] come near?
+  bool near_box(const Vec3& lo, const Vec3& hi) const {
+    if (none) return false;
+    if (all) return true;
+    for (int k = 0; k < 3; ++k)
+      if (lo[k] >= c[k] + h[k] || hi[k] <= c[k] - h[k]) return false;
+    return true;
+  }
 };
+
+bool finite_bounds(const Bounds& b) { return finite(b.c) && finite(b.h); }
 
 // Margin over the rounding of the narrow phase (coordinates of magnitude up to `scale`).
 double bounds_margin(double scale) { return 1e-6 + 1e-9 * scale; }
@@ -213,7 +227,7 @@ Bounds box_bounds(const Box& b, double grow) {
 Bounds capsule_bounds(const std::vector<Capsule>& caps, double grow) {
   Bounds o;
   if (caps.empty()) {
-    o.h = {-1, -1, -1};  // nothing is near
+    o.none = true;
     return o;
   }
   Vec3 lo = caps[0].a, hi = caps[0].a;
@@ -276,6 +290,9 @@ void resolve_tool_contacts(const ToolContext& ctx, State& s) {
   for (size_t t = 0; t < nt; ++t) {
     cap_bounds[t] = capsule_bounds(col[t].capsules, rmax);
     for (const Box& b : col[t].boxes) box_bounds_of[t].push_back(box_bounds(b, rmax + kOutsideReach));
+    // A non-finite tool pose (never from validated input) gets the narrow phase everywhere.
+    cap_bounds[t].all |= !finite_bounds(cap_bounds[t]);
+    for (Bounds& bb : box_bounds_of[t]) bb.all |= !finite_bounds(bb);
   }
 
   // One particle against the jaw capsules of tool t.
@@ -360,15 +377,36 @@ void resolve_tool_contacts(const ToolContext& ctx, State& s) {
     remove_inward(s, p, rotate(b.q, nl), ts.velocity, mu[t], dt, force[t]);
   };
 
-  for (uint32_t p = 0; p < s.x.size(); ++p) {
-    if (s.inv_mass[p] == 0) continue;
-    for (size_t t = 0; t < nt; ++t) {
-      if (!held[t].empty() && held[t][p]) continue;
-      if (cap_bounds[t].near(s.x[p])) capsules(p, t);
-      // A fork in a lumen touches only the wall around it: other limbs' tissue lies outside that wall.
-      if (inserted_limb[t] >= 0 && ctx.particle_limb[p] != inserted_limb[t]) continue;
-      for (size_t bi = 0; bi < col[t].boxes.size(); ++bi)
-        if (box_bounds_of[t][bi].near(s.x[p])) box(p, t, col[t].boxes[bi]);
+  // Groups of kGroup consecutive particles: when the group's bounding box (taken before any of them
+  // moves; a particle moves only when it is itself processed) is near no collider, none of them is.
+  constexpr uint32_t kGroup = 16;
+  const uint32_t np = static_cast<uint32_t>(s.x.size());
+  for (uint32_t g0 = 0; g0 < np; g0 += kGroup) {
+    const uint32_t g1 = std::min(np, g0 + kGroup);
+    Vec3 lo = s.x[g0], hi = s.x[g0];
+    bool nonfinite = false;
+    for (uint32_t p = g0; p < g1; ++p) {
+      const Vec3& x = s.x[p];
+      nonfinite |= !finite(x);
+      lo = {std::min(lo.x, x.x), std::min(lo.y, x.y), std::min(lo.z, x.z)};
+      hi = {std::max(hi.x, x.x), std::max(hi.y, x.y), std::max(hi.z, x.z)};
+    }
+    bool any = nonfinite;
+    for (size_t t = 0; t < nt && !any; ++t) {
+      any = cap_bounds[t].near_box(lo, hi);
+      for (const Bounds& bb : box_bounds_of[t]) any = any || bb.near_box(lo, hi);
+    }
+    if (!any) continue;
+    for (uint32_t p = g0; p < g1; ++p) {
+      if (s.inv_mass[p] == 0) continue;
+      for (size_t t = 0; t < nt; ++t) {
+        if (!held[t].empty() && held[t][p]) continue;
+        if (cap_bounds[t].near(s.x[p])) capsules(p, t);
+        // A fork in a lumen touches only the wall around it: other limbs' tissue lies outside that wall.
+        if (inserted_limb[t] >= 0 && ctx.particle_limb[p] != inserted_limb[t]) continue;
+        for (size_t bi = 0; bi < col[t].boxes.size(); ++bi)
+          if (box_bounds_of[t][bi].near(s.x[p])) box(p, t, col[t].boxes[bi]);
+      }
     }
   }
   // Forks in a lumen: the stretch in-layer links of that limb stay outside the fork too. Pushing a

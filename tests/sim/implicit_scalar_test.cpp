@@ -1,0 +1,57 @@
+// The implicit integrator's SSE2 code (x, y of a block row in one register) must give the same bits
+// as its scalar code: this file compiles sim/integrator_implicit.cpp a second time with
+// STAPLESIM_SCALAR (and the factory renamed) and runs both on the same states.
+#include "sim/integrator.hpp"  // first, so that the rename below only touches the second definition
+namespace sim {
+std::unique_ptr<Integrator> make_implicit_euler_scalar(const IntegratorParams& p);
+}
+#define STAPLESIM_SCALAR 1
+#define make_implicit_euler make_implicit_euler_scalar
+#include "sim/integrator_implicit.cpp"
+#undef make_implicit_euler
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+
+#include "sim/world.hpp"
+
+namespace {
+
+bool same_bits(const std::vector<sim::Vec3>& a, const std::vector<sim::Vec3>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(sim::Vec3)) == 0;
+}
+
+TEST(ImplicitScalar, SameBitsAsTheSse2Code) {
+  auto sc = std::make_shared<sim::Scene>(sim::load_scene(std::string(STAPLESIM_SOURCE_DIR) + "/sessions/side_to_side.json"));
+  sim::World w(sc);
+  sim::State s1 = w.state();
+  // A grasp-like anchor and a link to a pinned particle exercise every branch of the assembly.
+  sim::AnchorSpring an;
+  an.particle = 3;
+  an.tool = 0;
+  an.local = {0.001, -0.002, 0.0005};
+  an.stiffness = 20;
+  an.damping = 0.02;
+  s1.anchors.push_back(an);
+  s1.tools[0].position = s1.x[3] + sim::Vec3{0.004, 0.001, 0.01};
+  s1.tools[0].velocity = {0.05, 0, 0.02};
+  sim::State s2 = s1;
+  auto simd = sim::make_implicit_euler(sc->integrator);
+  auto scalar = sim::make_implicit_euler_scalar(sc->integrator);
+  int iterations = 0;
+  for (int k = 0; k < 300; ++k) {
+    sim::IntegratorStats a, b;
+    simd->advance(*sc, s1, &a);
+    scalar->advance(*sc, s2, &b);
+    ASSERT_EQ(a.iterations, b.iterations) << "step " << k;
+    ASSERT_EQ(std::memcmp(&a.residual, &b.residual, sizeof(double)), 0) << "step " << k;
+    ASSERT_TRUE(same_bits(s1.x, s2.x)) << "step " << k;
+    ASSERT_TRUE(same_bits(s1.v, s2.v)) << "step " << k;
+    ASSERT_TRUE(same_bits(s1.warm_dv, s2.warm_dv)) << "step " << k;
+    iterations += a.iterations;
+  }
+  EXPECT_GT(iterations, 300);  // the solver did work
+}
+
+}  // namespace
