@@ -90,7 +90,7 @@ std::string rewrite(const std::string& src, const std::string& name, const Edit&
     std::vector<record::SampleRow> rows;
     for (; si < samples.size() && samples[si].step == k; ++si) rows.push_back(samples[si]);
     if (edit.samples) edit.samples(k, rows);
-    for (const record::SampleRow& r : rows) w->add_sample(k, r.seq, r.tool, r.q, r.applied);
+    for (const record::SampleRow& r : rows) w->add_sample(k, r.seq, r.tool, r.q);
     for (; ri < rejected.size() && rejected[ri].step == k; ++ri)
       w->add_rejected(k, rejected[ri].seq, rejected[ri].tool, rejected[ri].raw, rejected[ri].reason);
     sim::Events ev;
