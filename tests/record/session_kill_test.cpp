@@ -1,6 +1,8 @@
 // A writer killed mid-batch (SIGKILL, or _exit without destructors) leaves a valid database that
 // holds exactly the committed batches and is marked 'recording'.
 #include <gtest/gtest.h>
+
+#include <string>
 #include <signal.h>
 #include <sqlite3.h>
 #include <sys/wait.h>
@@ -57,7 +59,7 @@ void child_writes_then_dies(const std::string& path, Death how) {
 }
 
 void check_killed_session(Death how) {
-  const std::string path = testing::TempDir() + (how == Death::Sigkill ? "record_killed.db" : "record_exited.db");
+  const std::string path = testing::TempDir() + std::to_string(getpid()) + (how == Death::Sigkill ? "_record_killed.db" : "_record_exited.db");
   for (const char* s : {"", "-wal", "-shm", "-journal"}) fs::remove(path + s);
   const pid_t pid = fork();
   ASSERT_GE(pid, 0);

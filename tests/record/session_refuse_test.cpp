@@ -2,6 +2,9 @@
 // application_id, a newer format, missing tables or columns, truncation and corruption are each
 // refused with a clear sim::InputError naming the file and the table or field; nothing is modified.
 #include <gtest/gtest.h>
+
+#include <string>
+#include <unistd.h>
 #include <sqlite3.h>
 
 #include <cstring>
@@ -31,7 +34,7 @@ void write_bytes(const std::string& path, const std::string& b) {
   out << b;
 }
 std::string tmp(const std::string& name) {
-  const std::string p = testing::TempDir() + "record_refuse_" + name;
+  const std::string p = testing::TempDir() + "record_refuse_" + std::to_string(getpid()) + "_" + name;
   for (const char* s : {"", "-wal", "-shm", "-journal"}) fs::remove(p + s);
   return p;
 }

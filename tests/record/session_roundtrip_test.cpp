@@ -2,6 +2,9 @@
 // the writer refuses to overwrite, a finished file is one self-contained file, reading changes
 // nothing, and the stock sqlite3 shell reads it.
 #include <gtest/gtest.h>
+
+#include <string>
+#include <unistd.h>
 #include <sqlite3.h>
 
 #include <algorithm>
@@ -33,7 +36,7 @@ std::string read_bytes(const std::string& path) {
 uint64_t file_digest(const std::string& path) { return sim::hash_bytes(read_bytes(path)); }
 
 std::string fresh_path(const std::string& name) {
-  const std::string p = testing::TempDir() + "record_rt_" + name + ".db";
+  const std::string p = testing::TempDir() + "record_rt_" + std::to_string(getpid()) + "_" + name + ".db";
   for (const char* s : {"", "-wal", "-shm", "-journal"}) fs::remove(p + s);
   return p;
 }

@@ -3,6 +3,9 @@
 // every second. Synthetic rows straight through the SessionWriter (no simulation: fast).
 #include <gtest/gtest.h>
 
+#include <string>
+#include <unistd.h>
+
 #include <cstdio>
 
 #include "record/session_bench.hpp"
@@ -11,7 +14,7 @@ namespace {
 
 record::SizeBenchResult minute(bool noisy) {
   record::SizeBenchParams p;
-  p.path = testing::TempDir() + (noisy ? "size_minute_noisy.db" : "size_minute.db");
+  p.path = testing::TempDir() + std::to_string(getpid()) + (noisy ? "_size_minute_noisy.db" : "_size_minute.db");
   p.noisy_samples = noisy;
   const record::SizeBenchResult r = record::bench_session_size(p);
   std::printf("%s samples: file %llu bytes, %.2f MB/min, %.1f us/step, checkpoints %llu -> %llu bytes\n",

@@ -3,6 +3,9 @@
 // the producer with its message while the committed batches stay.
 #include <gtest/gtest.h>
 
+#include <string>
+#include <unistd.h>
+
 #include <filesystem>
 #include <stdexcept>
 
@@ -16,7 +19,7 @@ using namespace record;
 namespace fs = std::filesystem;
 
 std::string fresh(const std::string& name) {
-  const std::string p = testing::TempDir() + "writer_thread_" + name + ".db";
+  const std::string p = testing::TempDir() + "writer_thread_" + std::to_string(getpid()) + "_" + name + ".db";
   for (const char* s : {"", "-wal", "-shm", "-journal"}) fs::remove(p + s);
   return p;
 }
