@@ -41,6 +41,16 @@ configure_file(sim/build_info.hpp.in ${PROJECT_BINARY_DIR}/generated/sim/build_i
 file(READ ${PROJECT_SOURCE_DIR}/schemas/session.sql STAPLESIM_SESSION_SQL)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/schemas/session.sql)
 configure_file(record/session_schema.inc.in ${PROJECT_BINARY_DIR}/generated/record/session_schema.inc @ONLY)
+# Digest of the state-path sources, regenerated at build time whenever one of them changes (the
+# build fingerprint carries it; record/fingerprint.cpp includes the header).
+file(GLOB _state_path_src CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/sim/*.cpp ${PROJECT_SOURCE_DIR}/sim/*.hpp)
+set(STAPLESIM_SOURCE_DIGEST_HEADER ${PROJECT_BINARY_DIR}/generated/sim/source_digest_gen.hpp)
+add_custom_command(OUTPUT ${STAPLESIM_SOURCE_DIGEST_HEADER}
+  COMMAND ${CMAKE_COMMAND} -DSRC_DIR=${PROJECT_SOURCE_DIR} -DOUT=${STAPLESIM_SOURCE_DIGEST_HEADER}
+          -P ${PROJECT_SOURCE_DIR}/scripts/source_digest.cmake
+  DEPENDS ${_state_path_src} ${PROJECT_SOURCE_DIR}/scripts/source_digest.cmake
+  COMMENT "Digest of the state-path sources (sim/)" VERBATIM)
+add_custom_target(staplesim_source_digest DEPENDS ${STAPLESIM_SOURCE_DIGEST_HEADER})
 
 # One static library per folder, sources globbed so a new file needs no CMake edit. A folder whose
 # issue has not landed yet has no sources: it is an interface library until then.
@@ -71,6 +81,7 @@ if(NOT STAPLESIM_ONLY_SIM)
 
   find_package(ZLIB REQUIRED)
   staplesim_library(staplesim_record record PUBLIC_DEPS staplesim_sim SQLite::SQLite3 PRIVATE_DEPS ZLIB::ZLIB)
+  add_dependencies(staplesim_record staplesim_source_digest)
   staplesim_library(staplesim_replay replay PUBLIC_DEPS staplesim_record
                     PRIVATE_DEPS PkgConfig::OSMESA PkgConfig::EGL PNG::PNG)
   staplesim_library(staplesim_scoring scoring PUBLIC_DEPS staplesim_replay)

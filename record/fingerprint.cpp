@@ -1,6 +1,7 @@
 #include "record/fingerprint.hpp"
 
 #include "sim/build_info_gen.hpp"
+#include "sim/source_digest_gen.hpp"
 
 namespace record {
 
@@ -43,6 +44,7 @@ BuildFingerprint current_build() {
   f.build_type = STAPLESIM_BUILD_TYPE;
   f.system = STAPLESIM_BUILD_SYSTEM;
   f.cpu_features = cpu_features();
+  f.source_digest = STAPLESIM_SOURCE_DIGEST;
   return f;
 }
 

@@ -353,6 +353,9 @@ BuildFingerprint SessionReader::fingerprint() const {
   f.build_type = meta_value("build_type");
   f.system = meta_value("build_system");
   f.cpu_features = meta_value("build_cpu_features");
+  const std::map<std::string, std::string> m = meta();  // optional key: absent means unknown
+  const auto digest = m.find("build_source_digest");
+  if (digest != m.end()) f.source_digest = digest->second;
   return f;
 }
 

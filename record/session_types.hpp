@@ -28,6 +28,7 @@ struct SessionMeta {
 // The build that recorded a session (DESIGN.md section 3, rule 7).
 struct BuildFingerprint {
   std::string version, compiler, flags, build_type, system, cpu_features;
+  std::string source_digest;  // of the state-path sources (sim/); empty when a file does not say
   friend bool operator==(const BuildFingerprint&, const BuildFingerprint&) = default;
 };
 

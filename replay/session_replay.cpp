@@ -45,6 +45,9 @@ Compatibility check_compatibility(const record::SessionReader& r) {
     c.problems.push_back("the recording build used determinism-breaking flags: " + rec.flags);
   if (rec.compiler != now.compiler) c.notes.push_back("compiler: recorded " + rec.compiler + ", this build " + now.compiler);
   if (rec.flags != now.flags) c.notes.push_back("flags: recorded '" + rec.flags + "', this build '" + now.flags + "'");
+  if (!rec.source_digest.empty() && rec.source_digest != now.source_digest)
+    c.notes.push_back("state-path sources (sim/) differ: recorded " + rec.source_digest + ", this build " +
+                      now.source_digest + " (physics code changed since the recording: a divergence is expected)");
   if (rec.cpu_features != now.cpu_features)
     c.notes.push_back("CPU features: recorded '" + rec.cpu_features + "', here '" + now.cpu_features + "'");
   c.ok = c.problems.empty();

@@ -61,6 +61,8 @@ PRAGMA user_version = 2;             -- format version
 --   build_type           CMake build type
 --   build_system         OS and processor of the build
 --   build_cpu_features   CPU features of the recording machine, read at run time, space separated
+--   build_source_digest  16 hex digits of SHA-256 over the state-path sources (sim/) of the recording
+--                        build (scripts/source_digest.cmake); may be absent (then unknown)
 --   layout_hash          state serialisation/layout digest, '0x' + 16 hex digits
 --   scene_name           scene name
 --   scene_json           the exact scene JSON text the session was run with

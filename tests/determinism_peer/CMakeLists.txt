@@ -8,6 +8,7 @@ file(GLOB _rec CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/record/*.cpp)
 add_library(peer_record STATIC ${_rec})
 target_link_libraries(peer_record PUBLIC staplesim_sim SQLite::SQLite3 PRIVATE ZLIB::ZLIB)
 target_include_directories(peer_record PUBLIC ${PROJECT_BINARY_DIR}/generated)
+add_dependencies(peer_record staplesim_source_digest)
 add_executable(staplesim-peer-verify ${CMAKE_CURRENT_SOURCE_DIR}/verify_main.cpp
                ${PROJECT_SOURCE_DIR}/replay/session_replay.cpp)
 target_link_libraries(staplesim-peer-verify PRIVATE peer_record staplesim_sim)

@@ -536,6 +536,37 @@ TEST(ReplayCli, ChangedLayoutHashIsRefusedUnlessForced) {
   EXPECT_EQ(file_digest(db), before);
 }
 
+// The recording build's state-path source digest is in the file; another digest is a note (the
+// physics code changed), not a refusal: here the code is the same, so the replay still matches.
+TEST(ReplayCli, OtherStatePathSourcesAreNoted) {
+  const Recorded& s = short_session();
+  const std::string own = sqlite_shell(s.db, "SELECT value FROM meta WHERE key = 'build_source_digest'", true);
+  ASSERT_EQ(own.size(), 16u) << own;
+  EXPECT_EQ(own.find_first_not_of("0123456789abcdef"), std::string::npos) << own;
+  {
+    const auto same = run("replay " + s.db + " --json");
+    ASSERT_EQ(same.code, 0) << same.err;
+    for (const auto& n : json::parse(same.out)["compatibility_notes"])
+      EXPECT_EQ(n.get<std::string>().find("sources"), std::string::npos) << n;
+  }
+  const std::string db = copy_of(s, "sources");
+  ASSERT_EQ(sqlite_shell(db, "UPDATE meta SET value = '00000000deadbeef' WHERE key = 'build_source_digest'; "
+                             "SELECT changes();", false),
+            "1");
+  const auto r = run("replay " + db + " --json");
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  const json j = json::parse(r.out);
+  EXPECT_TRUE(j["bit_for_bit"].get<bool>());
+  EXPECT_FALSE(j["refused"].get<bool>());
+  bool noted = false;
+  for (const auto& n : j["compatibility_notes"]) {
+    const std::string t = n.get<std::string>();
+    if (t.find("state-path sources (sim/) differ: recorded 00000000deadbeef, this build " + own) != std::string::npos)
+      noted = true;
+  }
+  EXPECT_TRUE(noted) << j["compatibility_notes"].dump();
+}
+
 TEST(ReplayCli, InspectPrintsMetaCountsAndTimeline) {
   const Recorded& s = full_session();
   const auto t = run("inspect " + s.db);
