@@ -131,6 +131,17 @@ struct SessionWriter::Impl {
       in_txn = true;
     }
   }
+  // Prepared statements must be finalised before the connection closes (and before VACUUM).
+  void release_statements() {
+    ins_sample = {};
+    ins_rejected = {};
+    ins_event = {};
+    ins_hash_run = {};
+    ins_checkpoint = {};
+    ins_meta = {};
+    ins_tool = {};
+    ins_question = {};
+  }
   void flush_hashes() {
     if (run_bytes.empty()) return;
     begin();
@@ -401,14 +412,7 @@ void SessionWriter::finish(const std::string& status) {
   // is then a single self-contained file that opens read-only without -wal/-shm side files. If
   // another connection is reading at this moment, the switch is refused (SQLITE_BUSY) and the file
   // simply stays in WAL mode, which readers handle too.
-  w.ins_sample = {};
-  w.ins_rejected = {};
-  w.ins_event = {};
-  w.ins_hash_run = {};
-  w.ins_checkpoint = {};
-  w.ins_meta = {};
-  w.ins_tool = {};
-  w.ins_question = {};
+  w.release_statements();
   // Best effort: the session is already committed as completed; a failed VACUUM (e.g. no room for
   // its temporary copy) rolls back and leaves the file as it was.
   if (w.opt.vacuum_on_finish) sqlite3_exec(w.db.get(), "VACUUM", nullptr, nullptr, nullptr);
@@ -424,14 +428,7 @@ void SessionWriter::abandon() noexcept {
   if (w.in_txn) sqlite3_exec(w.db.get(), "ROLLBACK", nullptr, nullptr, nullptr);
   w.in_txn = false;
   w.run_bytes.clear();
-  w.ins_sample = {};
-  w.ins_rejected = {};
-  w.ins_event = {};
-  w.ins_hash_run = {};
-  w.ins_checkpoint = {};
-  w.ins_meta = {};
-  w.ins_tool = {};
-  w.ins_question = {};
+  w.release_statements();
   w.db.close();
   w.finished = true;  // nothing more is written, also not by the destructor
 }
