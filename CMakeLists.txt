@@ -114,7 +114,7 @@ if(STAPLESIM_BUILD_TESTS AND NOT STAPLESIM_ONLY_SIM)
   enable_testing()
   find_package(GTest REQUIRED)
   include(GoogleTest)
-  foreach(suite sim record replay scoring cli)
+  foreach(suite sim record replay scoring study hardening cli)
     file(GLOB _t CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/${suite}/*.cpp)
     if(_t)
       add_executable(test_${suite} ${_t})
@@ -122,7 +122,8 @@ if(STAPLESIM_BUILD_TESTS AND NOT STAPLESIM_ONLY_SIM)
                             staplesim_sim GTest::gtest GTest::gtest_main Eigen3::Eigen)
       target_compile_definitions(test_${suite} PRIVATE
         STAPLESIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" STAPLESIM_BINARY_DIR="${PROJECT_BINARY_DIR}")
-      if(suite STREQUAL "cli" OR suite STREQUAL "replay")
+      if(suite STREQUAL "cli" OR suite STREQUAL "replay" OR suite STREQUAL "scoring"
+         OR suite STREQUAL "study" OR suite STREQUAL "hardening")
         add_dependencies(test_${suite} staplesim)  # they run the executable
       endif()
       gtest_discover_tests(test_${suite} WORKING_DIRECTORY ${PROJECT_BINARY_DIR}

@@ -7,4 +7,13 @@ start=$(date +%s)
 bash scripts/build.sh
 jobs=$(nproc 2>/dev/null || echo 2)
 ctest --test-dir build --output-on-failure -j"$jobs" --timeout 900
+# Further CI stages (sanitizer build, fuzzers, ...), one script each, run in name order; each
+# installs what it needs and exits non-zero on failure.
+for stage in scripts/ci_stages/*.sh; do
+  [ -e "$stage" ] || continue
+  echo "scripts/test.sh: stage $stage" >&2
+  stage_start=$(date +%s)
+  bash "$stage"
+  echo "scripts/test.sh: stage $stage finished in $(( $(date +%s) - stage_start )) s" >&2
+done
 echo "scripts/test.sh: finished in $(( $(date +%s) - start )) s"
