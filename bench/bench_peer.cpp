@@ -1,12 +1,18 @@
-// staplesim bench peer: the same hanging limb (same particles, links, masses, stiffness, dt) in Bullet's
-// soft bodies (btSoftBody in a btSoftRigidDynamicsWorld): time per step and the difference in static
-// sag against staplesim. Bullet is used only here (the staplesim target links it when CMake finds it).
+// staplesim bench peer: the same hanging limb (same particles, links, masses, stiffness, dt) in Bullet.
+// 1. The like-for-like timing (bench/peer_deformable.cpp): Bullet's deformable world, implicit backward
+//    Euler with CG, the same model and tolerance as staplesim's default integrator, 20 x 20 and 40 x 40,
+//    interleaved at steady state.
+// 2. The static sag against Bullet's classic position-based soft body (btSoftBody in a
+//    btSoftRigidDynamicsWorld); its times are not a like-for-like comparison (position iterations,
+//    another damping) and are labelled so.
+// Bullet is used only here (the staplesim target links it when CMake finds it).
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
 
 #include "bench/bench.hpp"
+#include "bench/peer_deformable.hpp"
 #include "bench/scenarios.hpp"
 
 #if defined(STAPLESIM_HAVE_BULLET)
@@ -266,6 +272,13 @@ int run(const bench::Options& opt, nlohmann::json& j) {
                       {"symplectic", us_symp}};
   j["tip_sag_mm"] = {{"staplesim_equilibrium", ss.tip_sag_mm}, {"xpbd", sx.tip_sag_mm}, {"bullet", sb.tip_sag_mm}};
   j["rms_to_equilibrium_mm"] = {{"xpbd", rms_diff_mm(xs.x, eq.x)}, {"bullet", rms_diff_mm(xb, eq.x)}};
+  md << "\nThe times in this table are not like for like (position-based links, one iteration, a drag instead of "
+        "dashpots, staplesim timed from its rest shape): the fair timing is the deformable table below.\n\n";
+  {
+    std::string dmd;
+    bench::deformable_peer(bench::default_scene(), opt.quick, &dmd, &j);
+    md << dmd;
+  }
   md << "\nSuite wall time " << bench::fmt("%.0f", bench::wall_seconds() - t_start) << " s.\n";
   world.removeSoftBody(body);
   delete body;
