@@ -271,7 +271,7 @@ ReplayCost replay_cost(const std::string& db, double fps, double t_from, int bat
       const int64_t target = std::llround((t_from + f / fps) / dt);
       if (target > steps) break;
       const double a = now_s();
-      while (w->step_count() < target) rp.step(*w);
+      rp.advance(*w, target);
       pf.push_back(now_s() - a);
     }
     rc.frames = static_cast<int64_t>(pf.size());

@@ -94,7 +94,7 @@ int run(const DemoOptions& o) {
   int n = 0;
   cli::Progress progress("  render", last / every + 1);
   for (int64_t k = 0; k <= last; k += every) {
-    while (w->step_count() < k) rp.step(*w);
+    rp.advance(*w, k);
     char text[96];
     std::snprintf(text, sizeof text, "t %.2f s  %s", w->time(), replay::phase_of(*w).c_str());
     replay::build_frame(*w, cam, text, &geo);

@@ -176,7 +176,7 @@ int run(const RenderOptions& o) {
     FrameSink sink(o.out, ffmpeg, o.serial);
     for (int64_t f = 0; f < nframes; ++f) {
       const int64_t target = std::max(first, std::min<int64_t>(last, std::llround((from + f / o.fps) / dt)));
-      while (world->step_count() < target && !world->stopped()) rp.step(*world);
+      rp.advance(*world, target);
       char text[128];
       std::snprintf(text, sizeof text, "t %.3f s  %s", world->time(), replay::phase_of(*world).c_str());
       replay::build_frame(*world, cam, text, &geo);

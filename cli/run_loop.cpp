@@ -4,38 +4,49 @@
 #include <cmath>
 
 #include "sim/mesh_io.hpp"
+#include "sim/step_loop.hpp"
 
 namespace cli {
+
+namespace {
+
+// Gathers the run summary and forwards every step to the caller's function.
+class SummaryObserver : public sim::StepObserver {
+ public:
+  SummaryObserver(RunSummary& sum, const cli::StepObserver& obs) : sum_(sum), obs_(obs) {}
+  void after_step(const sim::World& world, const sim::InputFrame& frame, const sim::StepResult& r) override {
+    ++sum_.steps;
+    for (const sim::SampleOutcome& o : r.samples) {
+      if (o.applied) ++sum_.samples_applied;
+      if (!o.accepted) ++sum_.samples_rejected;
+    }
+    sum_.events.insert(sum_.events.end(), r.events.begin(), r.events.end());
+    if (obs_) obs_(world, frame, r);
+    if (!r.stable) {
+      sum_.stable = false;
+      sum_.unstable_step = world.step_count() - 1;
+      sum_.instability_payload = r.events.empty() ? std::string("{}") : r.events.back().payload;
+    }
+  }
+
+ private:
+  RunSummary& sum_;
+  const cli::StepObserver& obs_;
+};
+
+}  // namespace
 
 RunSummary run_world(sim::World& world, sim::InputSource* src, double seconds, const StepObserver& obs,
                      const std::function<bool()>& stop) {
   RunSummary sum;
   const double dt = world.scene().dt;
-  int64_t max_steps = -1;
-  if (seconds >= 0) max_steps = static_cast<int64_t>(std::llround(seconds / dt));
-  else if (!src) max_steps = static_cast<int64_t>(std::llround(1.0 / dt));
+  sim::RunLimits lim;
+  if (seconds >= 0) lim.end_step = static_cast<int64_t>(std::llround(seconds / dt));
+  else if (!src) lim.end_step = static_cast<int64_t>(std::llround(1.0 / dt));
+  lim.stop = stop;
+  SummaryObserver so(sum, obs);
   const auto t0 = std::chrono::steady_clock::now();
-  sim::InputFrame frame;
-  for (;;) {
-    if (max_steps >= 0 && world.step_count() >= max_steps) break;
-    if (stop && stop()) break;
-    frame.samples.clear();
-    if (src && !src->next(world.step_count(), frame) && max_steps < 0) break;
-    const sim::StepResult r = world.step(frame);
-    ++sum.steps;
-    for (const sim::SampleOutcome& o : r.samples) {
-      if (o.applied) ++sum.samples_applied;
-      if (!o.accepted) ++sum.samples_rejected;
-    }
-    sum.events.insert(sum.events.end(), r.events.begin(), r.events.end());
-    if (obs) obs(world, frame, r);
-    if (!r.stable) {
-      sum.stable = false;
-      sum.unstable_step = world.step_count() - 1;
-      sum.instability_payload = r.events.empty() ? std::string("{}") : r.events.back().payload;
-      break;
-    }
-  }
+  sim::run_steps(world, src, {&so}, lim);
   sum.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return sum;
 }

@@ -1,4 +1,4 @@
-// The step loop shared by run, record and demo: frames from a source, one World::step each.
+// run, record and demo: sim::run_steps until a simulated time or the end of the source, with a summary.
 #pragma once
 #include <cstdint>
 #include <functional>

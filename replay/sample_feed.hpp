@@ -8,6 +8,7 @@
 
 #include "record/session_reader.hpp"
 #include "sim/input.hpp"
+#include "sim/input_source.hpp"
 
 namespace replay {
 
@@ -56,5 +57,22 @@ inline const sim::InputFrame& SampleFeed::frame(int64_t k) {
   frame_.samples.assign(samples_.begin() + begin_[i], samples_.begin() + begin_[i + 1]);
   return frame_;
 }
+
+// A session's recorded frames as the input source of sim::run_steps: step k gets frame(k) for
+// k < end_step, and the source has ended after that.
+class RecordedInput : public sim::InputSource {
+ public:
+  RecordedInput(SampleFeed& feed, int64_t end_step) : feed_(&feed), end_(end_step) {}
+  bool next(int64_t k, sim::InputFrame& out) override {
+    if (k >= end_) return false;
+    out.samples = feed_->frame(k).samples;  // copy-assign reuses out's buffer
+    return true;
+  }
+  int64_t end_time_us() const override { return -1; }
+
+ private:
+  SampleFeed* feed_;
+  int64_t end_;
+};
 
 }  // namespace replay

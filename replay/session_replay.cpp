@@ -15,6 +15,7 @@
 #include "record/fingerprint.hpp"
 #include "sim/error.hpp"
 #include "sim/serialize.hpp"
+#include "sim/step_loop.hpp"
 
 namespace replay {
 
@@ -67,7 +68,12 @@ Replayer::Replayer(const std::string& path) : reader_(path), scene_(scene_of(rea
 
 sim::InputFrame Replayer::frame(int64_t k) { return feed_.frame(k); }
 
-sim::StepResult Replayer::step(sim::World& w) { return w.step(feed_.frame(w.step_count())); }
+sim::RunOutcome Replayer::advance(sim::World& w, int64_t to_step, const std::vector<sim::StepObserver*>& observers) {
+  RecordedInput in(feed_, steps_);
+  sim::RunLimits lim;
+  lim.end_step = to_step;
+  return sim::run_steps(w, &in, observers, lim);
+}
 
 std::unique_ptr<sim::World> Replayer::world_at(int64_t step) {
   std::unique_ptr<sim::World> w;
@@ -81,10 +87,7 @@ std::unique_ptr<sim::World> Replayer::world_at(int64_t step) {
                           "the session starts at step " + std::to_string(cps.front().step) + " (an excerpt); step " +
                               std::to_string(step) + " is before it");
   else w = std::make_unique<sim::World>(scene_);
-  while (w->step_count() < step) {
-    const sim::StepResult r = this->step(*w);
-    if (!r.stable) break;
-  }
+  advance(*w, step);
   return w;
 }
 
@@ -210,6 +213,65 @@ struct Shared {
   bool cancelled(size_t i) const { return i > first_final.load(std::memory_order_relaxed); }
 };
 
+// The comparisons of one segment, as an observer of the step loop: after every step the state hash
+// and the events against the recorded ones; the first difference ends the run.
+class SegmentCheck : public sim::StepObserver {
+ public:
+  SegmentCheck(Shared& sh, const std::vector<record::HashRow>& hashes,
+               const std::map<int64_t, std::vector<std::string>>& recorded_events, Outcome& out)
+      : sh_(sh), hashes_(hashes), recorded_(recorded_events), out_(out) {}
+
+  void after_step(const sim::World& world, const sim::InputFrame&, const sim::StepResult& r) override {
+    static const std::vector<std::string> kNone;
+    const int64_t k = world.step_count() - 1;
+    ++out_.steps_checked;
+    got_.clear();
+    for (const sim::Event& e : r.events)
+      if (replayable(e)) got_.push_back(comparable(e));
+    const auto it = recorded_.find(k);
+    const std::vector<std::string>& want = it == recorded_.end() ? kNone : it->second;
+    out_.events_checked += static_cast<int64_t>(got_.size());
+    while (hi_ < hashes_.size() && hashes_[hi_].step < k) ++hi_;
+    const bool have_hash = hi_ < hashes_.size() && hashes_[hi_].step == k;
+    if (!have_hash) return fail(k, "the file has no hash for this step");
+    if (const uint64_t h = world.hash(); hashes_[hi_].hash != h)
+      return fail(k, "state hash: recorded " + hex(hashes_[hi_].hash) + ", replayed " + hex(h));
+    if (got_ != want) {
+      std::string d = "events: recorded " + std::to_string(want.size()) + ", replayed " + std::to_string(got_.size());
+      for (size_t j = 0; j < std::max(got_.size(), want.size()); ++j) {
+        const std::string& a = j < want.size() ? want[j] : "(none)";
+        const std::string& b = j < got_.size() ? got_[j] : "(none)";
+        if (a != b) {
+          d += "; first difference: recorded '" + a + "', replayed '" + b + "'";
+          break;
+        }
+      }
+      return fail(k, d);
+    }
+    const int64_t d = sh_.done.fetch_add(1, std::memory_order_relaxed) + 1;
+    if (d % kProgressEvery == 0) sh_.report_progress(d);
+  }
+  bool done() const override { return step_ >= 0; }
+
+  bool diverged() const { return step_ >= 0; }
+  int64_t step() const { return step_; }
+  const std::string& what() const { return what_; }
+
+ private:
+  void fail(int64_t k, std::string what) {
+    step_ = k;
+    what_ = std::move(what);
+  }
+  Shared& sh_;
+  const std::vector<record::HashRow>& hashes_;
+  const std::map<int64_t, std::vector<std::string>>& recorded_;
+  Outcome& out_;
+  std::vector<std::string> got_;
+  size_t hi_ = 0;
+  int64_t step_ = -1;
+  std::string what_;
+};
+
 // One thread's verifier: its own reader (SQLite connection), sample window and World.
 class Worker {
  public:
@@ -249,51 +311,23 @@ class Worker {
     std::map<int64_t, std::vector<std::string>> recorded_events;
     for (const sim::Event& e : rd_.events(seg.from, seg.to))
       if (replayable(e)) recorded_events[e.step].push_back(comparable(e));
-    static const std::vector<std::string> kNone;
-    std::vector<std::string> got;
-    size_t hi = 0;
-    for (int64_t k = seg.from; k < seg.to; ++k) {
-      if (sh_.cancelled(i)) {
-        out.kind = Outcome::Kind::Cancelled;
-        return;
-      }
-      const sim::StepResult r = world_->step(feed_.frame(k));
-      ++out.steps_checked;
-      got.clear();
-      for (const sim::Event& e : r.events)
-        if (replayable(e)) got.push_back(comparable(e));
-      const auto it = recorded_events.find(k);
-      const std::vector<std::string>& want = it == recorded_events.end() ? kNone : it->second;
-      out.events_checked += static_cast<int64_t>(got.size());
-      while (hi < hashes.size() && hashes[hi].step < k) ++hi;
-      const bool have_hash = hi < hashes.size() && hashes[hi].step == k;
-      if (!have_hash) {
-        diverged(out, k, "the file has no hash for this step");
-        return;
-      }
-      if (const uint64_t h = world_->hash(); hashes[hi].hash != h) {
-        diverged(out, k, "state hash: recorded " + hex(hashes[hi].hash) + ", replayed " + hex(h));
-        return;
-      }
-      if (got != want) {
-        std::string d = "events: recorded " + std::to_string(want.size()) + ", replayed " + std::to_string(got.size());
-        for (size_t j = 0; j < std::max(got.size(), want.size()); ++j) {
-          const std::string& a = j < want.size() ? want[j] : "(none)";
-          const std::string& b = j < got.size() ? got[j] : "(none)";
-          if (a != b) {
-            d += "; first difference: recorded '" + a + "', replayed '" + b + "'";
-            break;
-          }
-        }
-        diverged(out, k, d);
-        return;
-      }
-      const int64_t d = sh_.done.fetch_add(1, std::memory_order_relaxed) + 1;
-      if (d % kProgressEvery == 0) sh_.report_progress(d);
-      if (!r.stable) {  // the recording stopped here too (its hash matched): nothing after it
-        out.kind = Outcome::Kind::Stopped;
-        return;
-      }
+    SegmentCheck check(sh_, hashes, recorded_events, out);
+    RecordedInput in(feed_, seg.to);
+    sim::RunLimits lim;
+    lim.end_step = seg.to;
+    lim.stop = [&] { return sh_.cancelled(i); };
+    const sim::RunOutcome ro = sim::run_steps(*world_, &in, {&check}, lim);
+    if (ro.stopped) {
+      out.kind = Outcome::Kind::Cancelled;
+      return;
+    }
+    if (check.diverged()) {
+      diverged(out, check.step(), check.what());
+      return;
+    }
+    if (!ro.stable) {  // the recording stopped here too (its hash matched): nothing after it
+      out.kind = Outcome::Kind::Stopped;
+      return;
     }
     if (seg.chain_link) {
       std::optional<std::string> taken = sh_.take_decoded(seg.to);
@@ -317,7 +351,10 @@ class Worker {
     out.divergence = std::move(what);
     const auto c = std::upper_bound(sh_.checkpoints.begin(), sh_.checkpoints.end(), k);
     if (c == sh_.checkpoints.end()) return;
-    while (world_->step_count() < *c && !world_->stopped()) world_->step(feed_.frame(world_->step_count()));
+    RecordedInput in(feed_, *c);
+    sim::RunLimits lim;
+    lim.end_step = *c;
+    sim::run_steps(*world_, &in, {}, lim);
     if (world_->step_count() != *c) return;
     compare(out, *c, rd_.load_checkpoint(*c));
   }

@@ -9,6 +9,7 @@
 
 #include "record/session_reader.hpp"
 #include "replay/sample_feed.hpp"
+#include "sim/step_loop.hpp"
 #include "sim/world.hpp"
 
 namespace replay {
@@ -35,8 +36,9 @@ class Replayer {
   // A world at State::step == step: restored from the latest checkpoint at or before `step` and
   // stepped forward with the recorded samples. step 0 without checkpoints builds from the scene.
   std::unique_ptr<sim::World> world_at(int64_t step);
-  // Steps `w` once with the recorded frame of its current step; returns the result.
-  sim::StepResult step(sim::World& w);
+  // Steps `w` with the recorded frames through sim::run_steps until State::step == to_step (or the
+  // end of the recording, or an instability), notifying `observers`.
+  sim::RunOutcome advance(sim::World& w, int64_t to_step, const std::vector<sim::StepObserver*>& observers = {});
   // The recorded frame of step k (accepted samples in arrival order).
   sim::InputFrame frame(int64_t k);
   int64_t recorded_steps() const { return steps_; }

@@ -373,7 +373,7 @@ TEST(ReplayCli, CheckpointReplayEqualsFullReplay) {
   int compared = 0;
   for (const record::CheckpointInfo& c : cps) {
     if (c.step == 0) continue;
-    while (full.step_count() < c.step) rp.step(full);
+    rp.advance(full, c.step);
     const auto h = rd.hash_at(c.step - 1);
     ASSERT_TRUE(h);
     EXPECT_EQ(full.hash(), *h) << c.step;
