@@ -12,6 +12,7 @@
 
 #include "bench/bench.hpp"
 #include "bench/scenarios.hpp"
+#include "bench/stepping.hpp"
 #include "replay/render.hpp"
 #include "replay/scene_draw.hpp"
 #include "sim/split_join.hpp"
@@ -44,12 +45,10 @@ double median(std::vector<double> v) {
 // Best of `blocks` blocks of `steps` physics steps (wall clock), us per step; NaN if the instability
 // detector stopped the world (a stopped world's step returns at once and must not be timed).
 double step_us(sim::World& w, int steps, int blocks) {
-  const sim::InputFrame none;
   double best = 1e30;
   for (int b = 0; b < blocks; ++b) {
     const double t0 = bench::wall_seconds();
-    for (int i = 0; i < steps; ++i)
-      if (!w.step(none).stable) return NAN;
+    if (!bench::step_n(w, steps).stable) return NAN;
     best = std::min(best, (bench::wall_seconds() - t0) * 1e6 / steps);
   }
   return best;
@@ -112,21 +111,19 @@ int run(const bench::Options& opt, nlohmann::json& j) {
       sim::Scene sc = sized;
       sc.integrator.kind = kinds[k];
       sim::World w(std::make_shared<const sim::Scene>(sc));
-      const sim::InputFrame none;
-      for (int i = 0; i < 20; ++i) w.step(none);
+      bench::step_n(w, 20);
       sps[k] = step_us(w, steps, blocks);  // us per step (NaN: stopped by the detector)
     }
     double fps = 0, render_ms = 0, phys_ms = 0, render_plain_ms = 0;
     if (renderer) {
       sim::World w(std::make_shared<const sim::Scene>(sized));
       const replay::Camera cam = replay::camera_for(w.scene(), "");
-      const sim::InputFrame none;
-      for (int i = 0; i < 20; ++i) w.step(none);
+      bench::step_n(w, 20);
       std::vector<double> frame_s, rend_s;
       replay::FrameGeometry g;
       for (int f = 0; f < frames + 2; ++f) {
         const double t0 = bench::wall_seconds();
-        w.step(none);
+        bench::step_n(w, 1);
         replay::build_frame(w, cam, "staplesim", &g);
         const double t1 = bench::wall_seconds();
         const replay::Image img = renderer->render(g.frame);

@@ -14,6 +14,7 @@
 #include "bench/bench.hpp"
 #include "bench/peer_deformable.hpp"
 #include "bench/scenarios.hpp"
+#include "bench/stepping.hpp"
 
 #if defined(STAPLESIM_HAVE_BULLET)
 #pragma GCC diagnostic push
@@ -37,8 +38,7 @@ using sim::Vec3;
 sim::State staplesim_equilibrium(const sim::Scene& limb, double* vmax_out) {
   const sim::Scene sc = bench::with_integrator(limb, IntegratorKind::ImplicitEuler, 5e-3, 10, 1, 1e-10, 2000);
   sim::World w(std::make_shared<const sim::Scene>(sc));
-  const sim::InputFrame none;
-  for (int i = 0; i < 12000; ++i) w.step(none);  // 60 s
+  bench::step_n(w, 12000);  // 60 s
   double vmax = 0;
   for (const Vec3& v : w.state().v) vmax = std::max(vmax, sim::norm(v));
   *vmax_out = vmax;

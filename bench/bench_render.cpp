@@ -29,6 +29,7 @@
 
 #include "bench/bench.hpp"
 #include "bench/scenarios.hpp"
+#include "bench/stepping.hpp"
 #include "cli/command.hpp"
 #include "cli/data_dir.hpp"
 #include "record/recorder.hpp"
@@ -237,13 +238,12 @@ void record_session(const std::string& db, double seconds) {
   ro.participant = "bench-render";
   record::Recorder rec(db, world, ro);
   const int64_t n = static_cast<int64_t>(seconds / scene->dt + 0.5);
-  sim::InputFrame f;
-  for (int64_t k = 0; k < n; ++k) {
-    f.samples.clear();
-    src->next(k, f);
-    const sim::StepResult r = world.step(f);
-    rec.on_step(world, f, r, src->take_malformed());
-  }
+  bench::CallbackObserver obs([&](const sim::World& w, const sim::InputFrame& f, const sim::StepResult& r) {
+    rec.on_step(w, f, r, src->take_malformed());
+  });
+  sim::RunLimits lim;
+  lim.end_step = n;
+  sim::run_steps(world, src.get(), {&obs}, lim);
   rec.finish(world, "completed");
 }
 
@@ -340,7 +340,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   auto scene = std::make_shared<const sim::Scene>(sim::load_scene(cli::data_dir() + "/side_to_side.json"));
   sim::World w(scene);
   sim::split_and_join(w.mutable_state(), w.limbs(), bench::facing_fire(w.state(), w.limbs(), 9));
-  for (int k = 0; k < 200; ++k) w.step(sim::InputFrame{});
+  bench::step_n(w, 200);
   const replay::Camera cam = replay::camera_for(*scene, "");
   replay::FrameGeometry geo;
   replay::build_frame(w, cam, "", &geo);

@@ -13,6 +13,7 @@
 
 #include "bench/bench.hpp"
 #include "bench/scenarios.hpp"
+#include "bench/stepping.hpp"
 #include "sim/world.hpp"
 
 namespace {
@@ -42,31 +43,29 @@ Cell measure(const sim::Scene& base, int n, int K, sim::IntegratorKind kind, boo
   c.kind = kind;
   sim::World w(std::make_shared<const sim::Scene>(std::move(sc)));
   c.links = alive_links(w.state());
-  const sim::InputFrame none;
   // Settle: the first 0.3 s are the fall onto the table (more CG iterations than the steady state).
   const int settle = quick ? 100 : 300;
-  for (int i = 0; i < settle && !w.stopped(); ++i) w.step(none);
+  bench::step_n(w, settle);
   if (w.stopped()) return c;
   // Blocks of about 0.2 s of CPU each (at least 20 steps), best of three.
   const double t0 = bench::thread_seconds();
-  for (int i = 0; i < 10; ++i) w.step(none);
+  bench::step_n(w, 10);
   const double per = (bench::thread_seconds() - t0) / 10;
   const int steps = std::max(20, static_cast<int>((quick ? 0.05 : 0.2) / std::max(per, 1e-7)));
   double best = 1e30;
   double it_sum = 0;
   int64_t it_n = 0;
   for (int b = 0; b < 3; ++b) {
-    double cpu = 0;
-    for (int i = 0; i < steps; ++i) {
-      const double t1 = bench::thread_seconds();
-      const sim::StepResult r = w.step(none);
-      cpu += bench::thread_seconds() - t1;
-      if (w.stopped()) return c;
-      it_sum += r.integrator.iterations;
-      ++it_n;
-      if (kind == sim::IntegratorKind::ImplicitEuler && r.integrator.iterations >= w.scene().integrator.cg_max_iterations)
-        ++c.cg_capped;
-    }
+    const double t1 = bench::thread_seconds();
+    const sim::RunOutcome o =
+        bench::step_n(w, steps, [&](const sim::World& ww, const sim::InputFrame&, const sim::StepResult& r) {
+          it_sum += r.integrator.iterations;
+          ++it_n;
+          if (kind == sim::IntegratorKind::ImplicitEuler && r.integrator.iterations >= ww.scene().integrator.cg_max_iterations)
+            ++c.cg_capped;
+        });
+    const double cpu = bench::thread_seconds() - t1;
+    if (!o.stable) return c;
     best = std::min(best, cpu * 1e6 / steps);
   }
   c.us = best;
