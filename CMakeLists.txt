@@ -134,4 +134,9 @@ if(STAPLESIM_BUILD_TESTS AND NOT STAPLESIM_ONLY_SIM)
   add_test(NAME determinism.cross_build
            COMMAND bash ${PROJECT_SOURCE_DIR}/tests/determinism_peer/run.sh ${PROJECT_BINARY_DIR})
   set_tests_properties(determinism.cross_build PROPERTIES TIMEOUT 1500)
+  # Replay across architectures, x86-64 <-> aarch64 under qemu-user (cmake/toolchain-aarch64.cmake);
+  # skipped (77) only where scripts/cross_deps.sh cannot install the cross packages.
+  add_test(NAME determinism.cross_arch
+           COMMAND bash ${PROJECT_SOURCE_DIR}/tests/determinism_peer/cross_arch.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(determinism.cross_arch PROPERTIES TIMEOUT 1500 SKIP_RETURN_CODE 77)
 endif()

@@ -61,11 +61,15 @@ int run_replay(const ReplayOptions& o) {
   for (const auto& p : rep.compatibility.problems)  // --force: say what was overridden
     std::fprintf(stderr, "staplesim replay: --force: replaying despite: %s\n", p.c_str());
   if (rep.ok) {
-    if (!o.json)
+    if (!o.json) {
       std::printf("bit-for-bit: %" PRId64 " steps (from step %" PRId64 ") and %" PRId64
                   " events reproduced exactly (%" PRId64 " checkpoint segments, %d worker%s)\n",
                   rep.steps_checked, rep.start_step, rep.events_checked, rep.segments, rep.jobs,
                   rep.jobs == 1 ? "" : "s");
+      // Next to the verdict: what differs between the recording build and this one (architecture,
+      // compiler, CPU), e.g. a session recorded on aarch64 verified here.
+      for (const auto& n : rep.compatibility.notes) std::printf("  note: %s\n", n.c_str());
+    }
     return cli::kOk;
   }
   if (!o.json) {

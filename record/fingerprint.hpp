@@ -13,7 +13,13 @@ BuildFingerprint current_build();
 
 // CPU features of this machine, read at run time (__builtin_cpu_supports) for a fixed list, in that
 // list's order, space separated, e.g. "sse2 sse3 ssse3 sse4.1 sse4.2 popcnt avx avx2 fma bmi bmi2".
-// On a non-x86 machine: the architecture name only.
+// On aarch64 Linux: "aarch64" and the named AT_HWCAP bits of a fixed list ("aarch64 fp asimd ...").
 std::string cpu_features();
+
+// Why this process looks emulated (qemu-user running another architecture's build), or "" when it
+// does not: STAPLESIM_EMULATED set (an explicit override), a /proc/cpuinfo of another architecture
+// than the build's (qemu-user passes the host's through), or QEMU_LD_PREFIX / QEMU_CPU set. The
+// verifier then defaults to one worker (replay/session_replay.hpp, VerifyOptions::jobs).
+std::string emulation();
 
 }  // namespace record

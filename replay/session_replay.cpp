@@ -43,6 +43,13 @@ Compatibility check_compatibility(const record::SessionReader& r) {
   const record::BuildFingerprint rec = r.fingerprint(), now = record::current_build();
   if (has_unsafe_flags(rec.flags))
     c.problems.push_back("the recording build used determinism-breaking flags: " + rec.flags);
+  // The platform is a note, not a refusal: the state path is IEEE-754 double arithmetic with + - * /
+  // and sqrt only, no FMA contraction, so x86-64 and aarch64 reproduce each other bit for bit
+  // (tested: tests/determinism_peer/cross_arch.sh).
+  if (rec.system != now.system)
+    c.notes.push_back("architecture: recorded on " + rec.system + ", verified on " + now.system);
+  if (const std::string emu = record::emulation(); !emu.empty())
+    c.notes.push_back("this verifier runs emulated (" + emu + ")");
   if (rec.compiler != now.compiler) c.notes.push_back("compiler: recorded " + rec.compiler + ", this build " + now.compiler);
   if (rec.flags != now.flags) c.notes.push_back("flags: recorded '" + rec.flags + "', this build '" + now.flags + "'");
   if (!rec.source_digest.empty() && rec.source_digest != now.source_digest)
@@ -202,6 +209,11 @@ struct Shared {
     reported = d;
     options->progress(d, total);
   }
+  void report_divergence(int64_t step, const std::string& what) {
+    if (!options->on_divergence) return;
+    const std::lock_guard<std::mutex> lock(progress_mutex);
+    options->on_divergence(step, what);
+  }
   void mark_final(size_t i) {
     size_t cur = first_final.load();
     while (i < cur && !first_final.compare_exchange_weak(cur, i)) {
@@ -302,6 +314,7 @@ class Worker {
         out.first_divergent_step = seg.to - 1;
         out.divergence = "checkpoint " + std::to_string(seg.to) + ": the stored state differs from the state replayed "
                          "through step " + std::to_string(seg.to - 1) + " (every state hash matched)";
+        sh_.report_divergence(out.first_divergent_step, out.divergence);
         compare(out, seg.to, recorded);
         out.kind = Outcome::Kind::Diverged;
         return;
@@ -315,6 +328,7 @@ class Worker {
     out.kind = Outcome::Kind::Diverged;
     out.first_divergent_step = k;
     out.divergence = std::move(what);
+    sh_.report_divergence(k, out.divergence);
     const auto c = std::upper_bound(sh_.checkpoints.begin(), sh_.checkpoints.end(), k);
     if (c == sh_.checkpoints.end()) return;
     while (world_->step_count() < *c && !world_->stopped()) world_->step(feed_.frame(world_->step_count()));
@@ -396,7 +410,8 @@ VerifyReport verify(const std::string& path, const VerifyOptions& o) {
   sh.total = std::max<int64_t>(end - rep.start_step, 0);
   rep.segments = static_cast<int64_t>(sh.segments.size());
   const int hw = static_cast<int>(std::thread::hardware_concurrency());
-  int jobs = o.jobs > 0 ? o.jobs : std::max(hw, 1);
+  // Under emulation (qemu-user) more workers make it crawl (emulated atomics): one by default.
+  int jobs = o.jobs > 0 ? o.jobs : record::emulation().empty() ? std::max(hw, 1) : 1;
   jobs = static_cast<int>(std::min<int64_t>(jobs, std::max<int64_t>(rep.segments, 1)));
   rep.jobs = jobs;
 

@@ -85,12 +85,17 @@ struct VerifyOptions {
   int64_t from_step = -1;      // start from the checkpoint at or before this step (-1: from the start)
   double from_time_s = -1;     // the same as a time (s, rounded to a step of the session's dt), if >= 0
   int64_t to_step = -1;        // stop before this step (-1: all recorded steps)
-  // Worker threads verifying checkpoint segments in parallel (0: one per hardware thread; never
-  // more than there are segments).
+  // Worker threads verifying checkpoint segments in parallel (0: one per hardware thread, or one
+  // when running emulated, record::emulation(); never more than there are segments).
   int jobs = 0;
   // Steps verified so far out of the total, after every 1000 steps (summed over the workers) and at
   // the end; called from one thread at a time with `done` increasing.
   std::function<void(int64_t done, int64_t total)> progress;
+  // A divergence as soon as a worker finds it (the step and what differed), before the replay goes
+  // on to the next checkpoint to name the differing parts. With jobs == 1 it is the first one; with
+  // more workers a later segment's may be found first (the report names the earliest). Called from
+  // one thread at a time.
+  std::function<void(int64_t step, const std::string& what)> on_divergence;
 };
 
 struct VerifyReport {

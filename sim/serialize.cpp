@@ -1,5 +1,6 @@
 #include "sim/serialize.hpp"
 
+#include <bit>
 #include <cstring>
 #include <type_traits>
 #include <vector>
@@ -265,20 +266,15 @@ uint64_t state_hash(const State& s) {
 }
 
 uint64_t layout_hash() {
-  // Changes whenever the serialised layout or the build's floating-point model does.
+  // The serialised format only: tag, version, byte order and the sizes of the structs whose fields
+  // it writes (a field added without a version bump shows here). Nothing about the platform: the
+  // architecture, compiler and CPU are fingerprint notes (record/fingerprint.hpp), so a recording
+  // from another architecture with the same format is replayed, and verified, without --force.
   Hasher h;
   h.u64(kMagic);
   h.u64(kFormat);
+  h.u64(std::endian::native == std::endian::little ? 1 : 2);
   h.u64(sizeof(Link)); h.u64(sizeof(Quad)); h.u64(sizeof(Binding)); h.u64(sizeof(ToolState));
-  h.u64(sizeof(void*)); h.u64(sizeof(long double));
-#if defined(__FMA__) || defined(__FAST_MATH__)
-  h.u64(0xFA57);
-#endif
-#if defined(__x86_64__)
-  h.bytes("x86_64");
-#elif defined(__aarch64__)
-  h.bytes("aarch64");
-#endif
   return h.digest();
 }
 

@@ -13,8 +13,9 @@ std::string serialize_state(const State& s);
 // Throws InputError (file = `what`) on a truncated, foreign or corrupt blob.
 State deserialize_state(const std::string& bytes, const std::string& what = "checkpoint");
 
-// Digest of the serialisation format and the determinism-relevant build facts (struct layout,
-// format version): recorded in sessions, compared on replay.
+// Digest of the serialisation format alone (tag, version, byte order, struct sizes): recorded in
+// sessions, compared on replay. The platform (architecture, compiler, CPU) is not in it: those are
+// fingerprint notes (record/fingerprint.hpp).
 uint64_t layout_hash();
 
 // Digest of the canonical state (DESIGN.md section 3, rule 6): the dynamic part (step, particles,

@@ -1,7 +1,9 @@
 # The second, independent build of the simulator (DESIGN.md section 3, rule 8): the state path
-# (sim/), the session reader (record/) and the replay verifier, nothing else. Configured by
-# tests/determinism_peer/run.sh with another compiler and optimisation level (clang++ -O1), it
-# verifies a session recorded by the main build.
+# (sim/), the session reader and writer (record/), the replay verifier and a recorder, nothing else
+# (no GL). Configured by tests/determinism_peer/run.sh with another compiler and optimisation level
+# (clang++ -O1), and by tests/determinism_peer/cross_arch.sh for aarch64
+# (cmake/toolchain-aarch64.cmake); it verifies sessions recorded by the main build and records
+# sessions the main build verifies.
 find_package(SQLite3 REQUIRED)
 find_package(ZLIB REQUIRED)
 file(GLOB _rec CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/record/*.cpp)
@@ -13,3 +15,6 @@ add_executable(staplesim-peer-verify ${CMAKE_CURRENT_SOURCE_DIR}/verify_main.cpp
                ${PROJECT_SOURCE_DIR}/replay/session_replay.cpp)
 target_link_libraries(staplesim-peer-verify PRIVATE peer_record staplesim_sim)
 set_target_properties(staplesim-peer-verify PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+add_executable(staplesim-peer-record ${CMAKE_CURRENT_SOURCE_DIR}/record_main.cpp)
+target_link_libraries(staplesim-peer-record PRIVATE peer_record staplesim_sim)
+set_target_properties(staplesim-peer-record PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
