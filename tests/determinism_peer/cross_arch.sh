@@ -14,12 +14,13 @@
 # 5. The emulated verifier reports a divergence (a tampered hash) at once, with one worker: it
 #    detects qemu-user itself (record::emulation(): the host's /proc/cpuinfo shows through). (a)
 #    and (b) pass --jobs 1 anyway, so a qemu that hides the host does not make them crawl.
-# Wall time: printed at the end (about 3 min on 2 idle cores, most of it emulated stepping).
+# Wall time: printed at the end (about 3 min on 2 idle cores, most of it emulated stepping); the
+# 10 s check runs in the background while the others run.
 set -euo pipefail
 main_build=$(cd "$1" && pwd)
 src=$(cd "$(dirname "$0")/../.." && pwd)
 t_start=$(date +%s)
-say() { echo "cross_arch: $*"; }
+say() { echo "cross_arch: [$(( $(date +%s) - t_start )) s] $*"; }
 fail() { echo "cross_arch: FAIL: $*" >&2; exit 1; }
 # run LOG CMD...: runs CMD with its output in LOG; its exit code in $code.
 run() { local log=$1; shift; set +e; "$@" >"$log" 2>&1; code=$?; set -e; }
@@ -43,8 +44,7 @@ case "$file_out" in *aarch64*|\?) ;; *) fail "the peer verifier is not an aarch6
 # aarch64 has fused multiply-add in its baseline: g++ contracts a*b+c into it unless told not to.
 grep -q -- "-ffp-contract=off" "$peer/CMakeFiles/staplesim_sim.dir/flags.make" ||
   fail "-ffp-contract=off did not reach the aarch64 build of sim/"
-t_built=$(date +%s)
-say "aarch64 peer built in $((t_built - t_start)) s (packages included)"
+say "aarch64 peer built (packages included)"
 
 work="$main_build/cross_arch"
 rm -rf "$work" && mkdir -p "$work"
@@ -72,13 +72,10 @@ check_verified() {  # LOG WHAT: bit for bit, architecture noted, no refusal
   say "$2: $(grep '^bit-for-bit: ' "$1")"
 }
 
-# (a) the first 10 s
-run "$work/verify_10s.log" "${qemu[@]}" "$peer/staplesim-peer-verify" --jobs 1 --seconds 10 "$db"
-[ "$code" -eq 0 ] || { cat "$work/verify_10s.log"; fail "first 10 s: the aarch64 verifier exited $code"; }
-check_verified "$work/verify_10s.log" "x86-64 recording, first 10 s"
-n10=$(python3 -c "print(min($steps, round(10 / $dt)))")
-grep -q "^bit-for-bit: $n10 steps (from step 0)" "$work/verify_10s.log" ||
-  { cat "$work/verify_10s.log"; fail "first 10 s: not the $n10 steps of the first 10 s"; }
+# (a) the first 10 s, in the background (one emulated thread): the other checks use the second core.
+"${qemu[@]}" "$peer/staplesim-peer-verify" --jobs 1 --seconds 10 "$db" >"$work/verify_10s.log" 2>&1 &
+pid_a=$!
+trap 'kill "$pid_a" 2>/dev/null || true' EXIT
 
 # (b) an excerpt around fire, split and join: from 0.2 s before the first to 0.5 s after the last
 from_t=$(python3 -c "print(max(0.0, min($fire, $split, $join) * $dt - 0.2))")
@@ -130,4 +127,12 @@ grep -q "^bit-for-bit: $n2 steps" "$work/replay_aarch64.log" ||
 grep -q "architecture: recorded on Linux aarch64, verified on Linux x86_64" "$work/replay_aarch64.log" ||
   { cat "$work/replay_aarch64.log"; fail "staplesim replay does not note the architecture"; }
 say "aarch64 recording, 2 s: $(grep '^bit-for-bit: ' "$work/replay_aarch64.log") on x86-64"
+
+set +e; wait "$pid_a"; code=$?; set -e
+trap - EXIT
+[ "$code" -eq 0 ] || { cat "$work/verify_10s.log"; fail "first 10 s: the aarch64 verifier exited $code"; }
+check_verified "$work/verify_10s.log" "x86-64 recording, first 10 s"
+n10=$(python3 -c "print(min($steps, round(10 / $dt)))")
+grep -q "^bit-for-bit: $n10 steps (from step 0)" "$work/verify_10s.log" ||
+  { cat "$work/verify_10s.log"; fail "first 10 s: not the $n10 steps of the first 10 s"; }
 say "passed in $(( $(date +%s) - t_start )) s"
