@@ -148,7 +148,7 @@ cli::Registrar reg_replay({"replay", "verify a session bit for bit (exit 3 with 
                                             "worker threads verifying the checkpoint segments (one per checkpoint "
                                             "interval, each from its restored checkpoint and compared byte for byte "
                                             "with the next) in parallel; the report is the same for any N "
-                                            "(default 0: one per hardware thread)")
+                                            "(default 0: one per hardware thread; one when running emulated, e.g. under qemu-user)")
                                  ->check(CLI::NonNegativeNumber);
                              app.add_flag("--json", o->json, "machine-readable output");
                              return [o] { return run_replay(*o); };
