@@ -61,11 +61,15 @@ int run_replay(const ReplayOptions& o) {
   for (const auto& p : rep.compatibility.problems)  // --force: say what was overridden
     std::fprintf(stderr, "staplesim replay: --force: replaying despite: %s\n", p.c_str());
   if (rep.ok) {
-    if (!o.json)
+    if (!o.json) {
       std::printf("bit-for-bit: %" PRId64 " steps (from step %" PRId64 ") and %" PRId64
                   " events reproduced exactly (%" PRId64 " checkpoint segments, %d worker%s)\n",
                   rep.steps_checked, rep.start_step, rep.events_checked, rep.segments, rep.jobs,
                   rep.jobs == 1 ? "" : "s");
+      // Next to the verdict: what differs between the recording build and this one (architecture,
+      // compiler, CPU), e.g. a session recorded on aarch64 verified here.
+      for (const auto& n : rep.compatibility.notes) std::printf("  note: %s\n", n.c_str());
+    }
     return cli::kOk;
   }
   if (!o.json) {
@@ -144,7 +148,7 @@ cli::Registrar reg_replay({"replay", "verify a session bit for bit (exit 3 with 
                                             "worker threads verifying the checkpoint segments (one per checkpoint "
                                             "interval, each from its restored checkpoint and compared byte for byte "
                                             "with the next) in parallel; the report is the same for any N "
-                                            "(default 0: one per hardware thread)")
+                                            "(default 0: one per hardware thread; one when running emulated, e.g. under qemu-user)")
                                  ->check(CLI::NonNegativeNumber);
                              app.add_flag("--json", o->json, "machine-readable output");
                              return [o] { return run_replay(*o); };
