@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/command.hpp"
+#include "cli/time_option.hpp"
 #include "record/excerpt.hpp"
 
 namespace {
@@ -34,13 +35,17 @@ int run(const ExcerptCliOptions& o) {
     std::fprintf(stderr,
                  "staplesim excerpt: --from %g --to %g: %s\n  %s holds t = %.3f .. %.3f s (steps %" PRId64
                  " .. %" PRId64 ")\n",
-                 o.from, o.to, why.c_str(), o.db.c_str(), span.first_step * dt, span.end_step * dt, span.first_step,
-                 span.end_step - 1);
+                 o.from, o.to, why.c_str(), o.db.c_str(), static_cast<double>(span.first_step) * dt,
+                 static_cast<double>(span.end_step) * dt, span.first_step,
+                 span.end_step > span.first_step ? span.end_step - 1 : span.first_step);
     return cli::kUsage;
   };
   if (!std::isfinite(o.from) || !std::isfinite(o.to) || o.from < 0 || o.to < 0)
     return usage("times must be finite and not negative");
   if (o.from >= o.to) return usage("--from must be before --to");
+  // In steps only within the session (no conversion of a huge time to an integer step).
+  const double end_s = static_cast<double>(span.end_step) * dt;
+  if (o.to > end_s + dt) return usage("--to is after the end of the session");
   record::ExcerptOptions eo;
   eo.from_step = std::llround(o.from / dt);
   eo.to_step = std::llround(o.to / dt);
@@ -88,8 +93,9 @@ cli::Registrar reg({"excerpt", "write a small self-contained session of a time w
                       auto o = std::make_shared<ExcerptCliOptions>();
                       app.add_option("db", o->db, "session database")->required()->check(CLI::ExistingFile);
                       app.add_option("--from", o->from, "start time (s); the excerpt starts at the checkpoint at or before it")
-                          ->required();
-                      app.add_option("--to", o->to, "end time (s)")->required();
+                          ->required()
+                          ->check(cli::time_seconds());
+                      app.add_option("--to", o->to, "end time (s)")->required()->check(cli::time_seconds());
                       app.add_option("--out", o->out, "excerpt database to create")->required();
                       app.add_flag("--overwrite", o->overwrite, "replace an existing --out file");
                       app.add_flag("--json", o->json, "machine-readable output");

@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include "cli/command.hpp"
+#include "cli/time_option.hpp"
 #include "replay/session_replay.hpp"
 #include "sim/mesh_io.hpp"
 
@@ -52,7 +53,8 @@ int run(const ExportOptions& o) {
 cli::Registrar reg({"export", "write the skinned meshes of a session at a time (.obj or .ply)", [](CLI::App& app) {
                       auto o = std::make_shared<ExportOptions>();
                       app.add_option("db", o->db, "session database")->required()->check(CLI::ExistingFile);
-                      app.add_option("--time", o->time, "time in seconds (default: the end of the session)");
+                      app.add_option("--time", o->time, "time in seconds (default: the end of the session)")
+                          ->check(cli::time_seconds());
                       app.add_option("--out", o->out, "output file, .obj or .ply")->required();
                       app.add_flag("--grid", o->grid, "also write the particle grid (ring-1 links) as lines");
                       return [o] { return run(*o); };

@@ -8,6 +8,7 @@
 #include <iostream>
 
 #include "cli/command.hpp"
+#include "cli/time_option.hpp"
 #include "cli/progress.hpp"
 #include "cli/run_loop.hpp"
 #include "record/recorder.hpp"
@@ -56,7 +57,7 @@ int run(const RecordOptions& o) {
   std::string status = "completed";
   if (!sum.stable) status = "failed:instability at step " + std::to_string(sum.unstable_step);
   else if (g_stop) status = "failed:interrupted";
-  rec.finish(world, status);
+  rec.finish(world, status, src->take_malformed());  // lines read after the last step, too
   std::printf("recorded %s: %" PRId64 " steps (%.3f s), %" PRId64 " samples, %" PRId64 " rejected, %zu events, status %s\n",
               o.out.c_str(), sum.steps, world.time(), rec.samples(), rec.rejected(), sum.events.size(),
               status.c_str());
@@ -82,7 +83,8 @@ cli::Registrar reg({"record", "record a session (scripted trajectory or live NDJ
                       app.add_option("--participant", o->participant, "participant id");
                       app.add_option("--cohort", o->cohort, "cohort (e.g. novice, intermediate, expert)");
                       app.add_option("--attempt", o->attempt, "attempt number")->check(CLI::PositiveNumber);
-                      app.add_option("--seconds", o->seconds, "stop after this much simulated time");
+                      app.add_option("--seconds", o->seconds, "stop after this much simulated time")
+                          ->check(cli::time_seconds());
                       app.add_option("--checkpoint-every", o->checkpoint_every,
                                      "steps between checkpoints (default: one simulated second)");
                       app.add_flag("--overwrite", o->overwrite, "replace an existing file");

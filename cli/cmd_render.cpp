@@ -23,6 +23,7 @@
 #include <thread>
 
 #include "cli/command.hpp"
+#include "cli/time_option.hpp"
 #include "cli/progress.hpp"
 #include "record/excerpt.hpp"
 #include "replay/png_write.hpp"
@@ -203,8 +204,10 @@ cli::Registrar reg({"render", "replay a session off-screen and write PNG frames"
                       app.add_option("--out", o->out, "directory for frame_NNNNNN.png")->required();
                       app.add_option("--fps", o->fps, "frames per simulated second (default 30)");
                       app.add_option("--size", o->size, "image size WxH (default 640x480)");
-                      app.add_option("--from", o->from, "first frame time, s (default: the session's start)");
-                      app.add_option("--to", o->to, "last frame time, s (default: end of session)");
+                      app.add_option("--from", o->from, "first frame time, s (default: the session's start)")
+                          ->check(cli::time_seconds());
+                      app.add_option("--to", o->to, "last frame time, s (default: end of session)")
+                          ->check(cli::time_seconds());
                       app.add_option("--camera", o->camera, "camera name from the scene (default: its first)");
                       app.add_option("--backend", o->backend, "osmesa, egl or auto (default)")
                           ->check(CLI::IsMember({"auto", "osmesa", "egl"}));

@@ -2,12 +2,14 @@
 #include <CLI/CLI.hpp>
 
 #include <cinttypes>
+#include <cmath>
 #include <cstdio>
 #include <map>
 #include <optional>
 #include <nlohmann/json.hpp>
 
 #include "cli/command.hpp"
+#include "cli/time_option.hpp"
 #include "cli/progress.hpp"
 #include "replay/session_replay.hpp"
 
@@ -43,6 +45,8 @@ int run_replay(const ReplayOptions& o) {
   j["steps_checked"] = rep.steps_checked;
   j["events_checked"] = rep.events_checked;
   j["segments"] = rep.segments;
+  j["status"] = rep.status;
+  j["recorded_steps"] = rep.recorded_steps;
   j["jobs"] = rep.jobs;
   if (!rep.ok && !rep.refused) {
     j["first_divergent_step"] = rep.first_divergent_step;
@@ -58,6 +62,13 @@ int run_replay(const ReplayOptions& o) {
     std::fprintf(stderr, "(--force replays anyway and reports what happens)\n");
     return cli::kBadInput;
   }
+  if (rep.status == "recording")
+    std::fprintf(stderr,
+                 "staplesim replay: note: %s has status 'recording': its writer did not finish (killed, crashed, or "
+                 "still writing); verifying the %" PRId64 " steps it committed\n",
+                 o.db.c_str(), rep.recorded_steps);
+  else if (rep.status != "completed")
+    std::fprintf(stderr, "staplesim replay: note: %s has status '%s'\n", o.db.c_str(), rep.status.c_str());
   for (const auto& p : rep.compatibility.problems)  // --force: say what was overridden
     std::fprintf(stderr, "staplesim replay: --force: replaying despite: %s\n", p.c_str());
   if (rep.ok) {
@@ -139,7 +150,8 @@ cli::Registrar reg_replay({"replay", "verify a session bit for bit (exit 3 with 
                              auto o = std::make_shared<ReplayOptions>();
                              app.add_option("db", o->db, "session database")->required()->check(CLI::ExistingFile);
                              app.add_flag("--force", o->force, "replay even if the recording build looks incompatible");
-                             app.add_option("--from", o->from, "start at the checkpoint at or before this time (s)");
+                             app.add_option("--from", o->from, "start at the checkpoint at or before this time (s)")
+                                 ->check(cli::time_seconds());
                              app.add_option("--jobs,-j", o->jobs,
                                             "worker threads verifying the checkpoint segments (one per checkpoint "
                                             "interval, each from its restored checkpoint and compared byte for byte "

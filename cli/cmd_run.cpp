@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/command.hpp"
+#include "cli/time_option.hpp"
 #include "cli/run_loop.hpp"
 #include "sim/world.hpp"
 
@@ -80,7 +81,8 @@ cli::Registrar reg({"run", "run a scene headless (no file written)", [](CLI::App
                       app.add_option("--input", o->input, "trajectory JSON file (tools hold still without one)")
                           ->check(CLI::ExistingFile);
                       app.add_option("--seconds", o->seconds,
-                                     "simulated seconds (default: the trajectory's length, or 1 s)");
+                                     "simulated seconds (default: the trajectory's length, or 1 s)")
+                          ->check(cli::time_seconds());
                       app.add_option("--export", o->export_path, "write the skinned meshes at the end (.obj or .ply)");
                       app.add_flag("--json", o->json, "machine-readable output");
                       return [o] { return run(*o); };

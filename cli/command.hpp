@@ -12,7 +12,11 @@ class App;
 namespace cli {
 
 // Exit codes (DESIGN.md section 5).
-enum Exit : int { kOk = 0, kUsage = 1, kBadInput = 2, kDiverged = 3, kUnstable = 4 };
+enum Exit : int { kOk = 0, kUsage = 1, kBadInput = 2, kDiverged = 3, kUnstable = 4, kEnvironment = 5 };
+
+// The largest time a command-line option may name (s): far beyond any session, small enough that
+// time / dt is an exact step count (times are checked finite and in range before any conversion).
+inline constexpr double kMaxTimeS = 1e7;
 
 struct Command {
   std::string name;

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <exception>
 #include <map>
+#include <new>
 
 #include "cli/command.hpp"
 #include "sim/error.hpp"
@@ -42,6 +43,12 @@ int main(int argc, char** argv) {
   } catch (const sim::InputError& e) {
     std::fprintf(stderr, "staplesim: bad input: %s\n", e.what());
     return cli::kBadInput;
+  } catch (const sim::EnvironmentError& e) {
+    std::fprintf(stderr, "staplesim: environment failure: %s\n", e.what());
+    return cli::kEnvironment;
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr, "staplesim: environment failure: out of memory\n");
+    return cli::kEnvironment;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "staplesim: error: %s\n", e.what());
     return cli::kBadInput;

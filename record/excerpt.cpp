@@ -11,6 +11,8 @@
 #include <vector>
 
 #include "record/checkpoint_codec.hpp"
+#include "record/schema.hpp"
+#include "record/session_lock.hpp"
 #include "record/sqlite_db.hpp"
 #include "sim/error.hpp"
 
@@ -24,10 +26,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// A read-only connection to a session file, opened like SessionReader does (mode=ro; immutable for a
-// WAL-mode file without its -wal, so that no side files are created). Without PRAGMA query_only:
-// VACUUM INTO, which only reads this database, is refused under query_only.
-Db open_read_only(const std::string& path) {
+// The source as a file: URI for ATTACH, read-only like SessionReader opens it (immutable for a
+// WAL-mode file without its -wal, so that no side files are created).
+std::string source_uri(const std::string& path) {
   unsigned char hdr[20] = {};
   {
     std::ifstream in(path, std::ios::binary);
@@ -37,24 +38,7 @@ Db open_read_only(const std::string& path) {
   const bool wal_mode = hdr[18] == 2 || hdr[19] == 2;
   std::string query = "mode=ro";
   if (wal_mode && !fs::exists(path + "-wal", ec)) query += "&immutable=1";
-  Db db(detail::file_uri(fs::absolute(path).string(), query), SQLITE_OPEN_READONLY, ErrorKind::Input, path);
-  sqlite3_db_config(db.get(), SQLITE_DBCONFIG_DEFENSIVE, 1, nullptr);
-  sqlite3_db_config(db.get(), SQLITE_DBCONFIG_TRUSTED_SCHEMA, 0, nullptr);
-  return db;
-}
-
-std::optional<int64_t> query_opt(const Db& db, const std::string& sql, const std::string& table) {
-  Stmt s = db.prepare(sql, table);
-  if (!s.step() || s.is_null(0)) return std::nullopt;
-  return s.i64(0);
-}
-
-SessionSpan span_of(const Db& db) {
-  SessionSpan sp;
-  sp.first_step = query_opt(db, "SELECT min(step) FROM checkpoints", "checkpoints").value_or(0);
-  const std::optional<int64_t> last = query_opt(db, "SELECT max(first_step + count) - 1 FROM hash_runs", "hash_runs");
-  sp.end_step = last ? *last + 1 : sp.first_step;
-  return sp;
+  return detail::file_uri(fs::absolute(path).string(), query);
 }
 
 std::string hex64(uint64_t v) {
@@ -87,7 +71,7 @@ struct TempFile {
 
 }  // namespace
 
-SessionSpan session_span(const SessionReader& r) { return span_of(open_read_only(r.path())); }
+SessionSpan session_span(const SessionReader& r) { return {r.first_step(), r.end_step()}; }
 
 ExcerptResult write_excerpt(const std::string& source, const std::string& out, const ExcerptOptions& o) {
   const SessionReader src(source);  // validates the source (header, application id, version, schema, quick_check)
@@ -96,8 +80,8 @@ ExcerptResult write_excerpt(const std::string& source, const std::string& out, c
     if (fs::equivalent(source, out, ec)) throw sim::InputError(out, "", "is the source session itself");
     if (!o.overwrite) throw sim::InputError(out, "", "file exists; refusing to overwrite it (--overwrite replaces it)");
   }
-  Db in = open_read_only(source);
-  const SessionSpan span = span_of(in);
+  const SessionLock out_lock(out);  // never replace a file a recorder is writing
+  const SessionSpan span = session_span(src);
   const std::string range = "steps " + std::to_string(o.from_step) + " .. " + std::to_string(o.to_step);
   const std::string holds = source + " holds steps " + std::to_string(span.first_step) + " .. " +
                             std::to_string(span.end_step) + " (exclusive)";
@@ -123,16 +107,45 @@ ExcerptResult write_excerpt(const std::string& source, const std::string& out, c
     res.source_digest = bytes_digest(bytes);
   }
 
-  // 1. A consistent copy of the source (VACUUM INTO only reads the source connection).
+  // 1. A new file from the project's own schema (schemas/session.sql), never from the source's:
+  // nothing of the source's schema (views, triggers, extra tables or columns) reaches the excerpt.
+  // Only the window's rows are copied, column by column, from the source attached read-only.
+  const std::string lo = std::to_string(start), hi = std::to_string(o.to_step);
   TempFile tmp{out + ".excerpt-tmp-" + std::to_string(::getpid())};
   remove_files(tmp.path);
-  in.exec("VACUUM INTO " + detail::sql_quote(tmp.path), "database");
-  in.close();
 
   {
-    Db db(tmp.path, SQLITE_OPEN_READWRITE, ErrorKind::Runtime, out);
+    Db db(tmp.path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, ErrorKind::Runtime, out);
+    sqlite3_db_config(db.get(), SQLITE_DBCONFIG_DEFENSIVE, 1, nullptr);
+    sqlite3_db_config(db.get(), SQLITE_DBCONFIG_TRUSTED_SCHEMA, 0, nullptr);
     db.exec("PRAGMA journal_mode = DELETE");
+    db.exec(std::string(session_schema_sql()), "schema");
+    db.exec("ATTACH " + detail::sql_quote(source_uri(source)) + " AS src", "database");
     db.exec("BEGIN IMMEDIATE");
+    const std::string window = " WHERE step >= " + lo + " AND step < " + hi;
+    const std::pair<const char*, std::string> copies[] = {
+        {"meta", "key, value"},
+        {"meshes", "path, size, digest, bytes"},
+        {"tools", "id, name"},
+        {"samples", "step, seq, tool, time_before_end_us, pos_x_um, pos_y_um, pos_z_um, quat_w, quat_x, quat_y, quat_z,"
+                    " jaw, buttons"},
+        {"rejected_samples", "step, seq, tool, raw, reason"},
+        {"events", "step, seq, kind, payload"},
+        {"hash_runs", "first_step, count, hashes"},
+        {"checkpoints", "step, encoding, base_step, size, digest, state"},
+    };
+    for (const auto& [t, cols] : copies) {
+      std::string where;
+      if (std::string(t) == "samples" || std::string(t) == "rejected_samples" || std::string(t) == "events")
+        where = window;
+      else if (std::string(t) == "hash_runs")
+        where = " WHERE first_step < " + hi + " AND first_step + count > " + lo;
+      else if (std::string(t) == "checkpoints")
+        where = " WHERE step >= " + lo + " AND step <= " + hi;
+      db.exec(std::string("INSERT INTO main.") + t + "(" + cols + ") SELECT " + cols + " FROM src." + t + where +
+                  (std::string(t) == "checkpoints" ? " ORDER BY step" : ""),
+              t);
+    }
 
     // 2. Checkpoints in the window whose delta base is outside it: the first becomes a keyframe, the
     // others deltas against it (when clearly smaller, as the writer decides) or keyframes.
@@ -177,20 +190,14 @@ ExcerptResult write_excerpt(const std::string& source, const std::string& out, c
     }
     upd = {};
 
-    // 3. Only the window's rows.
-    const std::string lo = std::to_string(start), hi = std::to_string(o.to_step);
-    for (const char* t : {"samples", "rejected_samples", "events"})
-      db.exec(std::string("DELETE FROM ") + t + " WHERE step < " + lo + " OR step >= " + hi, t);
+    // 3. Hash runs across the window's ends are cut (SET sees the old row).
     // Hash runs: drop those outside the window, cut the ones across its ends (SET sees the old row).
-    db.exec("DELETE FROM hash_runs WHERE first_step + count <= " + lo + " OR first_step >= " + hi, "hash_runs");
     db.exec("UPDATE hash_runs SET hashes = substr(hashes, 8 * (" + lo + " - first_step) + 1), count = count - (" + lo +
                 " - first_step), first_step = " + lo + " WHERE first_step < " + lo,
             "hash_runs");
     db.exec("UPDATE hash_runs SET hashes = substr(hashes, 1, 8 * (" + hi + " - first_step)), count = " + hi +
                 " - first_step WHERE first_step + count > " + hi,
             "hash_runs");
-    db.exec("DELETE FROM checkpoints WHERE step < " + lo + " OR step > " + hi, "checkpoints");
-    db.exec("DELETE FROM questionnaire", "questionnaire");
     if (db.query_i64("SELECT count(*) FROM checkpoints WHERE base_step IS NOT NULL AND base_step NOT IN "
                      "(SELECT step FROM checkpoints)",
                      "checkpoints") != 0)
@@ -227,6 +234,7 @@ ExcerptResult write_excerpt(const std::string& source, const std::string& out, c
     integer("count_checkpoints", res.counts.checkpoints);
     put_text = {};
     db.exec("COMMIT");
+    db.exec("DETACH src");
     db.exec("VACUUM");
   }
 

@@ -4,6 +4,7 @@
 #include <stdexcept>
 #include <nlohmann/json.hpp>
 
+#include "sim/budget.hpp"
 #include "sim/serialize.hpp"
 
 namespace record {
@@ -54,6 +55,47 @@ std::string sample_to_json(const sim::HapticSample& s) {
   j["jaw"] = num(s.jaw);
   j["buttons"] = s.buttons;
   return j.dump();
+}
+
+std::string escape_raw_line(const std::string& raw) {
+  static const char* kHex = "0123456789abcdef";
+  const size_t limit = static_cast<size_t>(sim::budget::kMaxRejectedRawBytes);
+  std::string out;
+  size_t i = 0;
+  const size_t n = raw.size();
+  while (i < n && out.size() < limit) {
+    const auto c = static_cast<unsigned char>(raw[i]);
+    // Length of a well-formed UTF-8 sequence starting here (0: not one).
+    size_t len = 0;
+    if (c >= 0x20 && c < 0x7f) len = 1;
+    else if (c >= 0xc2 && c <= 0xdf) len = 2;
+    else if (c >= 0xe0 && c <= 0xef) len = 3;
+    else if (c >= 0xf0 && c <= 0xf4) len = 4;
+    bool ok = len > 0 && i + len <= n;
+    for (size_t k = 1; ok && k < len; ++k) ok = (static_cast<unsigned char>(raw[i + k]) & 0xc0) == 0x80;
+    if (ok && len == 3) {
+      const auto c1 = static_cast<unsigned char>(raw[i + 1]);
+      ok = !(c == 0xe0 && c1 < 0xa0) && !(c == 0xed && c1 >= 0xa0);  // overlong, surrogates
+    }
+    if (ok && len == 4) {
+      const auto c1 = static_cast<unsigned char>(raw[i + 1]);
+      ok = !(c == 0xf0 && c1 < 0x90) && !(c == 0xf4 && c1 >= 0x90);
+    }
+    if (c == '\\') {
+      out += "\\\\";
+      ++i;
+    } else if (ok) {
+      out.append(raw, i, len);
+      i += len;
+    } else {
+      out += "\\x";
+      out += kHex[c >> 4];
+      out += kHex[c & 15];
+      ++i;
+    }
+  }
+  if (i < n) out += "... (" + std::to_string(n) + " bytes)";
+  return out;
 }
 
 namespace {
@@ -119,7 +161,7 @@ void Recorder::on_step(const sim::World& world, const sim::InputFrame& frame, co
     }
   }
   for (const sim::MalformedLine& m : malformed) {
-    b.rejected.push_back({k, seq++, "", m.raw, m.reason});
+    b.rejected.push_back({k, seq++, "", escape_raw_line(m.raw), escape_raw_line(m.reason)});
     ++rejected_;
   }
   for (size_t e = 0; e < r.events.size(); ++e) b.events.push_back({r.events[e], static_cast<int32_t>(e)});
@@ -134,7 +176,8 @@ void Recorder::on_step(const sim::World& world, const sim::InputFrame& frame, co
   if (due) push_batch();
 }
 
-void Recorder::finish(const sim::World& world, const std::string& status) {
+void Recorder::finish(const sim::World& world, const std::string& status,
+                      const std::vector<sim::MalformedLine>& trailing) {
   if (finished_) throw std::logic_error("Recorder::finish called twice");
   thread_->check();  // a failed writer thread: its error, not a completed file
   if (!batch_) batch_ = thread_->take_batch();
@@ -149,6 +192,11 @@ void Recorder::finish(const sim::World& world, const std::string& status) {
   finished_ = true;  // from here on the destructor has nothing to hand over
   SessionWriter& w = thread_->drain();
   final_stats_ = thread_->stats();
+  int32_t seq = 0;
+  for (const sim::MalformedLine& m : trailing) {
+    w.add_rejected(world.state().step, seq++, "", escape_raw_line(m.raw), escape_raw_line(m.reason));
+    ++rejected_;
+  }
   w.finish(status);
 }
 

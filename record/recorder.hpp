@@ -47,7 +47,10 @@ class Recorder {
                const std::vector<sim::MalformedLine>& malformed);
   // Final checkpoint and status ('completed', or 'failed:<reason>'): drains the writer queue, then
   // marks the file finished (VACUUM, WAL folded in) on the calling thread.
-  void finish(const sim::World& world, const std::string& status);
+  // `trailing`: malformed lines read after the last step (a live stream's last lines), kept in
+  // rejected_samples at step = steps recorded (they arrived after every step).
+  void finish(const sim::World& world, const std::string& status,
+              const std::vector<sim::MalformedLine>& trailing = {});
   ~Recorder();
   Recorder(const Recorder&) = delete;
   Recorder& operator=(const Recorder&) = delete;
@@ -72,5 +75,10 @@ class Recorder {
 
 // A rejected sample as text for the rejected_samples table (what the world was given).
 std::string sample_to_json(const sim::HapticSample& s);
+
+// A malformed line's bytes as rejected_samples.raw: valid UTF-8 text is kept, a backslash becomes
+// "\\", control bytes and bytes that are not UTF-8 become "\xNN"; at most
+// sim::budget::kMaxRejectedRawBytes of the line are kept, then "... (N bytes)" says how long it was.
+std::string escape_raw_line(const std::string& raw);
 
 }  // namespace record

@@ -9,6 +9,7 @@
 
 #include "record/checkpoint_codec.hpp"
 #include "record/schema.hpp"
+#include "record/session_checks.hpp"
 #include "record/sqlite_db.hpp"
 #include "sim/error.hpp"
 #include "sim/world.hpp"
@@ -67,6 +68,7 @@ struct SessionReader::Impl {
   std::string path;
   Db db;
   int version = 0;
+  detail::SessionExtent extent;  // checked at open (record/session_checks.cpp)
   // The last base checkpoint decoded (deltas of one keyframe share it).
   mutable std::optional<std::pair<int64_t, std::string>> base_cache;
 
@@ -277,6 +279,7 @@ SessionReader::SessionReader(const std::string& path) : impl_(std::make_unique<I
   sqlite3_db_config(r.db.get(), SQLITE_DBCONFIG_TRUSTED_SCHEMA, 0, nullptr);
   r.db.exec("PRAGMA query_only = ON");
   r.validate();
+  r.extent = detail::check_session_tables(r.db, path);
 }
 
 SessionReader::~SessionReader() = default;
@@ -361,9 +364,9 @@ BuildFingerprint SessionReader::fingerprint() const {
 
 std::string SessionReader::status() const { return meta_value("status"); }
 
-int64_t SessionReader::steps_recorded() const {
-  return parse_number<int64_t>(meta_value("steps"), impl_->path, "steps");
-}
+int64_t SessionReader::steps_recorded() const { return impl_->extent.steps; }
+int64_t SessionReader::first_step() const { return impl_->extent.first_step; }
+int64_t SessionReader::end_step() const { return impl_->extent.end_step; }
 
 std::string SessionReader::scene_json() const { return meta_value("scene_json"); }
 
@@ -430,7 +433,13 @@ void SessionReader::for_each_sample(int64_t from, int64_t to, const std::functio
       r.fail("samples.tool", "tool id " + std::to_string(tid) + " at step " + std::to_string(row.step) +
                                  " is not in table tools");
     row.tool = it->second;
-    row.q.device_time_us = end_us - r.get_int(s, 3, "samples", "time_before_end_us", row.step);
+    // In its step's window: 0 <= time_before_end_us <= end(step) (device times start at 0).
+    const int64_t before = r.get_int(s, 3, "samples", "time_before_end_us", row.step);
+    if (before < 0 || before > end_us)
+      r.fail("samples row step=" + std::to_string(row.step) + " seq=" + std::to_string(row.seq),
+             "time_before_end_us " + std::to_string(before) + " is outside [0, " + std::to_string(end_us) +
+                 "] (the device time must lie in the session, at or before the end of its step)");
+    row.q.device_time_us = end_us - before;
     for (int k = 0; k < 3; ++k) row.q.pos_um[k] = r.get_int(s, 4 + k, "samples", kPos[k], row.step);
     for (int k = 0; k < 4; ++k) row.q.quat[k] = r.get_ranged<int32_t>(s, 7 + k, "samples", kQuat[k], row.step);
     row.q.jaw = r.get_ranged<int32_t>(s, 11, "samples", "jaw", row.step);
@@ -504,11 +513,12 @@ std::vector<HashRow> SessionReader::hashes(int64_t from, int64_t to) const {
     const int64_t n = r.get_int(s, 1, "hash_runs", "count", first);
     if (s.type(2) != SQLITE_BLOB) r.fail("hash_runs.hashes", "not a BLOB at first_step " + std::to_string(first));
     const std::string b = s.blob(2);
-    if (n < 1 || static_cast<int64_t>(b.size()) != 8 * n)
-      r.fail("hash_runs.hashes", std::to_string(b.size()) + " bytes for count " + std::to_string(n) +
-                                     " at first_step " + std::to_string(first));
-    if (first < next) r.fail("hash_runs.first_step", "run at step " + std::to_string(first) + " overlaps the previous one");
-    next = first + n;
+    const std::string row = "hash_runs row first_step=" + std::to_string(first);
+    int64_t want = 0;
+    if (n < 1 || __builtin_mul_overflow(n, int64_t{8}, &want) || static_cast<int64_t>(b.size()) != want)
+      r.fail(row, std::to_string(b.size()) + " bytes for count " + std::to_string(n));
+    if (first < next) r.fail(row, "overlaps the previous run");
+    next = detail::checked_add(first, n, r.path, row, "first_step + count");
     const auto* p = reinterpret_cast<const unsigned char*>(b.data());
     for (int64_t i = std::max<int64_t>(0, from - first); i < n && first + i < to; ++i)
       out.push_back({first + i, le64(p + 8 * i)});
@@ -526,7 +536,7 @@ std::optional<uint64_t> SessionReader::hash_at(int64_t step) const {
   if (!s.step()) return std::nullopt;
   const int64_t first = r.get_int(s, 0, "hash_runs", "first_step", step);
   const int64_t n = r.get_int(s, 1, "hash_runs", "count", step);
-  if (step >= first + n) return std::nullopt;
+  if (n < 1 || step - first >= n) return std::nullopt;  // first <= step: no overflow
   const std::string b = s.blob(2);
   if (b.size() != 8) r.fail("hash_runs.hashes", "too short for step " + std::to_string(step));
   return le64(reinterpret_cast<const unsigned char*>(b.data()));

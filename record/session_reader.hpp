@@ -6,6 +6,9 @@
 // every table and column of the schema, meta.format. Anything wrong throws sim::InputError naming
 // the file and the table or field. Reading never modifies the file.
 //
+// Then every integer the readers compute with is range-checked against the others (meta.steps and
+// status, hash_runs, checkpoints, the step ranges of the tables, the recorded row counts; see
+// record/session_checks.hpp): a file whose tables disagree is refused naming the table and row.
 // A file whose writer was killed (meta.status 'recording') is valid: it holds every committed batch.
 // One reader per thread.
 #pragma once
@@ -45,7 +48,12 @@ class SessionReader {
   BuildFingerprint fingerprint() const;
   std::string status() const;  // 'recording' | 'completed' | 'failed:<reason>'
   bool completed() const { return status() == "completed"; }
-  int64_t steps_recorded() const;  // meta.steps
+  int64_t steps_recorded() const;  // meta.steps (checked against the hashes at open)
+  // The steps the file holds, checked against each other at open (record/session_checks.hpp):
+  // [first_step, end_step) have a hash each; first_step is the earliest checkpoint (0 for a full
+  // recording, S for an excerpt); end_step == steps_recorded() (one more in a killed recording).
+  int64_t first_step() const;
+  int64_t end_step() const;
   std::string scene_json() const;
   // Embedded mesh files, ordered by path; size and digest are verified.
   std::vector<sim::MeshBlob> mesh_blobs() const;

@@ -18,6 +18,7 @@
 #include "record/checkpoint_codec.hpp"
 #include "record/fingerprint.hpp"
 #include "record/schema.hpp"
+#include "record/session_lock.hpp"
 #include "record/session_reader.hpp"
 #include "record/sqlite_db.hpp"
 #include "sim/error.hpp"
@@ -82,6 +83,7 @@ void validate_answer(const QuestionnaireAnswer& a, const std::string& file) {
 }
 
 struct SessionWriter::Impl {
+  SessionLock lock;  // first member: released last, after the connection is closed
   std::string path;
   WriterOptions opt;
   Db db;
@@ -193,6 +195,9 @@ SessionWriter::~SessionWriter() {
 SessionWriter SessionWriter::create(const std::string& path, const SessionMeta& meta, const WriterOptions& options) {
   if (options.batch_steps < 1) throw std::invalid_argument("WriterOptions.batch_steps must be >= 1");
   if (options.keyframe_every < 1) throw std::invalid_argument("WriterOptions.keyframe_every must be >= 1");
+  // The path's lock first (record/session_lock.hpp): a file another recorder is writing is never
+  // replaced, not even with overwrite (sim::EnvironmentError, exit 5).
+  SessionLock lock(path);
   if (std::filesystem::exists(path)) {
     if (!options.overwrite)
       throw sim::InputError(path, "", "file exists; refusing to overwrite it (choose another path or allow overwrite)");
@@ -211,6 +216,7 @@ SessionWriter SessionWriter::create(const std::string& path, const SessionMeta& 
   std::filesystem::remove(path + "-shm", ec);
 
   auto impl = std::make_unique<Impl>();
+  impl->lock = std::move(lock);
   impl->path = path;
   impl->opt = options;
   impl->dt = meta.dt;
@@ -419,6 +425,7 @@ void SessionWriter::finish(const std::string& status) {
   sqlite3_exec(w.db.get(), "PRAGMA wal_checkpoint(TRUNCATE)", nullptr, nullptr, nullptr);
   sqlite3_exec(w.db.get(), "PRAGMA journal_mode = DELETE", nullptr, nullptr, nullptr);
   w.db.close();
+  w.lock.release();
   w.finished = true;
 }
 
@@ -430,6 +437,7 @@ void SessionWriter::abandon() noexcept {
   w.run_bytes.clear();
   w.release_statements();
   w.db.close();
+  w.lock.release();
   w.finished = true;  // nothing more is written, also not by the destructor
 }
 
@@ -454,6 +462,7 @@ void attach_questionnaire(const std::string& path, const std::vector<Questionnai
       seen[{a.participant, a.item}] = true;
     }
   }
+  const SessionLock lock(path);  // not while a recorder writes it
   Db db(detail::file_uri(std::filesystem::absolute(path).string(), ""), SQLITE_OPEN_READWRITE, ErrorKind::Runtime,
         path);
   db.exec("BEGIN IMMEDIATE");

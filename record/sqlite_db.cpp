@@ -7,13 +7,26 @@
 
 namespace record::detail {
 
+bool environment_code(int rc) {
+  switch (rc & 0xff) {
+    case SQLITE_FULL: case SQLITE_IOERR: case SQLITE_NOMEM: case SQLITE_BUSY: case SQLITE_LOCKED:
+    case SQLITE_READONLY: case SQLITE_CANTOPEN: case SQLITE_PERM: case SQLITE_NOLFS:
+      return true;
+    default:
+      return false;
+  }
+}
+
 void throw_sqlite(ErrorKind kind, const std::string& file, const std::string& table, sqlite3* db, int rc,
                   const std::string& doing) {
   std::string msg = doing + ": " + (db ? sqlite3_errmsg(db) : sqlite3_errstr(rc));
   const int primary = rc & 0xff;
   if (db && primary != SQLITE_OK && std::string(sqlite3_errmsg(db)) != sqlite3_errstr(rc))
     msg += std::string(" (") + sqlite3_errstr(rc) + ")";
-  if (kind == ErrorKind::Input) throw sim::InputError(file, table.empty() ? "database" : table, msg);
+  if (kind == ErrorKind::Input)
+    throw sim::InputError(file, table.empty() ? "database" : table, msg);
+  // Writing: disk full, I/O errors, a lock are the machine's fault (exit 5), not the input's.
+  if (environment_code(rc)) throw sim::EnvironmentError(file + (table.empty() ? "" : ": " + table) + ": " + msg);
   throw std::runtime_error(file + (table.empty() ? "" : ": " + table) + ": " + msg);
 }
 
@@ -111,6 +124,7 @@ Db::Db(const std::string& uri, int flags, ErrorKind kind, std::string file) : ki
     sqlite3_close(h_);
     h_ = nullptr;
     if (kind == ErrorKind::Input) throw sim::InputError(file_, "database", "cannot open: " + msg);
+    if (environment_code(rc)) throw sim::EnvironmentError(file_ + ": cannot open: " + msg);
     throw std::runtime_error(file_ + ": cannot open: " + msg);
   }
   sqlite3_extended_result_codes(h_, 1);
@@ -146,6 +160,7 @@ void Db::exec(const std::string& sql, const std::string& table) {
     sqlite3_free(err);
     const std::string doing = "executing \"" + sql.substr(0, 60) + "\": " + msg;
     if (kind_ == ErrorKind::Input) throw sim::InputError(file_, table.empty() ? "database" : table, doing);
+    if (environment_code(rc)) throw sim::EnvironmentError(file_ + ": " + doing);
     throw std::runtime_error(file_ + ": " + doing);
   }
 }

@@ -13,6 +13,10 @@ namespace record::detail {
 // the file and the table; for a file being written std::runtime_error naming the file.
 enum class ErrorKind { Input, Runtime };
 
+// SQLite result codes that are a failure of the machine (disk full, I/O, locks, memory): thrown as
+// sim::EnvironmentError (exit 5). Reading an untrusted file, a corrupt page stays an InputError.
+bool environment_code(int rc);
+
 [[noreturn]] void throw_sqlite(ErrorKind kind, const std::string& file, const std::string& table, sqlite3* db,
                                int rc, const std::string& doing);
 

@@ -340,6 +340,8 @@ VerifyReport verify(const std::string& path, const VerifyOptions& o) {
   Replayer rp(path);
   const record::SessionReader& rd = rp.reader();
   rep.dt = rd.session_meta().dt;
+  rep.status = rd.status();
+  rep.recorded_steps = rd.steps_recorded();
   rep.compatibility = check_compatibility(rd);
   if (!rep.compatibility.ok && !o.force) {
     rep.refused = true;

@@ -98,6 +98,8 @@ struct VerifyReport {
   bool refused = false;                // incompatible build and not forced
   Compatibility compatibility;
   double dt = 0;                       // the session's step (s)
+  std::string status;                  // meta.status ('recording': the writer did not finish)
+  int64_t recorded_steps = 0;          // meta.steps (checked against the hashes when the file opened)
   int64_t start_step = 0;              // first step replayed
   int64_t steps_checked = 0;
   int64_t events_checked = 0;

@@ -22,4 +22,11 @@ class InputError : public std::runtime_error {
   std::string file_, field_;
 };
 
+// A failure of the machine, not of the input: disk full, an I/O error, a recording's lock held by
+// another writer, no memory. The command line turns it into exit code 5.
+class EnvironmentError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 }  // namespace sim

@@ -27,9 +27,93 @@ std::string fmt(double v) {
 
 Node root(const json& j, const std::string& file) { return Node{&j, &file, ""}; }
 
+namespace {
+// SAX handler that only tracks where it is and which keys each open object has seen.
+class DuplicateKeyFinder final : public nlohmann::json_sax<json> {
+ public:
+  std::string found;  // JSON path of the first duplicate key
+
+  bool null() override { return value(); }
+  bool boolean(bool) override { return value(); }
+  bool number_integer(number_integer_t) override { return value(); }
+  bool number_unsigned(number_unsigned_t) override { return value(); }
+  bool number_float(number_float_t, const string_t&) override { return value(); }
+  bool string(string_t&) override { return value(); }
+  bool binary(binary_t&) override { return value(); }
+  bool start_object(std::size_t) override {
+    value();
+    stack_.push_back(Frame{true, {}, {}, 0});
+    return true;
+  }
+  bool key(string_t& k) override {
+    Frame& f = stack_.back();
+    f.segment = escape(k);
+    if (!f.keys.insert(k).second) {
+      for (const Frame& g : stack_) found += "/" + g.segment;
+      return false;  // stop: the first one is reported
+    }
+    return true;
+  }
+  bool end_object() override {
+    stack_.pop_back();
+    return true;
+  }
+  bool start_array(std::size_t) override {
+    value();
+    stack_.push_back(Frame{false, {}, {}, 0});
+    return true;
+  }
+  bool end_array() override {
+    stack_.pop_back();
+    return true;
+  }
+  bool parse_error(std::size_t, const std::string&, const nlohmann::detail::exception&) override { return false; }
+
+ private:
+  struct Frame {
+    bool object;
+    std::set<std::string> keys;
+    std::string segment;  // the current member's key or element's index
+    size_t next = 0;      // arrays: index of the next element
+  };
+  // A value starts: in an array it is the next element.
+  bool value() {
+    if (!stack_.empty() && !stack_.back().object) stack_.back().segment = std::to_string(stack_.back().next++);
+    return true;
+  }
+  // JSON Pointer escaping (RFC 6901).
+  static std::string escape(const std::string& k) {
+    std::string out;
+    for (char c : k) {
+      if (c == '~') out += "~0";
+      else if (c == '/') out += "~1";
+      else out += c;
+    }
+    return out;
+  }
+  std::vector<Frame> stack_;
+};
+}  // namespace
+
+std::string duplicate_key_path(const std::string& text) {
+  DuplicateKeyFinder f;
+  json::sax_parse(text, &f, json::input_format_t::json, false);
+  return f.found;
+}
+
+void require_unique_keys(const std::string& text, const std::string& file) {
+  const std::string path = duplicate_key_path(text);
+  if (!path.empty())
+    throw InputError(file, path,
+                     "duplicate key: the member is given twice in one object (which value counts would be a guess: "
+                     "remove one)");
+}
+
 json parse(const std::string& text, const std::string& file) {
   try {
-    return json::parse(text);
+    json j = json::parse(text);
+    require_unique_keys(text, file);
+    return j;
   } catch (const json::parse_error& e) {
     // nlohmann reports a byte offset; turn it into line:column for a person.
     size_t line = 1, col = 1;

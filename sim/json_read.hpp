@@ -38,8 +38,15 @@ struct Node {
 };
 
 Node root(const json& j, const std::string& file);
-// Parses text; a syntax error names the file, line and column.
+// Parses text; a syntax error names the file, line and column; a key given twice in one object
+// names its JSON path (JSON allows it and the last one would silently win: an error here).
 json parse(const std::string& text, const std::string& file);
+
+// The JSON path ("/limbs/0/dt_s") of the first key given twice in one object of `text`, or ""
+// when there is none (or the text is not JSON: the parser reports that). No document is built.
+std::string duplicate_key_path(const std::string& text);
+// Throws InputError(file, path, ...) for a duplicate key (duplicate_key_path).
+void require_unique_keys(const std::string& text, const std::string& file);
 
 // Optional members with defaults.
 double opt_number(const Node& n, const char* key, double def, double lo, double hi);

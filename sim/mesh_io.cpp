@@ -17,7 +17,10 @@
 #include <numeric>
 #include <sstream>
 
+#include "sim/budget.hpp"
 #include "sim/error.hpp"
+#include "sim/input_file.hpp"
+#include "sim/mesh_limits.hpp"
 
 namespace sim {
 
@@ -192,12 +195,14 @@ TriMesh load_mesh_from_memory(const std::string& bytes, const std::string& name,
   if (!std::isfinite(scale) || scale <= 0) throw InputError(name, "scale", "expected a positive, finite scale");
   if (bytes.empty()) throw InputError(name, "", "the file is empty");
   const std::string ext = extension_of(name);
+  check_mesh_limits(bytes, name, ext);  // sizes and declared counts before assimp allocates from them
 
   Assimp::Importer imp;
   restrict_importers(imp);
   const aiScene* sc = imp.ReadFileFromMemory(bytes.data(), bytes.size(),
                                              aiProcess_Triangulate | aiProcess_JoinIdenticalVertices, ext.c_str());
-  if (!sc) throw InputError(name, "", "cannot read the file as ." + ext + ": " + imp.GetErrorString());
+  if (!sc)
+    throw InputError(name, "", "cannot read the file as ." + ext + ": " + clean_importer_message(imp.GetErrorString(), name));
 
   // All meshes of the file merged, in file order; points and lines are ignored.
   TriMesh raw;
@@ -237,15 +242,8 @@ TriMesh load_mesh_from_memory(const std::string& bytes, const std::string& name,
 
 TriMesh load_mesh(const std::string& path, double scale) {
   check_readable_extension(path);
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) throw InputError(path, "", "file not found");
-  if (std::filesystem::is_directory(path, ec)) throw InputError(path, "", "cannot read: it is a directory");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, "", "cannot open the file for reading");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw InputError(path, "", "read error");
-  return load_mesh_from_memory(ss.str(), path, scale);
+  // Regular files only, size-checked before reading (a FIFO, /dev/zero: a message, not a hang).
+  return load_mesh_from_memory(read_input_file(path, budget::kMaxMeshFileBytes, "mesh"), path, scale);
 }
 
 void save_mesh(const std::string& path, const std::vector<NamedMesh>& meshes, double scale) {

@@ -4,6 +4,8 @@
 #include <set>
 #include <sstream>
 
+#include "sim/budget.hpp"
+#include "sim/input_file.hpp"
 #include "sim/json_read.hpp"
 #include "sim/mesh_io.hpp"
 
@@ -23,13 +25,8 @@ namespace {
 constexpr double kMm = 1e-3;
 constexpr double kBig = 1e6;  // mm: one kilometre bounds any sane coordinate
 
-std::string read_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, "", "cannot open the file");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+// Regular files only, size-checked before reading (sim/input_file.hpp).
+std::string read_file(const std::string& path) { return read_input_file(path, budget::kMaxJsonFileBytes, "scene"); }
 
 std::string dir_of(const std::string& path) {
   const size_t k = path.find_last_of('/');
@@ -63,6 +60,9 @@ TubeParams parse_tube(const jr::Node& n) {
   t.diameter = n.at("diameter_mm").number(1, 1e3) * kMm;
   t.segments_around = static_cast<int>(jr::opt_integer(n, "around", t.segments_around, 3, 4096));
   t.segments_along = static_cast<int>(jr::opt_integer(n, "along", t.segments_along, 1, 4096));
+  if (int64_t{t.segments_around} * t.segments_along > budget::kMaxTubeVertices)
+    n.fail("around x along = " + std::to_string(int64_t{t.segments_around} * t.segments_along) +
+           " vertices, over the budget of " + std::to_string(budget::kMaxTubeVertices));
   t.irregularity = jr::opt_number(n, "irregularity", 0, 0, 1);
   t.radius_noise = jr::opt_number(n, "radius_noise", 0, 0, 0.5);
   t.seed = static_cast<uint64_t>(jr::opt_integer(n, "seed", 1, 0, INT64_MAX));
@@ -96,9 +96,9 @@ LimbSpec parse_limb(const jr::Node& n, Scene& sc, const std::string& base_dir, c
       if (!found) mesh.at("file").fail("the session holds no copy of mesh \"" + l.mesh_file + "\"");
     } else {
       try {
-        bytes = read_file(full);
-      } catch (const InputError&) {
-        mesh.at("file").fail("cannot open mesh file \"" + full + "\"");
+        bytes = read_input_file(full, budget::kMaxMeshFileBytes, "mesh");
+      } catch (const InputError& e) {
+        mesh.at("file").fail("cannot use mesh file \"" + full + "\": " + e.what());
       }
     }
     bool have = false;
@@ -225,6 +225,30 @@ Scene parse_scene(const std::string& json_text, const std::string& file, const s
     sc.rest_meshes.push_back(std::move(world));
     sc.local_meshes.push_back(std::move(local));
     sc.limbs.push_back(std::move(l));
+  }
+  {
+    // Budgets (sim/budget.hpp), before the world allocates particles and links.
+    int64_t particles = 0, links = 0;
+    for (const LimbSpec& l : sc.limbs) {
+      particles += int64_t{l.layers} * l.per_layer;
+      links += int64_t{l.layers} * l.per_layer * 2 * l.rings;
+    }
+    if (particles > budget::kMaxParticles)
+      limbs.fail("the limbs have " + std::to_string(particles) + " particles (layers x particles_per_layer), over the "
+                 "budget of " + std::to_string(budget::kMaxParticles));
+    if (links > budget::kMaxLinks)
+      limbs.fail("the limbs have about " + std::to_string(links) + " links (2 x rings per particle), over the budget of " +
+                 std::to_string(budget::kMaxLinks));
+    const int64_t sweeps = int64_t{sc.integrator.substeps} * sc.integrator.iterations;
+    if (sc.integrator.kind == IntegratorKind::Xpbd) {
+      if (sweeps > budget::kMaxSubstepIterations)
+        r.at("integrator").fail("substeps x iterations = " + std::to_string(sweeps) + ", over the budget of " +
+                                std::to_string(budget::kMaxSubstepIterations) + " sweeps per step");
+      if (sweeps * links > budget::kMaxLinkUpdatesPerStep)
+        r.at("integrator").fail("substeps x iterations x links = " + std::to_string(sweeps * links) +
+                                " link projections per step, over the budget of " +
+                                std::to_string(budget::kMaxLinkUpdatesPerStep));
+    }
   }
   if (r.has("tools")) {
     const jr::Node tools = r.at("tools");

@@ -34,7 +34,9 @@
 #include <limits>
 #include <sstream>
 
+#include "sim/budget.hpp"
 #include "sim/error.hpp"
+#include "sim/input_file.hpp"
 #include "sim/input_source.hpp"
 #include "sim/json_read.hpp"
 #include "sim/world.hpp"
@@ -91,7 +93,9 @@ std::string tame_overflow(const std::string& text) {
 
 json parse_tolerant(const std::string& text, const std::string& file) {
   try {
-    return json::parse(text);
+    json j = json::parse(text);
+    jr::require_unique_keys(text, file);
+    return j;
   } catch (const json::out_of_range&) {
     return jr::parse(tame_overflow(text), file);
   } catch (const json::parse_error&) {
@@ -391,6 +395,9 @@ std::unique_ptr<InputSource> parse_keyframes(const jr::Node& tools, const Scene&
       const jr::Node ts = k.at("t_s");
       const double t_s = kf_number(ts, 0, 1e6);
       f.t_us = std::llround(t_s * 1e6);
+      if (f.t_us > budget::kMaxTrajectoryUs)
+        ts.fail("keyframe at " + std::to_string(t_s) + " s: a trajectory may last at most " +
+                std::to_string(budget::kMaxTrajectoryUs / 1'000'000) + " s (budget)");
       if (!tr.keys.empty() && f.t_us <= tr.keys.back().t_us)
         ts.fail("keyframe times must be strictly increasing (" + std::to_string(f.t_us) + " us after " +
                 std::to_string(tr.keys.back().t_us) + " us)");
@@ -407,6 +414,14 @@ std::unique_ptr<InputSource> parse_keyframes(const jr::Node& tools, const Scene&
       f.jaw = jaw;
       f.buttons = k.has("buttons") ? static_cast<uint32_t>(k.at("buttons").integer(0, UINT32_MAX)) : 0u;
       tr.keys.push_back(f);
+    }
+    {
+      // The interpolated samples are allocated up front: bounded by the budget first.
+      const double ticks = static_cast<double>(tr.keys.back().t_us - tr.keys.front().t_us) * 1e-6 * sc.device_rate_hz;
+      if (ticks > static_cast<double>(budget::kMaxSamplesPerTrack))
+        kfs.fail("the keyframes span " + std::to_string(ticks / sc.device_rate_hz) + " s at " +
+                 std::to_string(sc.device_rate_hz) + " Hz: " + std::to_string(static_cast<int64_t>(ticks)) +
+                 " samples, over the budget of " + std::to_string(budget::kMaxSamplesPerTrack) + " per tool");
     }
     tr.times = sample_times(tr.keys, sc.device_rate_hz);
     tracks.push_back(std::move(tr));
@@ -461,27 +476,45 @@ class StreamSource final : public InputSource {
 
  private:
   void read_line(int64_t k) {
+    // At most budget::kMaxStreamLineBytes of a line are kept (the rest is skipped): a stream
+    // without newlines cannot grow memory without bound.
     std::string line;
-    if (!std::getline(in_, line)) {
+    bool too_long = false, got = false;
+    std::streambuf* sb = in_.rdbuf();
+    for (;;) {
+      const int c = sb ? sb->sbumpc() : std::char_traits<char>::eof();
+      if (c == std::char_traits<char>::eof()) break;
+      got = true;
+      if (c == '\n') break;
+      if (static_cast<int64_t>(line.size()) < budget::kMaxStreamLineBytes) line += static_cast<char>(c);
+      else too_long = true;
+    }
+    if (!got) {
       eof_ = true;
       return;
     }
     ++line_no_;
     if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.find_first_not_of(" \t") == std::string::npos) return;  // blank lines are allowed
+    if (!too_long && line.find_first_not_of(" \t") == std::string::npos) return;  // blank lines are allowed
     std::string why;
     HapticSample s;
-    try {
-      json j;
+    if (too_long) {
+      why = "line longer than " + std::to_string(budget::kMaxStreamLineBytes) + " bytes";
+    } else {
       try {
-        j = json::parse(line);
-      } catch (const json::out_of_range&) {
-        j = json::parse(tame_overflow(line));
+        json j;
+        try {
+          j = json::parse(line);
+        } catch (const json::out_of_range&) {
+          j = json::parse(tame_overflow(line));
+        }
+        if (const std::string dup = jr::duplicate_key_path(line); !dup.empty())
+          why = dup + ": duplicate key (the member is given twice)";
+        Problem pr;
+        if (why.empty() && !read_sample(j, &s, &pr)) why = (pr.path.empty() ? std::string() : pr.path + ": ") + pr.what;
+      } catch (const json::exception& e) {
+        why = std::string("not valid JSON (") + e.what() + ")";
       }
-      Problem pr;
-      if (!read_sample(j, &s, &pr)) why = (pr.path.empty() ? std::string() : pr.path + ": ") + pr.what;
-    } catch (const json::exception& e) {
-      why = std::string("not valid JSON (") + e.what() + ")";
     }
     int64_t step = 0;
     if (why.empty()) why = as_.assign(s.device_time_us, k, &step);
@@ -534,6 +567,7 @@ std::unique_ptr<InputSource> open_trajectory_text(const std::string& text, const
 }
 
 std::unique_ptr<InputSource> open_trajectory(const std::string& path, const Scene& sc) {
+  check_input_file(path, budget::kMaxJsonFileBytes, "trajectory");  // regular, bounded (sim/input_file.hpp)
   auto f = std::make_unique<std::ifstream>(path, std::ios::binary);
   if (!*f) throw InputError(path, "", "cannot open the trajectory file");
   if (ends_with(path, ".ndjson") || ends_with(path, ".jsonl")) {
