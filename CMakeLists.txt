@@ -12,6 +12,7 @@ set(CMAKE_CXX_FLAGS_RELEASE "-O2")
 
 option(STAPLESIM_ONLY_SIM "build only the sim library and the replay verifier (second determinism build)" OFF)
 option(STAPLESIM_BUILD_TESTS "build the GoogleTest suites" ON)
+option(STAPLESIM_FUZZ "libFuzzer targets and the sanitizer test subset (tests/fuzz; clang, scripts/ci_stages/20-*, 30-*)" OFF)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -104,6 +105,9 @@ if(NOT STAPLESIM_ONLY_SIM)
     target_compile_definitions(staplesim PRIVATE STAPLESIM_HAVE_BULLET=1)
   endif()
   set_target_properties(staplesim PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+  if(STAPLESIM_FUZZ)
+    add_subdirectory(tests/fuzz)
+  endif()
 else()
   # Second, independent build of the simulator for the cross-build determinism test: only what
   # verifying a session's hash sequence needs.

@@ -22,8 +22,7 @@ set(_san_src
   ${PROJECT_SOURCE_DIR}/tests/sim/trajectory_test.cpp
   ${PROJECT_SOURCE_DIR}/tests/sim/scene_test.cpp
   ${PROJECT_SOURCE_DIR}/tests/sim/mesh_io_test.cpp
-  ${PROJECT_SOURCE_DIR}/tests/sim/state_hash_test.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/corpus_regression_test.cpp)
+  ${PROJECT_SOURCE_DIR}/tests/sim/state_hash_test.cpp)
 file(GLOB _hardening_units CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/hardening/*_unit_test.cpp)
 add_executable(san_tests ${_san_src} ${_hardening_units})
 target_link_libraries(san_tests PRIVATE staplesim_record staplesim_sim GTest::gtest GTest::gtest_main Eigen3::Eigen)

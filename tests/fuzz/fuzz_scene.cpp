@@ -1,13 +1,7 @@
-// libFuzzer target: the scene loader (sim::parse_scene) on arbitrary JSON text. Mesh files are
-// looked up in an empty set of embedded blobs (as for a session's scene), so no file is read.
-#include "fuzz_common.hpp"
+// libFuzzer target (tests/fuzz/fuzz_entries.hpp: fuzz::scene).
+#include "tests/fuzz/fuzz_entries.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  const std::vector<sim::MeshBlob> none;
-  try {
-    const sim::Scene sc = sim::parse_scene(fuzz::bytes(data, size), "fuzz-scene.json", "/nonexistent", &none);
-    (void)sc;
-  } catch (const sim::InputError&) {
-  }
+  fuzz::scene(data, size);
   return 0;
 }

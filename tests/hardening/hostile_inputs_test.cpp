@@ -230,8 +230,7 @@ std::vector<Case> cases() {
   v.push_back(session_case("rejected_step_far_after_end",
                            "INSERT INTO rejected_samples(step, seq, tool, raw, reason) VALUES (5000000, 0, '', 'x', 'y')",
                            {"s.db", "rejected_samples row step=5000000"}));
-  v.push_back(session_case("samples_step_text", "UPDATE samples SET step = 'late' WHERE rowid IN (SELECT rowid FROM "
-                                                "samples LIMIT 1)",
+  v.push_back(session_case("samples_step_text", "UPDATE samples SET step = 'late' WHERE step = 100 AND seq = 0",
                            {"s.db", "samples"}));
   v.push_back(session_case("samples_time_before_end_min",
                            "UPDATE samples SET time_before_end_us = -9223372036854775808 WHERE step = 100",

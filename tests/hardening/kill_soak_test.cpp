@@ -6,6 +6,8 @@
 #include <cstdint>
 #include <random>
 
+#include <nlohmann/json.hpp>
+
 #include "live_process.hpp"
 
 namespace {
@@ -49,6 +51,7 @@ TEST(KillSoak, TwentySigkillsEveryFileIsIntactAndVerifiesWhatItCommitted) {
       // Killed after a random wall-clock time of recording the expert trajectory.
       const int delay_ms = std::uniform_int_distribution<int>(300, 2500)(rng);
       LiveProcess p({"record", "--scene", kScene, "--input", kTrajectory, "--out", db}, dir + "/e" + std::to_string(i));
+      ASSERT_TRUE(wait_for_file(db, 20)) << label;  // the delay counts from the file's creation
       std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
       p.kill9();
       EXPECT_EQ(p.wait(), 128 + SIGKILL) << label;
@@ -62,8 +65,9 @@ TEST(KillSoak, TwentySigkillsEveryFileIsIntactAndVerifiesWhatItCommitted) {
       const int64_t t_us = std::uniform_int_distribution<int64_t>(150, 2500)(rng) * 1000;
       LiveProcess p({"record", "--scene", kScene, "--stdin", "--out", db}, dir + "/e" + std::to_string(i));
       ASSERT_TRUE(p.write(forceps_samples(0, t_us))) << label;
-      // Wait until the simulation has caught up with the input (steps are ~0.1 ms; generous).
-      std::this_thread::sleep_for(std::chrono::milliseconds(400 + t_us / 2000));
+      // Wait until the recorder has taken every step it can (it then blocks on its input, idle).
+      ASSERT_TRUE(wait_for_file(db, 20)) << label;
+      EXPECT_TRUE(wait_idle(p.pid(), 30)) << label;
       p.kill9();
       EXPECT_EQ(p.wait(), 128 + SIGKILL) << label;
       const KillOutcome k = check_killed(db, label);
@@ -75,8 +79,9 @@ TEST(KillSoak, TwentySigkillsEveryFileIsIntactAndVerifiesWhatItCommitted) {
       std::printf("[ soak     ] %4d  stdin   t = %5.3f s   %9lld  %lld\n", i, t_us * 1e-6,
                   static_cast<long long>(k.committed), static_cast<long long>(taken - k.committed));
       EXPECT_GE(taken - k.committed, -1) << label << ": committed more steps than were taken";
-      // Steps lost are at most the recorder's unsent batch (100 steps) plus what the writer queue held.
-      EXPECT_LE(taken - k.committed, 3100) << label;
+      // Idle, the writer has committed everything handed over: at most the recorder's batch that
+      // was not handed over yet (fewer than batch_steps = 100 steps) is lost.
+      EXPECT_LE(taken - k.committed, 100) << label;
     }
   }
   EXPECT_EQ(verified, 20);

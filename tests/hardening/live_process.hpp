@@ -6,6 +6,9 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <fstream>
+#include <iterator>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -83,6 +86,37 @@ inline std::string forceps_samples(int64_t from_us, int64_t to_us) {
   for (int64_t t = from_us + 1000 - from_us % 1000; t <= to_us; t += 1000)
     s += "{\"t_us\": " + std::to_string(t) + ", \"tool\": \"forceps\", \"position_mm\": [-60, 0, 80]}\n";
   return s;
+}
+
+// CPU time (clock ticks) the process has used so far, from /proc/PID/stat (-1 when gone).
+inline long long cpu_ticks(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+  std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const size_t close = all.rfind(')');
+  if (close == std::string::npos) return -1;
+  std::istringstream rest(all.substr(close + 2));
+  std::string field;
+  long long utime = 0, stime = 0;
+  for (int i = 3; i <= 15 && rest >> field; ++i) {
+    if (i == 14) utime = std::stoll(field);
+    if (i == 15) stime = std::stoll(field);
+  }
+  return utime + stime;
+}
+
+// Waits until the process has used no CPU for 200 ms (it is blocked, e.g. on its input).
+inline bool wait_idle(pid_t pid, double max_seconds) {
+  const auto t0 = std::chrono::steady_clock::now();
+  long long last = cpu_ticks(pid);
+  int still = 0;
+  while (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < max_seconds) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    const long long now = cpu_ticks(pid);
+    still = now == last ? still + 1 : 0;
+    last = now;
+    if (still >= 2) return true;
+  }
+  return false;
 }
 
 inline bool wait_for_file(const std::string& path, double seconds) {

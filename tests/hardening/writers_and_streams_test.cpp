@@ -105,7 +105,8 @@ TEST(LiveStream, MalformedLinesAreKeptEscapedAndBounded) {
   EXPECT_NE(raws.find("this is not json"), std::string::npos);
   EXPECT_NE(raws.find("\\xff\\xfe\\x01"), std::string::npos) << raws.substr(0, 500);
   EXPECT_NE(raws.find("x\\\\\\\\y"), std::string::npos) << "a backslash is escaped: " << raws.substr(0, 500);
-  EXPECT_NE(raws.find("... (2097152 bytes)"), std::string::npos);
+  // The reader keeps 1 MiB of an overlong line, the session 4 KiB of that, saying how much there was.
+  EXPECT_NE(raws.find("zzzz... (1048576 bytes)"), std::string::npos);
   EXPECT_NE(raws.find("{\"trailing\": true}"), std::string::npos);
   EXPECT_EQ(sql_text(db, "SELECT max(length(raw)) <= 4200 FROM rejected_samples"), "1");
   const std::string reasons = sql_text(db, "SELECT reason FROM rejected_samples ORDER BY step, seq");

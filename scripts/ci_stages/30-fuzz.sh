@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# CI stage: the libFuzzer targets (clang++ -fsanitize=fuzzer,address,undefined; tests/fuzz/) run for
+# a fixed short time each, two at a time, from the checked-in corpus (tests/fuzz/corpus/<target>/;
+# new inputs go to build-san/fuzz-work/, never into the checked-in corpus). A crash, a sanitizer
+# report, a leak-free timeout (-timeout) or an input using more than -rss_limit_mb fails the stage;
+# the input is in build-san/fuzz-artifacts/ (fix it and add it to tests/fuzz/crashers/<target>/).
+# FUZZ_SECONDS (default 30) is the time per target; a longer run is in README "Hardening".
+# Builds what it needs (20-sanitizers.sh's build directory) when run alone. Safe to run twice.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+seconds=${FUZZ_SECONDS:-30}
+start=$(date +%s)
+if [ ! -x build-san/tests/fuzz/fuzz_session ]; then
+  bash scripts/deps.sh
+  export CCACHE_BASEDIR="$PWD"
+  SAN="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
+  cmake -S . -B build-san -DCMAKE_BUILD_TYPE=Sanitize -DCMAKE_CXX_COMPILER=clang++ -DSTAPLESIM_FUZZ=ON \
+    -DSTAPLESIM_BUILD_TESTS=OFF "-DCMAKE_CXX_FLAGS=-O1 -g $SAN -fsanitize=fuzzer-no-link" >/dev/null
+  cmake --build build-san -j2 --target fuzz_scene fuzz_trajectory fuzz_ndjson fuzz_mesh fuzz_session
+fi
+export ASAN_OPTIONS=detect_leaks=0:abort_on_error=0
+export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+mkdir -p build-san/fuzz-artifacts
+run_one() {
+  local t=$1 max_len=16384
+  [ "$t" = session ] && max_len=65536
+  mkdir -p "build-san/fuzz-work/$t"
+  if ! "build-san/tests/fuzz/fuzz_$t" -max_total_time="$seconds" -max_len=$max_len -timeout=10 -rss_limit_mb=1024 \
+      -print_final_stats=1 -artifact_prefix="build-san/fuzz-artifacts/$t-" \
+      "build-san/fuzz-work/$t" "tests/fuzz/corpus/$t" >"build-san/fuzz-$t.log" 2>&1; then
+    echo "30-fuzz: fuzz_$t FAILED (build-san/fuzz-$t.log):" >&2
+    tail -40 "build-san/fuzz-$t.log" >&2
+    return 1
+  fi
+  echo "30-fuzz: fuzz_$t clean: $(grep -m1 -o 'stat::number_of_executed_units: *[0-9]*' "build-san/fuzz-$t.log" | grep -o '[0-9]*$') runs in ${seconds} s" >&2
+}
+export -f run_one
+export seconds
+printf '%s\n' scene trajectory ndjson mesh session | xargs -P 2 -I{} bash -c 'run_one {}'
+echo "30-fuzz: stage $(( $(date +%s) - start )) s" >&2
