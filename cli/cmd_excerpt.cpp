@@ -12,7 +12,6 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/command.hpp"
-#include "cli/time_option.hpp"
 #include "record/excerpt.hpp"
 
 namespace {
@@ -43,9 +42,8 @@ int run(const ExcerptCliOptions& o) {
   if (!std::isfinite(o.from) || !std::isfinite(o.to) || o.from < 0 || o.to < 0)
     return usage("times must be finite and not negative");
   if (o.from >= o.to) return usage("--from must be before --to");
-  // In steps only within the session (no conversion of a huge time to an integer step).
-  const double end_s = static_cast<double>(span.end_step) * dt;
-  if (o.to > end_s + dt) return usage("--to is after the end of the session");
+  // No conversion of a huge time to an integer step.
+  if (o.from > cli::kMaxTimeS || o.to > cli::kMaxTimeS) return usage("times must be at most 1e7 s, outside the session");
   record::ExcerptOptions eo;
   eo.from_step = std::llround(o.from / dt);
   eo.to_step = std::llround(o.to / dt);
@@ -93,9 +91,8 @@ cli::Registrar reg({"excerpt", "write a small self-contained session of a time w
                       auto o = std::make_shared<ExcerptCliOptions>();
                       app.add_option("db", o->db, "session database")->required()->check(CLI::ExistingFile);
                       app.add_option("--from", o->from, "start time (s); the excerpt starts at the checkpoint at or before it")
-                          ->required()
-                          ->check(cli::time_seconds());
-                      app.add_option("--to", o->to, "end time (s)")->required()->check(cli::time_seconds());
+                          ->required();
+                      app.add_option("--to", o->to, "end time (s)")->required();
                       app.add_option("--out", o->out, "excerpt database to create")->required();
                       app.add_flag("--overwrite", o->overwrite, "replace an existing --out file");
                       app.add_flag("--json", o->json, "machine-readable output");

@@ -1,6 +1,7 @@
 #include "record/session_checks.hpp"
 
 #include <charconv>
+#include <algorithm>
 #include <cmath>
 #include <optional>
 #include <set>
@@ -125,8 +126,8 @@ SessionExtent check_session_tables(const Db& db, const std::string& path) {
   std::set<int64_t> cp_steps;
   {
     Stmt s = db.prepare(
-        "SELECT step, typeof(base_step), base_step, typeof(size), size, typeof(digest), typeof(state), length(state)"
-        " FROM checkpoints ORDER BY step",
+        "SELECT step, typeof(base_step), base_step, typeof(size), size, typeof(digest), typeof(state), length(state),"
+        " encoding FROM checkpoints ORDER BY step",
         "checkpoints");
     while (s.step()) {
       const int64_t step = s.i64(0);  // INTEGER PRIMARY KEY: always an integer
@@ -140,22 +141,29 @@ SessionExtent check_session_tables(const Db& db, const std::string& path) {
       }
       if (s.text(3) != "integer") c.fail(row, "size is " + s.text(3) + ", expected an INTEGER");
       if (s.i64(4) < 0 || s.i64(4) > kMaxCheckpointBytes)
-        c.fail(row, "size " + std::to_string(s.i64(4)) + " is outside [0, 2^30] bytes");
+        c.fail(row, "size " + std::to_string(s.i64(4)) + " is outside [0, 2^28] bytes");
       if (s.text(5) != "integer") c.fail(row, "digest is " + s.text(5) + ", expected an INTEGER");
       if (s.text(6) != "blob") c.fail(row, "state is " + s.text(6) + ", expected a BLOB");
+      // The decoded size is allocated before decoding: it must be one the stored bytes can give
+      // (zlib expands at most ~1032:1; a raw state is its bytes).
+      const int64_t stored = s.i64(7), size = s.i64(4);
+      const std::string enc = s.text(8);
+      if (enc == "raw" ? size != stored : size > stored * 1100 + 4096)
+        c.fail(row, "size " + std::to_string(size) + " cannot come from " + std::to_string(stored) + " stored bytes ('" +
+                        enc.substr(0, 30) + "')");
       cp_steps.insert(step);
     }
   }
   ex.first_step = cp_steps.empty() ? 0 : *cp_steps.begin();
 
-  // hash_runs: one hash per step, consecutive runs from the first step on, no gap, no overlap.
-  int64_t end = ex.first_step;
+  // hash_runs: one hash per step, consecutive runs, no gap, no overlap.
+  std::optional<int64_t> first_hash;
+  int64_t end = 0;
   int64_t hashes = 0;
   {
     Stmt s = db.prepare("SELECT first_step, typeof(count), count, typeof(hashes), length(hashes) FROM hash_runs"
                         " ORDER BY first_step",
                         "hash_runs");
-    bool first_row = true;
     while (s.step()) {
       const int64_t first = s.i64(0);
       const std::string row = "hash_runs row first_step=" + std::to_string(first);
@@ -168,35 +176,38 @@ SessionExtent check_session_tables(const Db& db, const std::string& path) {
         c.fail(row, "hashes holds " + std::to_string(bytes) + " bytes, count " + std::to_string(n) + " needs " +
                         std::to_string(8 * n));
       if (first < 0 || first > kMaxSessionSteps) c.fail(row, "first_step is outside [0, 2^40]");
-      if (first_row && first != ex.first_step)
-        c.fail(row, "the first hash is of step " + std::to_string(first) + ", the file starts at step " +
-                        std::to_string(ex.first_step) + " (its first checkpoint)");
-      if (!first_row && first < end) c.fail(row, "overlaps the previous run, which ends at step " + std::to_string(end - 1));
-      if (!first_row && first > end)
+      if (first_hash && first < end) c.fail(row, "overlaps the previous run, which ends at step " + std::to_string(end - 1));
+      if (first_hash && first > end)
         c.fail(row, "steps " + std::to_string(end) + " .. " + std::to_string(first - 1) + " have no hash");
+      if (!first_hash) first_hash = first;
       end = checked_add(first, n, path, row, "first_step + count");
       hashes += n;
-      first_row = false;
     }
   }
+  if (!first_hash) end = ex.first_step;
   ex.end_step = end;
   if (end > kMaxSessionSteps) c.fail("hash_runs", "the hashes end beyond step 2^40");
 
-  // meta.steps is the number of steps recorded (State::step at the end): the hashes cover exactly
-  // [first, steps). A file whose writer was killed ('recording') may hold the hash of one step more:
-  // the checkpoint after a step is committed before the step is counted as ended.
+  // meta.steps counts the steps recorded (for an excerpt, up to its end: it holds steps
+  // excerpt_from_step .. steps - 1): every one of them has a hash. A file whose writer was killed
+  // ('recording') may hold the hash of one step more: the checkpoint after a step is committed
+  // before the step is counted as ended.
+  const int64_t base = c.meta_int("excerpt_from_step", 0, ex.steps, false).value_or(0);
+  const int64_t want = ex.steps - base;
   const bool killed = ex.status == "recording";
-  if (!(end == ex.steps || (killed && end == ex.steps + 1))) {
+  if (!(hashes == want || (killed && hashes == want + 1))) {
     if (hashes == 0)
       c.fail("hash_runs", "no hash at all, but meta.steps says " + std::to_string(ex.steps) + " steps were recorded" +
-                              (ex.first_step ? " from step " + std::to_string(ex.first_step) : ""));
-    c.fail("hash_runs", "the hashes cover steps " + std::to_string(ex.first_step) + " .. " + std::to_string(end - 1) +
-                            ", but meta.steps is " + std::to_string(ex.steps) +
+                              (base ? " from step " + std::to_string(base) : ""));
+    c.fail("hash_runs", "the hashes cover " + std::to_string(hashes) + " steps (" + std::to_string(*first_hash) + " .. " +
+                            std::to_string(end - 1) + "), but meta.steps is " + std::to_string(ex.steps) +
+                            (base ? " from step " + std::to_string(base) : "") +
                             " (every recorded step has a hash; the tables disagree)");
   }
   if (!cp_steps.empty() && *cp_steps.rbegin() > end)
     c.fail("checkpoints row step=" + std::to_string(*cp_steps.rbegin()),
            "is after the last hashed step (" + std::to_string(end - 1) + ")");
+  const int64_t lo = first_hash ? std::min(*first_hash, ex.first_step) : ex.first_step;
 
   // Rows keyed by step lie within the hashed steps (rejected lines may also arrive after the last
   // step, at step `end`: a live stream's trailing malformed lines).
@@ -204,9 +215,8 @@ SessionExtent check_session_tables(const Db& db, const std::string& path) {
     const Checker::Range r = c.step_range(t);
     if (r.empty) continue;
     const int64_t hi = std::string(t) == "rejected_samples" ? end : end - 1;
-    if (r.lo < ex.first_step)
-      c.fail(std::string(t) + " row step=" + std::to_string(r.lo),
-             "is before the first recorded step " + std::to_string(ex.first_step));
+    if (r.lo < lo)
+      c.fail(std::string(t) + " row step=" + std::to_string(r.lo), "is before the first recorded step " + std::to_string(lo));
     if (r.hi > hi)
       c.fail(std::string(t) + " row step=" + std::to_string(r.hi),
              "is after the last recorded step " + std::to_string(end - 1) + " (meta.steps " + std::to_string(ex.steps) + ")");

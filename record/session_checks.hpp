@@ -15,7 +15,7 @@ namespace record::detail {
 // Bounds a session may have (far above any real one; they keep all step and byte arithmetic of the
 // readers and of replay inside int64 and inside memory).
 inline constexpr int64_t kMaxSessionSteps = int64_t{1} << 40;      // 35 years at 1 kHz
-inline constexpr int64_t kMaxCheckpointBytes = int64_t{1} << 30;   // one decoded state
+inline constexpr int64_t kMaxCheckpointBytes = int64_t{1} << 28;   // one decoded state (256 MiB)
 
 // What the checks established (the replayable extent of the file).
 struct SessionExtent {

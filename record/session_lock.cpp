@@ -19,8 +19,14 @@ SessionLock::SessionLock(const std::string& session_path) : path_(lock_path(sess
   // between our open and our flock, so retry until the locked file is the one at the path.
   for (int attempt = 0; attempt < 100; ++attempt) {
     const int fd = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0644);
-    if (fd < 0)
-      throw sim::EnvironmentError(session_path + ": cannot create the lock file " + path_ + ": " + std::strerror(errno));
+    if (fd < 0) {
+      const int err = errno;
+      const std::string why = "cannot create the lock file " + path_ + ": " + std::strerror(err);
+      // A directory that does not exist is a wrong path (exit 2); a read-only, full or forbidden
+      // file system is the machine's failure (exit 5).
+      if (err == ENOENT || err == ENOTDIR || err == ENAMETOOLONG || err == ELOOP) throw sim::InputError(session_path, "", why);
+      throw sim::EnvironmentError(session_path + ": " + why);
+    }
     if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
       const int err = errno;
       char buf[32] = {};

@@ -15,7 +15,7 @@ class SessionLock {
   SessionLock() = default;
   // Takes the lock of `session_path`; throws sim::EnvironmentError naming the file (and the
   // holder's process id when it wrote one) if another writer holds it or the lock file cannot be
-  // created.
+  // created (sim::InputError when its directory does not exist).
   explicit SessionLock(const std::string& session_path);
   ~SessionLock();
   SessionLock(SessionLock&& o) noexcept;

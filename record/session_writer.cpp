@@ -207,7 +207,12 @@ SessionWriter SessionWriter::create(const std::string& path, const SessionMeta& 
   const int fd = ::open(path.c_str(), O_CREAT | O_EXCL | O_WRONLY | O_CLOEXEC, 0644);
   if (fd < 0) {
     if (errno == EEXIST) throw sim::InputError(path, "", "file exists; refusing to overwrite it");
-    throw sim::InputError(path, "", std::string("cannot create the session file: ") + std::strerror(errno));
+    const int err = errno;
+    // A path that cannot exist is the caller's mistake (exit 2); a full, read-only or forbidden
+    // file system is the machine's (exit 5).
+    if (err == ENOENT || err == ENOTDIR || err == EISDIR || err == ENAMETOOLONG || err == ELOOP)
+      throw sim::InputError(path, "", std::string("cannot create the session file: ") + std::strerror(err));
+    throw sim::EnvironmentError(path + ": cannot create the session file: " + std::strerror(err));
   }
   ::close(fd);
   // Stale -wal/-shm files of an older file with this name would be taken for this database's.

@@ -153,6 +153,23 @@ Case args_case(const std::string& name, const std::vector<std::string>& args, co
   return c;
 }
 
+// A live NDJSON stream on stdin (record --stdin): malformed lines are reported with the stream's
+// name and line number, kept in rejected_samples and skipped; the recording succeeds (exit 0).
+Case stream_case(const std::string& name, const std::string& stream, const std::vector<std::string>& expect,
+                 int code = 0) {
+  Case c;
+  c.name = name;
+  c.code = code;
+  c.expect = expect;
+  c.make = [stream](const std::string& dir, std::vector<std::string>&, std::string& stdin_bytes) {
+    stdin_bytes = stream;
+    return std::vector<std::string>{"record", "--scene", kScene, "--stdin", "--out", dir + "/live.db"};
+  };
+  return c;
+}
+
+const std::string kGoodLine = "{\"t_us\": 1000, \"tool\": \"forceps\", \"position_mm\": [-60, 0, 80]}\n";
+
 std::string ply_header(const std::string& format, const std::string& counts_and_props) {
   return "ply\nformat " + format + " 1.0\n" + counts_and_props + "end_header\n";
 }
@@ -423,6 +440,24 @@ std::vector<Case> cases() {
     };
     v.push_back(c);
   }
+  // ---- live streams ----
+  v.push_back(stream_case("stream_not_json", kGoodLine + "hello\n", {"<stdin>:2:", "not valid JSON"}));
+  v.push_back(stream_case("stream_dup_key",
+                          kGoodLine + "{\"t_us\": 2000, \"t_us\": 3000, \"tool\": \"forceps\", \"position_mm\": [0,0,80]}\n",
+                          {"<stdin>:2:", "/t_us: duplicate key"}));
+  v.push_back(stream_case("stream_invalid_utf8", kGoodLine + "{\"tool\": \"\xff\xfe\"}\n", {"<stdin>:2:"}));
+  v.push_back(stream_case("stream_nan_spelled", kGoodLine + "{\"t_us\": 2000, \"tool\": \"forceps\", \"position_mm\": [NaN, 0, 0]}\n",
+                          {"<stdin>:2:"}));
+  v.push_back(stream_case("stream_huge_line", kGoodLine + std::string(3 << 20, '[') + "\n", {"<stdin>:2:", "longer than"}));
+  v.push_back(stream_case("stream_no_newline_garbage", std::string(2 << 20, 'x'), {"<stdin>:1:", "longer than"}));
+  v.push_back(stream_case("stream_time_jump", kGoodLine + "{\"t_us\": 9000000000000, \"tool\": \"forceps\", \"position_mm\": [0,0,80]}\n",
+                          {"<stdin>:2:", "more than 60 s"}));
+  v.push_back(stream_case("stream_negative_time", "{\"t_us\": -1, \"tool\": \"forceps\", \"position_mm\": [0,0,80]}\n",
+                          {"<stdin>:1:", "t_us"}));
+  v.push_back(stream_case("stream_nul_bytes", kGoodLine + std::string(100, '\0') + "\n", {"<stdin>:2:"}));
+  v.push_back(stream_case("stream_deep_nesting", kGoodLine + std::string(100000, '[') + "\n", {"<stdin>:2:"}));
+  v.push_back(stream_case("stream_deep_nesting_closed", kGoodLine + std::string(100000, '[') + std::string(100000, ']') + "\n",
+                          {"<stdin>:2:"}));
   // ---- arguments ----
   for (const char* bad : {"-1", "nan", "inf", "1e400", "abc"})
     v.push_back(args_case(std::string("record_seconds_") + (bad[0] == '-' ? "negative" : bad[0] == '1' ? "overflow" : bad),
@@ -433,9 +468,9 @@ std::vector<Case> cases() {
   v.push_back(args_case("render_from_inf", {"render", "@base", "--out", "frames", "--from", "inf"}, {"--from", "inf"}));
   v.push_back(args_case("render_to_negative", {"render", "@base", "--out", "frames", "--to", "-2"}, {"--to", "-2"}));
   v.push_back(args_case("excerpt_to_huge", {"excerpt", "@base", "--from", "0", "--to", "1e300", "--out", "@out"},
-                        {"--to", "1e300"}));
+                        {"--to 1e+300", "outside the session"}));
   v.push_back(args_case("excerpt_to_after_end", {"excerpt", "@base", "--from", "0", "--to", "5000", "--out", "@out"},
-                        {"--to is after the end"}));
+                        {"outside the session", "holds t = 0.000 .. 1.500 s"}));
   v.push_back(args_case("replay_from_negative", {"replay", "@base", "--from", "-3"}, {"--from", "-3"}));
   return v;
 }

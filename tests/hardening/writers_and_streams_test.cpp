@@ -78,11 +78,12 @@ TEST(EnvironmentFailure, DiskFullWhileRecordingExitsFive) {
 }
 
 TEST(EnvironmentFailure, OutputDirectoryNotWritableIsNotBadInput) {
-  const std::string dir = temp_dir("rofs");
-  // /proc is never writable, whoever runs the test (root included).
+  // /sys refuses new files (EACCES), whoever runs the test (root included); the lock file beside
+  // the session is the first thing created there.
   const Result r = run({"record", "--scene", kScene, "--input", kTrajectory, "--seconds", "0.1", "--out",
-                        "/proc/staplesim-test.db"});
+                        "/sys/staplesim-test.db"});
   EXPECT_EQ(r.code, 5) << r.err;
+  EXPECT_NE(r.err.find("/sys/staplesim-test.db"), std::string::npos) << r.err;
 }
 
 // The finding: malformed live lines were reported on stderr but never reached rejected_samples.

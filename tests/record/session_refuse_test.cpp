@@ -215,7 +215,6 @@ TEST(SessionRefuse, CorruptedCheckpointIsFoundWhenLoaded) {
 TEST(SessionRefuse, BadValuesInRowsNameTheColumn) {
   const std::string p = copy_of_valid("bad_values.db");
   modify_with_sqlite(p, "UPDATE samples SET quat_w = 3000000000 WHERE step = 5 AND seq = 0;"
-                        "UPDATE hash_runs SET count = 1, hashes = 'abcdefgh' WHERE first_step = 1;"
                         "UPDATE meta SET value = 'x1' WHERE key = 'seed';");
   SessionReader r(p);
   auto expect_field = [&](auto&& f, const std::string& field, const std::string& what) {
@@ -228,9 +227,12 @@ TEST(SessionRefuse, BadValuesInRowsNameTheColumn) {
     }
   };
   expect_field([&] { r.samples(); }, "samples.quat_w", "value 3000000000 at step 5 is out of range");
-  expect_field([&] { r.hashes(); }, "hash_runs.hashes", "not a BLOB at first_step 1");
   expect_field([&] { r.session_meta(); }, "meta.seed", "'x1' is not a valid number");
   EXPECT_EQ(r.samples(6, 10).size(), 8u);  // the rest stays readable
+  // The hash runs are checked against each other and meta.steps when the file opens (issue 15).
+  const std::string h = copy_of_valid("bad_hashes.db");
+  modify_with_sqlite(h, "UPDATE hash_runs SET hashes = 'abcdefgh' WHERE first_step = 1;");
+  expect_field([&] { SessionReader bad(h); }, "hash_runs row first_step=1", "hashes is text, expected a BLOB");
 }
 
 }  // namespace
