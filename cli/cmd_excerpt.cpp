@@ -34,13 +34,16 @@ int run(const ExcerptCliOptions& o) {
     std::fprintf(stderr,
                  "staplesim excerpt: --from %g --to %g: %s\n  %s holds t = %.3f .. %.3f s (steps %" PRId64
                  " .. %" PRId64 ")\n",
-                 o.from, o.to, why.c_str(), o.db.c_str(), span.first_step * dt, span.end_step * dt, span.first_step,
-                 span.end_step - 1);
+                 o.from, o.to, why.c_str(), o.db.c_str(), static_cast<double>(span.first_step) * dt,
+                 static_cast<double>(span.end_step) * dt, span.first_step,
+                 span.end_step > span.first_step ? span.end_step - 1 : span.first_step);
     return cli::kUsage;
   };
   if (!std::isfinite(o.from) || !std::isfinite(o.to) || o.from < 0 || o.to < 0)
     return usage("times must be finite and not negative");
   if (o.from >= o.to) return usage("--from must be before --to");
+  // No conversion of a huge time to an integer step.
+  if (o.from > cli::kMaxTimeS || o.to > cli::kMaxTimeS) return usage("times must be at most 1e7 s, outside the session");
   record::ExcerptOptions eo;
   eo.from_step = std::llround(o.from / dt);
   eo.to_step = std::llround(o.to / dt);

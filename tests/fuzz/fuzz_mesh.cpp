@@ -1,0 +1,7 @@
+// libFuzzer target (tests/fuzz/fuzz_entries.hpp: fuzz::mesh).
+#include "tests/fuzz/fuzz_entries.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  fuzz::mesh(data, size);
+  return 0;
+}
