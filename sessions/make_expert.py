@@ -12,21 +12,23 @@ face each other near y = 0. Tool frames (sim/tool_geometry.hpp): origin = forcep
 heel, local +x towards the tip; identity orientation = pointing along +x, up = +z. Forks are 60 mm
 long, 6 mm wide, 4 mm thick.
 
-The performance (about 60 s):
-   0 -  2 s  nothing moves (the limbs settle on the table)
-   2 - 16 s  forceps: to the open end of limb A, grasps its rim (top of layer 0) between open jaws,
-             closes, lifts it 8 mm and draws it 3 mm towards the stapler, lowers it, opens (release),
-             backs out along -x and goes away
-  16 - 26 s  anvil: to the entry line in front of A's open end, 6.5 mm high (just above the flat
-             tissue) and 6 mm from the antimesenteric edge side of A's axis (y = 6), then in along +x
+The performance (62 s):
+   0 -  1 s  nothing moves (the limbs settle on the table)
+   1 - 15 s  forceps: to the open end of limb A, grasps its rim (top of layer 0) between open jaws,
+             closes, lifts it 2 mm, lowers it, opens (release), backs out along -x and goes away
+  14 - 24 s  anvil: to the entry line in front of A's open end, 6.5 mm high (just above the flat
+             tissue) and 7 mm from A's axis on its antimesenteric side (y = 7), then in along +x
              to a tip depth of 52 mm (heel at x = -8): 9 layers covered
-  26 - 36 s  cartridge: the same into limb B (y = -6)
-  36 - 39 s  both forks brought together (y = +-4.5; parallel, heels aligned)
-  40 - 41.5  cartridge lever closed (jaw 1 -> 0): the stapler locks
-  43.0-43.1  fire button (bit 0 on the cartridge) pressed for 0.1 s
-  45 - 46 s  lever opened (unlocks)
-  47 - 55 s  forks apart again and withdrawn along -x
-  55 - 60 s  tools back to their start poses
+  19 - 29 s  cartridge: the same into limb B (y = -7)
+  29 - 31 s  both forks brought together (y = +-6; parallel, heels aligned)
+  31.5-33 s  cartridge lever closed (jaw 1 -> 0): the stapler locks near 33 s
+  48.0-48.1  fire button (bit 0 on the cartridge) pressed for 0.1 s, after 15 s of compression with
+             the stapler closed (precompression before firing: Nakayama et al., Surg Endosc 2011;
+             Chekan & Whelan, Med Devices 2014)
+  50 - 51 s  lever opened (unlocks)
+  52 - 58.5  forks apart again and withdrawn along -x; the cut lies on both antimesenteric borders
+             (j_c + 1/2 within the half-link floor of A: j = 15 and B: j = 5)
+  58.5-62 s  tools back to their start poses
 """
 import json
 import os
@@ -35,6 +37,8 @@ ENTRY_X = -70.0     # heel x in front of the open ends
 HEEL_IN = -8.0      # heel x when inserted: tip at 52 mm
 Z_FORK = 6.5        # fork centre height: its inflated underside 0.5 mm above the flat tissue
 Y_IN, Y_CLOSED = 7.0, 6.0
+END_T = 62.0        # session end
+FIRE_T = 48.0       # fire button pressed: 15 s after the lock (near 33 s)
 
 
 def kf(t, pos, jaw=None, buttons=None):
@@ -52,20 +56,20 @@ def forceps():
     start = (-60.0, 0.0, 80.0)
     return [
         kf(0.0, start, jaw=1.0),
-        kf(2.0, start),
-        kf(3.5, (-40.0, 17.0, 30.0)),
-        kf(5.0, (-35.0, 17.0, 2.0)),
-        kf(7.0, hinge),
+        kf(1.0, start),
+        kf(2.5, (-40.0, 17.0, 30.0)),
+        kf(4.0, (-35.0, 17.0, 2.0)),
+        kf(6.0, hinge),
+        kf(6.5, hinge),
+        kf(7.0, hinge, jaw=0.0),                                  # close: grasp below jaw 0.2
         kf(7.5, hinge),
-        kf(8.0, hinge, jaw=0.0),                                  # close: grasp below jaw 0.2
-        kf(8.5, hinge),
-        kf(10.0, (hinge[0] - 3.0, hinge[1], hinge[2] + 8.0)),     # lift 8 mm, draw 3 mm out
-        kf(11.0, (hinge[0] - 3.0, hinge[1], hinge[2] + 8.0)),
-        kf(12.5, (hinge[0], hinge[1], hinge[2] + 1.0)),           # lower it back
-        kf(13.0, (hinge[0], hinge[1], hinge[2] + 1.0), jaw=1.0),  # open: release above 0.5
-        kf(14.0, (-35.0, 17.0, 3.0)),                             # back out along -x, jaws open
-        kf(16.0, (-60.0, 40.0, 80.0)),
-        kf(60.0, (-60.0, 40.0, 80.0)),
+        kf(9.0, (hinge[0], hinge[1], hinge[2] + 2.0)),            # lift the rim 2 mm (a higher lift
+        kf(10.0, (hinge[0], hinge[1], hinge[2] + 2.0)),           # rolls limb A's ring off its border)
+        kf(11.5, (hinge[0], hinge[1], hinge[2] + 1.0)),           # lower it back
+        kf(12.0, (hinge[0], hinge[1], hinge[2] + 1.0), jaw=1.0),  # open: release above 0.5
+        kf(13.0, (-35.0, 17.0, 3.0)),                             # back out along -x, jaws open
+        kf(15.0, (-60.0, 40.0, 80.0)),
+        kf(END_T, (-60.0, 40.0, 80.0)),
     ]
 
 
@@ -83,23 +87,23 @@ def fork(sign, t_go):
         kf(t_go + 10.0, inside),   # 62 mm at about 10 mm/s
     ]
     if sign > 0:  # the anvil waits for the cartridge, then both close in
-        keys += [kf(36.0, inside), kf(39.0, closed), kf(47.0, closed)]
+        keys += [kf(29.0, inside), kf(31.0, closed), kf(FIRE_T + 3.9, closed)]
     else:
         keys += [
-            kf(39.0, closed),
-            kf(40.0, closed),
-            kf(41.5, closed, jaw=0.0),            # closing lever: locks below 0.1
-            kf(43.0, closed, buttons=1),          # fire, held 0.1 s
-            kf(43.1, closed),
-            kf(45.0, closed),
-            kf(46.0, closed, jaw=1.0),            # open: unlocks above 0.2
-            kf(47.0, closed),
+            kf(31.0, closed),
+            kf(31.5, closed),
+            kf(33.0, closed, jaw=0.0),            # closing lever: locks below 0.1
+            kf(FIRE_T, closed, buttons=1),        # fire after the compression time, held 0.1 s
+            kf(FIRE_T + 0.1, closed),
+            kf(FIRE_T + 2.0, closed),
+            kf(FIRE_T + 3.0, closed, jaw=1.0),    # open: unlocks above 0.2
+            kf(FIRE_T + 3.9, closed),
         ]
     keys += [
-        kf(48.0, inside),
-        kf(55.0, entry),
-        kf(58.0, start),
-        kf(60.0, start),
+        kf(FIRE_T + 4.0, inside),
+        kf(FIRE_T + 10.5, entry),
+        kf(FIRE_T + 13.0, start),
+        kf(END_T, start),
     ]
     return keys
 
@@ -112,8 +116,8 @@ def main():
         "generator": "sessions/make_expert.py",
         "tools": {
             "forceps": {"keyframes": forceps()},
-            "anvil": {"keyframes": fork(+1, 16.0)},
-            "cartridge": {"keyframes": fork(-1, 26.0)},
+            "anvil": {"keyframes": fork(+1, 14.0)},
+            "cartridge": {"keyframes": fork(-1, 19.0)},
         },
     }
     # One keyframe per line: readable diffs.

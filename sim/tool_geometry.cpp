@@ -11,6 +11,7 @@ void init_tool_extra(ToolState& t) {
   t.extra[kExtraJc] = -1;
   t.extra[kExtraAngleDeg] = -1;
   t.extra[kExtraLimb] = -1;
+  t.extra[kExtraLockStep] = -1;
 }
 
 Vec3 tool_to_world(const ToolState& t, const Vec3& local) { return t.position + rotate(t.orientation, local); }

@@ -78,7 +78,8 @@ enum ToolExtraIndex : int {
   kExtraAngleDeg = 3,  // fork: angle between the two forks, degrees (-1 when there is no other fork)
   kExtraLimb = 4,      // fork: index of the limb it is inserted in (-1 none)
   kExtraGrasped = 5,   // forceps: number of grasped particles
-  kExtraCount = 6,
+  kExtraLockStep = 6,  // fork: step of the last lock event (-1 never locked); the fire payload reports it
+  kExtraCount = 7,
 };
 void init_tool_extra(ToolState& t);
 

@@ -186,6 +186,15 @@ void set_flag(ToolState& t, uint32_t bit, bool on) {
 
 double mm(double m) { return m * 1e3; }
 
+// Signed circular offset of the cut (j_c + 1/2) from particle index am on a ring of C, in links, in
+// (-C/2, C/2]: a multiple of 1/2, exact in binary.
+double circular_offset(int jc, int am, int C) {
+  double d = (jc + 0.5) - am;
+  while (d > 0.5 * C) d -= C;
+  while (d <= -0.5 * C) d += C;
+  return d;
+}
+
 // Insertion depth, layers, limb, insert / withdraw events of one fork.
 void update_fork_insertion(const ToolContext& ctx, State& s, int tool, Events& ev) {
   ToolState& ts = s.tools[tool];
@@ -314,6 +323,8 @@ bool update_stapler(const ToolContext& ctx, State& s, Events& ev, FireRequest* f
   if (!locked && why.empty()) {
     set_flag(A, kToolLocked, true);
     set_flag(B, kToolLocked, true);
+    A.extra[kExtraLockStep] = static_cast<double>(s.step);
+    B.extra[kExtraLockStep] = static_cast<double>(s.step);
     ev.push_back({s.step, "lock", geo.dump()});
   } else if (locked && !why.empty()) {
     set_flag(A, kToolLocked, false);
@@ -356,6 +367,18 @@ bool update_stapler(const ToolContext& ctx, State& s, Events& ev, FireRequest* f
   p["limb_b"] = sc.limbs[lb].name;
   p["jc_a"] = jA;
   p["jc_b"] = jB;
+  // What scoring needs at the fire (issue 13): the stapler geometry, the lock step (compression
+  // time = fire step - lock step) and, per limb, the antimesenteric index and the signed circular
+  // offset dj of the cut (the middle of link (j_c, j_c + 1), at j_c + 1/2) from it, in links.
+  p["heel_offset_mm"] = geo["heel_offset_mm"];
+  p["lateral_mm"] = geo["lateral_mm"];
+  p["jaw"] = B.jaw;
+  p["lock_step"] = static_cast<int64_t>(B.extra[kExtraLockStep]);
+  const int amA = sc.limbs[la].antimesenteric, amB = sc.limbs[lb].antimesenteric;
+  p["am_a"] = amA;
+  p["am_b"] = amB;
+  p["dj_a"] = circular_offset(jA, amA, ctx.limbs[la].per_layer);
+  p["dj_b"] = circular_offset(jB, amB, ctx.limbs[lb].per_layer);
   ev.push_back({s.step, "fire", p.dump()});
   set_flag(A, kToolFired, true);
   set_flag(B, kToolFired, true);
