@@ -34,9 +34,11 @@ void motion_metrics(const SessionData& s, const std::vector<Kinematics>& kin, co
     std::optional<int64_t> at = task ? std::optional<int64_t>(tl.end) : std::nullopt;
     int64_t peak_step = -1;
     if (task) {
-      path = path_mm(tr, tl.start, tl.end);
+      // Path and rotation from the session start (before the first motion the tip moved less than
+      // motion_start_mm) to the end of the task.
+      path = path_mm(tr, 0, tl.end);
       double a = 0, vmax = 0, vsum = 0;
-      for (int64_t i = tl.start + 1; i <= tl.end; ++i) {
+      for (int64_t i = 1; i <= tl.end; ++i) {
         const double c = std::min(1.0, std::fabs(tr.q[i].w * tr.q[i - 1].w + tr.q[i].x * tr.q[i - 1].x +
                                                   tr.q[i].y * tr.q[i - 1].y + tr.q[i].z * tr.q[i - 1].z));
         a += 2 * std::acos(c) * 180 / M_PI;
@@ -51,7 +53,7 @@ void motion_metrics(const SessionData& s, const std::vector<Kinematics>& kin, co
       ang = a;
       peak = vmax;
       mean = vsum / static_cast<double>(tl.end - tl.start + 1);
-      const auto mv = movements(k.speed_mm_s, dt, cfg.movement_speed_mm_s, cfg.movement_min_s, tl.start, tl.end);
+      const auto mv = movements(k.speed_mm_s, dt, cfg.movement_speed_mm_s, cfg.movement_min_s, 0, tl.end);
       nmov = static_cast<double>(mv.size());
       double sum = 0;
       int n = 0;
@@ -71,17 +73,17 @@ void motion_metrics(const SessionData& s, const std::vector<Kinematics>& kin, co
         goal = e.step;
         break;
       }
-    if (k.first_motion >= 0 && goal > k.first_motion) {
-      const double straight = sim::norm(tr.tip_mm[goal] - tr.tip_mm[k.first_motion]);
-      if (straight > 0) economy = path_mm(tr, k.first_motion, goal) / straight;
+    if (k.first_motion >= 0 && goal > k.first_motion) {  // from the session start: the tool was still before
+      const double straight = sim::norm(tr.tip_mm[goal] - tr.tip_mm[0]);
+      if (straight > 0) economy = path_mm(tr, 0, goal) / straight;
     }
     add_metric(out, "path_length", "motion", name, path, "mm", at, true,
-               "length of the tool-tip polyline over the task (raw samples, one pose per step)");
+               "length of the tool-tip polyline from the session start to the end of the task (raw samples, one pose per step)");
     add_metric(out, "angular_path", "motion", name, ang, "deg", at, true,
-               "sum of the rotation angles 2 acos|q_k . q_k-1| between consecutive orientations over the task");
+               "sum of the rotation angles 2 acos|q_k . q_k-1| between consecutive orientations to the end of the task");
     add_metric(out, "economy_of_motion", "motion", name, economy, "ratio",
                economy ? std::optional<int64_t>(goal) : std::nullopt, true,
-               "approach phase (first motion to the first grasp or insertion): tip path over the straight distance (1 = straight)");
+               "approach phase (session start to the first grasp or insertion): tip path over the straight distance (1 = straight)");
     add_metric(out, "peak_speed", "motion", name, peak, "mm/s", peak_step >= 0 ? std::optional<int64_t>(peak_step) : std::nullopt,
                true, "largest low-passed tip speed over the task");
     add_metric(out, "mean_speed", "motion", name, mean, "mm/s", at, true, "mean low-passed tip speed over the task");

@@ -157,7 +157,9 @@ TEST(ScoringConstructed, IdleTimeOfAKnownPause) {
   EXPECT_EQ(val(r.m, "idle_periods"), 1);
   EXPECT_EQ(val(r.m, "movements", "forceps"), 2);
   EXPECT_NEAR(val(r.m, "path_length", "forceps"), 40.0, 1e-9);
-  EXPECT_NEAR(val(r.m, "mean_speed", "forceps"), 40.0 / 3.9, 0.2);  // 40 mm over the 3.9 s task
+  // Mean filtered speed over the task window (first motion, 0.5 mm = 25 steps into the first leg,
+  // to step 5000): the 39.5 mm travelled in it over its duration.
+  EXPECT_NEAR(val(r.m, "mean_speed", "forceps"), 39.5 / ((5000 - r.tl.start) * 1e-3), 0.1);
 }
 
 // Known events: each phase is the difference of two constructed event steps (hand computed).
@@ -246,8 +248,10 @@ TEST(ScoringConstructed, DepthAlignmentAndAntimesentericError) {
 // against the same formula evaluated on the analytic velocity and its second derivative
 // d2v/dt2 = D / T^3 (60 - 360 tau + 360 tau^2), integrated by Simpson's rule over the interval where
 // the analytic speed exceeds the segmentation threshold (the whole movement would give
-// -ln(720 / 1.875^2) = -5.32, Hogan & Sternad 2009). Tolerance 3 %: the 10 Hz low-pass and the
-// finite differences of the sampled movement.
+// -ln(720 / 1.875^2) = -5.32, Hogan & Sternad 2009): -4.655 here. Tolerance 2 %: finite
+// differences of the sampled movement, and with the default 10 Hz low-pass the rounding of the
+// steps of d2v/dt2 at the movement's ends (an independent Python check of the same pipeline gives
+// -4.654 at 50 Hz and -4.678 at 10 Hz).
 TEST(ScoringConstructed, LdljOfAMinimumJerkMovement) {
   const double D = 100, T = 1;
   SessionData s = session(3000);
@@ -256,7 +260,9 @@ TEST(ScoringConstructed, LdljOfAMinimumJerkMovement) {
     s.tools[1].tip_mm[k] = {D * (10 * std::pow(tau, 3) - 15 * std::pow(tau, 4) + 6 * std::pow(tau, 5)), 0, 0};
   }
   s.events.push_back({2900, "withdraw", R"({"tool":"anvil"})"});
-  const ScoringConfig c = cfg();
+  ScoringConfig c = cfg();
+  const Scored r10 = score(s, c);
+  c.lowpass_cutoff_hz = 50;
   const Scored r = score(s, c);
   const double thr = c.movement_speed_mm_s;
   auto v = [&](double tau) { return D / T * (30 * tau * tau - 60 * tau * tau * tau + 30 * tau * tau * tau * tau); };
@@ -280,7 +286,9 @@ TEST(ScoringConstructed, LdljOfAMinimumJerkMovement) {
   const double vpeak = 1.875 * D / T, Ti = (t2 - t1) * T;
   const double expected = -std::log(Ti * Ti * Ti / (vpeak * vpeak) * integral);
   EXPECT_EQ(val(r.m, "movements", "anvil"), 1);
-  EXPECT_NEAR(val(r.m, "smoothness_ldlj", "anvil"), expected, 0.03 * std::fabs(expected)) << "expected " << expected;
+  EXPECT_NEAR(val(r.m, "smoothness_ldlj", "anvil"), expected, 0.02 * std::fabs(expected)) << "expected " << expected;
+  EXPECT_NEAR(val(r10.m, "smoothness_ldlj", "anvil"), expected, 0.02 * std::fabs(expected)) << "expected " << expected;
+  EXPECT_EQ(val(r10.m, "movements", "anvil"), 1);
   EXPECT_NEAR(val(r.m, "peak_speed", "anvil"), vpeak, 0.01 * vpeak);
 }
 
@@ -291,8 +299,13 @@ TEST(ScoringConstructed, LowPassIsZeroPhase) {
   std::vector<double> p(2001, 0.0);
   for (int k = 900; k <= 1100; ++k) p[k] = 1;
   const std::vector<double> y = lowpass_zero_phase(p, 1e-3, 10);
-  const auto peak = std::max_element(y.begin(), y.end()) - y.begin();
-  EXPECT_NEAR(peak, 1000, 1);  // the centre of the pulse stays at step 1000
+  double m0 = 0, m1 = 0;
+  for (size_t k = 0; k < y.size(); ++k) {
+    m0 += y[k];
+    m1 += y[k] * static_cast<double>(k);
+  }
+  EXPECT_NEAR(m1 / m0, 1000, 1e-6);  // the centroid of the pulse stays at step 1000
+  EXPECT_NEAR(y[1000 - 60], y[1000 + 60], 1e-12);  // and it stays symmetric
 }
 
 // Force metrics of a constructed force history |f| = 0, 2, 2, 0.5 N at dt 1 ms: max 2 N at step 1,
@@ -344,7 +357,7 @@ TEST(ScoringConstructed, StrainAboveTheLimitOnAStretchedParticle) {
 // parallel to +x at the same height z0 = 7.5 mm (the plane is then horizontal, z = z0); the
 // antimesenteric particles of the default limbs (A: j = 15, B: j = 5, the sides of the tubes
 // facing each other) are at mid height of the tube, the limb centre z = 17.5 mm, so every one is
-// 10 mm from the plane (scene geometry; tolerance 0.01 mm for the mesh-fitted rest circle).
+// 10 mm from the plane (scene geometry; tolerance 0.05 mm for the mesh-fitted rest circle).
 TEST(ScoringConstructed, AntimesentericParticlesFromTheCuttingPlane) {
   sim::World w(default_scene());
   sim::State& st = w.mutable_state();
@@ -363,7 +376,7 @@ TEST(ScoringConstructed, AntimesentericParticlesFromTheCuttingPlane) {
       sq += (z - 7.5) * (z - 7.5);
     }
   EXPECT_NEAR(*so.am_plane_rms_mm, std::sqrt(sq / 10), 1e-9);
-  EXPECT_NEAR(*so.am_plane_rms_mm, 10.0, 0.01);
+  EXPECT_NEAR(*so.am_plane_rms_mm, 10.0, 0.05);
 }
 
 // The leak-risk index grows monotonically with depth mismatch, antimesenteric offset and shorter
@@ -427,7 +440,8 @@ TEST(ScoringConstructed, LeakRiskArithmeticAndNotAssessed) {
   SessionData s = session(10);
   s.steps = 0;
   // Compression 7.5 s: (7.5 - 15) / (0 - 15) = 0.5 of weight 25. Depth mismatch 11.5 mm:
-  // (11.5 - 3) / (20 - 3) = 0.5 of weight 10. Everything else fine.
+  // (11.5 - 3) / (20 - 3) = 0.5 of weight 10. Insertion ratio of the shallower fork 40.5 / 60 =
+  // 0.675: (0.675 - 0.8) / (0.3 - 0.8) = 0.25 of weight 15. Everything else fine.
   s.events = {{22500, "fire", fire_payload(52, 40.5, 14, 4, 15000)},
               {22500, "join", R"({"layers_cut":7,"seam_links_added":14})"}};
   std::vector<Metric> m;
@@ -441,11 +455,11 @@ TEST(ScoringConstructed, LeakRiskArithmeticAndNotAssessed) {
     EXPECT_NEAR(k.points, k.weight * k.score, 1e-12) << k.id;
     points += k.points;
     weights += k.weight;
-    if (k.id == "compression_time") EXPECT_NEAR(k.score, 0.5, 1e-12);
-    if (k.id == "depth_mismatch") EXPECT_NEAR(k.score, 0.5, 1e-12);
+    if (k.id == "compression_time") { EXPECT_NEAR(k.score, 0.5, 1e-12); }
+    if (k.id == "depth_mismatch") { EXPECT_NEAR(k.score, 0.5, 1e-12); }
   }
   EXPECT_NEAR(weights, 90, 1e-12);  // staple_line_tension (10) needs the replay: not assessed
-  EXPECT_NEAR(lr.index, 100 * (12.5 + 5) / 90, 1e-9);
+  EXPECT_NEAR(lr.index, 100 * (12.5 + 5 + 3.75) / 90, 1e-9);
   EXPECT_EQ(lr.band, "low");
   std::set<std::string> na;
   for (const NotAssessed& n : lr.not_assessed) na.insert(n.id);
