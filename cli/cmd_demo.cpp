@@ -1,11 +1,12 @@
 // staplesim demo: the main job on the shipped defaults. Records the scripted expert performance on
-// the default scene, verifies the session bit for bit, renders frames of it and exports the joined
-// meshes; everything lands in --out.
+// the default scene, verifies the session bit for bit, renders frames of it, exports the joined
+// meshes, scores it and writes the debrief report; everything lands in --out.
 #include <CLI/CLI.hpp>
 
 #include <cinttypes>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 
 #include "cli/command.hpp"
 #include "cli/data_dir.hpp"
@@ -15,6 +16,9 @@
 #include "replay/png_write.hpp"
 #include "replay/scene_draw.hpp"
 #include "replay/session_replay.hpp"
+#include "scoring/report.hpp"
+#include "scoring/score.hpp"
+#include "scoring/step_observer.hpp"
 
 namespace fs = std::filesystem;
 
@@ -40,9 +44,14 @@ int run(const DemoOptions& o) {
   record::RecorderOptions ro;
   ro.participant = "demo-expert";
   ro.cohort = "expert (scripted)";
-  std::printf("[1/4] recording %s driven by %s\n", scene_path.c_str(), traj.c_str());
+  std::printf("[1/6] recording %s driven by %s\n", scene_path.c_str(), traj.c_str());
   int64_t records = 0;
   cli::RunSummary sum;
+  // The scoring observers watch the recording (no extra replay for the score at the end).
+  const scoring::ScoringConfig score_cfg = scoring::default_scoring_config(data);
+  scoring::LiveObservers live(score_cfg);
+  const std::vector<scoring::StepObserver*> observers = live.observers();
+  for (scoring::StepObserver* ob : observers) ob->begin(world);
   {
     record::Recorder rec(db, world, ro);
     const int64_t total = static_cast<int64_t>(src->end_time_us() * 1e-6 / scene->dt);
@@ -50,9 +59,11 @@ int run(const DemoOptions& o) {
     sum = cli::run_world(world, src.get(), -1,
                          [&](const sim::World& w, const sim::InputFrame& f, const sim::StepResult& r) {
                            rec.on_step(w, f, r, src->take_malformed());
+                           for (scoring::StepObserver* ob : observers) ob->after_step(w, f, r);
                            progress.update(w.step_count());
                          });
     progress.done();
+    for (scoring::StepObserver* ob : observers) ob->end(world);
     rec.finish(world, sum.stable ? "completed" : "failed:instability at step " + std::to_string(sum.unstable_step));
     records = rec.samples();
   }
@@ -68,10 +79,10 @@ int run(const DemoOptions& o) {
   // 2. Export the final skinned meshes.
   const std::string obj = (fs::path(o.out) / "final.obj").string();
   cli::export_meshes(world, obj);
-  std::printf("[2/4] exported the final skinned meshes to %s\n", obj.c_str());
+  std::printf("[2/6] exported the final skinned meshes to %s\n", obj.c_str());
 
   // 3. Verify bit for bit.
-  std::printf("[3/4] replaying %s\n", db.c_str());
+  std::printf("[3/6] replaying %s\n", db.c_str());
   const replay::VerifyReport rep = replay::verify(db, {});
   if (!rep.ok) {
     std::fprintf(stderr, "staplesim demo: replay diverged at step %" PRId64 ": %s\n", rep.first_divergent_step,
@@ -104,13 +115,33 @@ int run(const DemoOptions& o) {
     progress.update(n);
   }
   progress.done();
-  std::printf("[4/4] rendered %d frames (640x480, %s) to %s\n", n, replay::to_string(renderer->backend()),
+  std::printf("[4/6] rendered %d frames (640x480, %s) to %s\n", n, replay::to_string(renderer->backend()),
               frames.string().c_str());
-  std::printf("done: session %s, meshes %s, frames %s\n", db.c_str(), obj.c_str(), frames.string().c_str());
+
+  // 5. Score (scoring/METRICS.md) and 6. the debrief report.
+  const scoring::ScoreResult sc = scoring::score_session_observed(db, score_cfg, live);
+  const std::string score_json = (fs::path(o.out) / "score.json").string();
+  { std::ofstream(score_json, std::ios::binary) << scoring::to_json(sc); }
+  std::printf("[5/6] score written to %s\n", score_json.c_str());
+  for (const std::string& id : sc.headline)
+    if (const scoring::Metric* m = sc.metric(id); m && m->value)
+      std::printf("      %-28s %10.2f %s\n", id.c_str(), *m->value, m->unit.c_str());
+  std::printf("      leak-risk index %.1f / 100 (%s band; a model-based training index, not a clinical probability)\n",
+              sc.leak_risk.index, sc.leak_risk.band.c_str());
+  for (const scoring::LeakComponent& c : sc.leak_risk.components)
+    if (c.points > 0) std::printf("        %-28s %5.1f points\n", c.id.c_str(), c.points);
+  const std::string report = (fs::path(o.out) / "report.html").string();
+  {
+    const std::string html = scoring::debrief_html(sc, scoring::render_key_frames(db, sc, o.backend, 480, 360));
+    std::ofstream(report, std::ios::binary) << html;
+  }
+  std::printf("[6/6] debrief report written to %s\n", report.c_str());
+  std::printf("done: session %s, meshes %s, frames %s, score %s, report %s\n", db.c_str(), obj.c_str(),
+              frames.string().c_str(), score_json.c_str(), report.c_str());
   return cli::kOk;
 }
 
-cli::Registrar reg({"demo", "record, verify, export and render the scripted expert session on the default scene",
+cli::Registrar reg({"demo", "record, verify, export, render, score and report the scripted expert session on the default scene",
                     [](CLI::App& app) {
                       auto o = std::make_shared<DemoOptions>();
                       app.add_option("--out", o->out, "output directory (default out/demo)");

@@ -5,12 +5,18 @@
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
+#include <optional>
 
 #include "cli/command.hpp"
 #include "cli/progress.hpp"
 #include "cli/run_loop.hpp"
+#include "cli/data_dir.hpp"
 #include "record/recorder.hpp"
+#include "scoring/score.hpp"
+#include "scoring/step_observer.hpp"
+#include "sim/error.hpp"
 
 namespace {
 
@@ -18,7 +24,7 @@ volatile std::sig_atomic_t g_stop = 0;
 void on_signal(int) { g_stop = 1; }
 
 struct RecordOptions {
-  std::string scene, input, out, participant, cohort;
+  std::string scene, input, out, participant, cohort, score;
   bool use_stdin = false, overwrite = false;
   int64_t attempt = 1, checkpoint_every = 0;
   double seconds = -1;
@@ -45,10 +51,21 @@ int run(const RecordOptions& o) {
   std::signal(SIGTERM, on_signal);
   const int64_t total = src->end_time_us() > 0 ? static_cast<int64_t>(src->end_time_us() * 1e-6 / scene->dt) : 0;
   cli::Progress progress("record", total);
+  // --score: the scoring observers watch the live steps (the same ones a replay would run).
+  std::optional<scoring::ScoringConfig> score_cfg;
+  std::unique_ptr<scoring::LiveObservers> live;
+  std::vector<scoring::StepObserver*> observers;
+  if (!o.score.empty()) {
+    score_cfg = scoring::default_scoring_config(cli::data_dir());
+    live = std::make_unique<scoring::LiveObservers>(*score_cfg);
+    observers = live->observers();
+  }
+  for (scoring::StepObserver* ob : observers) ob->begin(world);
   const cli::RunSummary sum = cli::run_world(
       world, src.get(), o.seconds,
       [&](const sim::World& w, const sim::InputFrame& f, const sim::StepResult& r) {
         rec.on_step(w, f, r, src->take_malformed());
+        for (scoring::StepObserver* ob : observers) ob->after_step(w, f, r);
         progress.update(w.step_count());
       },
       [] { return g_stop != 0; });
@@ -56,7 +73,15 @@ int run(const RecordOptions& o) {
   std::string status = "completed";
   if (!sum.stable) status = "failed:instability at step " + std::to_string(sum.unstable_step);
   else if (g_stop) status = "failed:interrupted";
+  for (scoring::StepObserver* ob : observers) ob->end(world);
   rec.finish(world, status);
+  if (live) {
+    const scoring::ScoreResult sr = scoring::score_session_observed(o.out, *score_cfg, *live);
+    std::ofstream sf(o.score, std::ios::binary);
+    sf << scoring::to_json(sr);
+    if (!sf) throw sim::InputError(o.score, "", "cannot write the score file");
+    std::printf("score %s: leak-risk index %.1f (%s band)\n", o.score.c_str(), sr.leak_risk.index, sr.leak_risk.band.c_str());
+  }
   std::printf("recorded %s: %" PRId64 " steps (%.3f s), %" PRId64 " samples, %" PRId64 " rejected, %zu events, status %s\n",
               o.out.c_str(), sum.steps, world.time(), rec.samples(), rec.rejected(), sum.events.size(),
               status.c_str());
@@ -86,6 +111,9 @@ cli::Registrar reg({"record", "record a session (scripted trajectory or live NDJ
                       app.add_option("--checkpoint-every", o->checkpoint_every,
                                      "steps between checkpoints (default: one simulated second)");
                       app.add_flag("--overwrite", o->overwrite, "replace an existing file");
+                      app.add_option("--score", o->score,
+                                     "also score the session live (its scoring observers watch every step) into this "
+                                     "score JSON file (schemas/score.schema.json)");
                       return [o] { return run(*o); };
                     }});
 

@@ -7,9 +7,6 @@
 
 #include "cli/command.hpp"
 #include "cli/data_dir.hpp"
-#include "replay/png_write.hpp"
-#include "replay/scene_draw.hpp"
-#include "replay/session_replay.hpp"
 #include "scoring/report.hpp"
 #include "scoring/score.hpp"
 #include "sim/error.hpp"
@@ -21,35 +18,17 @@ struct ReportOptions {
   bool no_frames = false;
 };
 
-std::vector<scoring::ReportFrame> render_frames(const std::string& db, const scoring::ScoreResult& r,
-                                                const ReportOptions& o) {
-  int w = 480, h = 360;
-  if (std::sscanf(o.size.c_str(), "%dx%d", &w, &h) != 2 || w < 16 || h < 16 || w > 4096 || h > 4096)
-    throw sim::InputError("--size", "", "expected WxH, e.g. 480x360");
-  replay::Replayer rp(db);
-  auto renderer = replay::Renderer::create(replay::parse_backend(o.backend), w, h);
-  const replay::Camera cam = replay::camera_for(*rp.scene(), "");
-  std::vector<scoring::ReportFrame> out;
-  replay::FrameGeometry geo;
-  std::unique_ptr<sim::World> world;
-  for (const auto& [step, kind] : r.key_events) {
-    const int64_t at = std::min<int64_t>(step + 1, rp.recorded_steps());  // the state after the event's step
-    if (!world || world->step_count() > at || at - world->step_count() > 1000) world = rp.world_at(at);
-    while (world->step_count() < at) rp.step(*world);
-    char text[96];
-    std::snprintf(text, sizeof text, "t %.2f s  %s", world->time(), kind.c_str());
-    replay::build_frame(*world, cam, text, &geo);
-    out.push_back({step, kind, replay::encode_png(renderer->render(geo.frame))});
-  }
-  return out;
-}
-
 int run(const ReportOptions& o) {
   const scoring::ScoringConfig cfg =
       o.config.empty() ? scoring::default_scoring_config(cli::data_dir()) : scoring::load_scoring_config(o.config);
   const scoring::ScoreResult r = scoring::score_session(o.db, cfg, true);
   std::vector<scoring::ReportFrame> frames;
-  if (!o.no_frames) frames = render_frames(o.db, r, o);
+  if (!o.no_frames) {
+    int w = 480, h = 360;
+    if (std::sscanf(o.size.c_str(), "%dx%d", &w, &h) != 2 || w < 16 || h < 16 || w > 4096 || h > 4096)
+      throw sim::InputError("--size", "", "expected WxH, e.g. 480x360");
+    frames = scoring::render_key_frames(o.db, r, o.backend, w, h);
+  }
   const std::string html = scoring::debrief_html(r, frames);
   std::ofstream f(o.out, std::ios::binary);
   f << html;

@@ -32,7 +32,7 @@ struct ScoringConfig {
   double idle_speed_mm_s = 5;         // idle: every tool tip slower than this ...
   double idle_min_s = 1;              // ... for at least this long
   // Force and tissue damage
-  double force_threshold_N = 1.0;     // time above this tool force counts
+  double force_threshold_N = 0.25;    // time above this tool force counts
   double strain_limit = 0.3;          // link strain (l - l0) / l0 above this counts as damage
   // Leak risk
   std::vector<ComponentConfig> components;  // in the order they are reported

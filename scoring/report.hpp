@@ -16,6 +16,11 @@ struct ReportFrame {
 
 std::string debrief_html(const ScoreResult& r, const std::vector<ReportFrame>& frames);
 
+// Frames of the session at r.key_events (the state after each event's step), rendered off-screen
+// (backend "auto", "osmesa" or "egl"; replay/render.hpp).
+std::vector<ReportFrame> render_key_frames(const std::string& db, const ScoreResult& r, const std::string& backend,
+                                           int width, int height);
+
 std::string base64(const std::string& bytes);
 
 }  // namespace scoring

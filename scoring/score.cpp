@@ -1,6 +1,7 @@
 // score_session: the metric groups and the leak risk put together; the score JSON.
 #include "scoring/score.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
@@ -44,6 +45,15 @@ ScoreResult assemble(const std::string& db, const ScoringConfig& cfg, LiveObserv
   alignment_metrics(s, r.metrics);
   if (obs) seam_metrics(obs->seam, r.metrics);
   handling_metrics(s, r.metrics);
+  // Grouped in a fixed order (the report and the table print group by group).
+  auto rank = [](const std::string& g) {
+    const char* order[] = {"timing", "motion", "force", "alignment", "handling"};
+    for (int i = 0; i < 5; ++i)
+      if (g == order[i]) return i;
+    return 5;
+  };
+  std::stable_sort(r.metrics.begin(), r.metrics.end(),
+                   [&](const Metric& a, const Metric& b) { return rank(a.group) < rank(b.group); });
   r.leak_risk = leak_risk(s, r.metrics, obs != nullptr, cfg);
   r.headline = cfg.headline;
   r.phases = tl.phases;

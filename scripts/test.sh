@@ -5,6 +5,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 start=$(date +%s)
 bash scripts/build.sh
+bash scripts/test_deps.sh  # test-only packages (chromium for the report test)
 jobs=$(nproc 2>/dev/null || echo 2)
 ctest --test-dir build --output-on-failure -j"$jobs" --timeout 900
 # Further CI stages (sanitizer build, fuzzers, ...), one script each, run in name order; each

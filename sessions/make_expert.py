@@ -3,6 +3,9 @@
 anastomosis on the default scene (sessions/side_to_side.json), as keyframes (schemas/trajectory.schema.json).
 
 Standard library only. Run from anywhere:  python3 sessions/make_expert.py
+Perturbed performances for tests of the scoring (tests/scoring/): --out FILE, --fire-after-lock S
+(press the fire button S seconds after the lever closed instead of the 15 s compression) and
+--tip-depth-mm D (insert both forks only this deep), --anvil-tip-depth-mm D (the anvil only).
 
 Scene facts it relies on (world frame, mm): limbs along +x from the open ends (layer 0) at x = 0 to
 x = 120; A centred at y = +17, B at y = -17, radius 15; 20 layers, 6.32 mm apart. The soft default
@@ -30,6 +33,7 @@ The performance (62 s):
              (j_c + 1/2 within the half-link floor of A: j = 15 and B: j = 5)
   58.5-62 s  tools back to their start poses
 """
+import argparse
 import json
 import os
 
@@ -73,12 +77,12 @@ def forceps():
     ]
 
 
-def fork(sign, t_go):
+def fork(sign, t_go, heel_in=HEEL_IN):
     """sign +1: anvil into A, -1: cartridge into B. t_go: when it leaves its start pose."""
     start = (-100.0, 17.0 * sign, 17.0)
     entry = (ENTRY_X, Y_IN * sign, Z_FORK)
-    inside = (HEEL_IN, Y_IN * sign, Z_FORK)
-    closed = (HEEL_IN, Y_CLOSED * sign, Z_FORK)
+    inside = (heel_in, Y_IN * sign, Z_FORK)
+    closed = (heel_in, Y_CLOSED * sign, Z_FORK)
     keys = [
         kf(0.0, start, jaw=1.0),
         kf(t_go, start),
@@ -109,6 +113,18 @@ def fork(sign, t_go):
 
 
 def main():
+    global FIRE_T
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--out", help="output file (default sessions/expert.trajectory.json)")
+    ap.add_argument("--fire-after-lock", type=float, help="fire this many seconds after the lever closed (33 s)")
+    ap.add_argument("--tip-depth-mm", type=float, help="tip depth of both forks (default 52 mm)")
+    ap.add_argument("--anvil-tip-depth-mm", type=float,
+                    help="tip depth of the anvil only (heels more than 5 mm apart do not lock)")
+    args = ap.parse_args()
+    if args.fire_after_lock is not None:
+        FIRE_T = 33.0 + args.fire_after_lock
+    heel = HEEL_IN if args.tip_depth_mm is None else args.tip_depth_mm - 60.0
+    anvil_heel = heel if args.anvil_tip_depth_mm is None else args.anvil_tip_depth_mm - 60.0
     doc = {
         "staplesim_trajectory": 1,
         "scene": "side_to_side",
@@ -116,8 +132,8 @@ def main():
         "generator": "sessions/make_expert.py",
         "tools": {
             "forceps": {"keyframes": forceps()},
-            "anvil": {"keyframes": fork(+1, 14.0)},
-            "cartridge": {"keyframes": fork(-1, 19.0)},
+            "anvil": {"keyframes": fork(+1, 14.0, anvil_heel)},
+            "cartridge": {"keyframes": fork(-1, 19.0, heel)},
         },
     }
     # One keyframe per line: readable diffs.
@@ -135,7 +151,7 @@ def main():
         lines.append("    ]}" + ("," if n + 1 < len(names) else ""))
     lines.append("  }")
     lines.append("}")
-    out = os.path.join(os.path.dirname(os.path.abspath(__file__)), "expert.trajectory.json")
+    out = args.out or os.path.join(os.path.dirname(os.path.abspath(__file__)), "expert.trajectory.json")
     with open(out, "w") as f:
         f.write("\n".join(lines) + "\n")
     json.load(open(out))  # it parses

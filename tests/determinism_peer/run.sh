@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Cross-build determinism test (the first 44 s of the expert session: grasp, both insertions, lock,
+# Cross-build determinism test (the first 48.5 s of the expert session: grasp, both insertions, lock,
 # fire, split and join — the whole state path; -O0 replay is the slow part) (DESIGN.md section 3, rule 8; issue "Session recording to SQLite and
 # bit-for-bit replay"): the main build (g++ -O2) records the shipped expert session; a second build
 # (clang++ -O1, only sim/, record/ and the verifier) replays it and must reproduce the state hash of
@@ -17,6 +17,6 @@ cmake --build "$peer" --target staplesim-peer-verify -j"$(nproc)" >/dev/null
 db="$main_build/determinism_expert.db"
 rm -f "$db" "$db-wal" "$db-shm"
 "$main_build/staplesim" record --scene "$src/sessions/side_to_side.json" \
-    --input "$src/sessions/expert.trajectory.json" --seconds 44 --out "$db" >/dev/null
+    --input "$src/sessions/expert.trajectory.json" --seconds 48.5 --out "$db" >/dev/null
 "$main_build/staplesim" replay "$db"
 "$peer/staplesim-peer-verify" "$db"

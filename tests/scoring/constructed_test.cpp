@@ -309,7 +309,7 @@ TEST(ScoringConstructed, LowPassIsZeroPhase) {
 }
 
 // Force metrics of a constructed force history |f| = 0, 2, 2, 0.5 N at dt 1 ms: max 2 N at step 1,
-// mean 4.5 / 4, RMS sqrt(8.25 / 4), integral 4.5 mN s, 2 ms above 1 N. Hand computed.
+// mean 4.5 / 4, RMS sqrt(8.25 / 4), integral 4.5 mN s, 3 ms above the default 0.25 N. Hand computed.
 TEST(ScoringConstructed, ForceMetricsOfAKnownHistory) {
   ForceObserver f;
   f.dt = 1e-3;
@@ -322,7 +322,7 @@ TEST(ScoringConstructed, ForceMetricsOfAKnownHistory) {
   EXPECT_NEAR(val(m, "force_mean", "forceps"), 1.125, 1e-12);
   EXPECT_NEAR(val(m, "force_rms", "forceps"), std::sqrt(8.25 / 4), 1e-12);
   EXPECT_NEAR(val(m, "force_integral", "forceps"), 4.5e-3, 1e-12);
-  EXPECT_NEAR(val(m, "force_time_above", "forceps"), 2e-3, 1e-12);
+  EXPECT_NEAR(val(m, "force_time_above", "forceps"), 3e-3, 1e-12);  // 3 steps above 0.25 N
 }
 
 namespace {
