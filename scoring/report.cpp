@@ -132,12 +132,13 @@ std::string plot(const std::string& title, const std::string& unit, const Series
          "\" height=\"" + std::to_string(bottom - top) + "\" fill=\"" + kPhaseColours[i % 8] + "\" opacity=\"0.18\"/>";
   }
   o += "<text x=\"" + std::to_string(ax.x0) + "\" y=\"16\" class=\"pt\">" + esc(title) + " (" + esc(unit) + ")</text>";
-  for (int k = 0; k <= 4; ++k) {
-    const double v = ymax * k / 4;
+  const int ticks = ymax / p > 1.5 && ymax / p < 2.5 ? 4 : 5;  // 0.5 steps for 2 x 10^k, else 1 or 0.2
+  for (int k = 0; k <= ticks; ++k) {
+    const double v = ymax * k / ticks;
     o += "<line x1=\"" + std::to_string(ax.x0) + "\" x2=\"" + std::to_string(ax.x1) + "\" y1=\"" + f(y(v), 1) +
          "\" y2=\"" + f(y(v), 1) + "\" class=\"grid\"/>";
     o += "<text x=\"" + std::to_string(ax.x0 - 6) + "\" y=\"" + f(y(v) + 4, 1) + "\" class=\"yl\">" +
-         f(v, ymax >= 10 ? 0 : ymax >= 1 ? 1 : 2) + "</text>";
+         f(v, ymax / ticks >= 1 ? 0 : ymax / ticks >= 0.1 ? 1 : 2) + "</text>";
   }
   const double step_s = ax.t1 > 40 ? 10 : ax.t1 > 10 ? 5 : 1;
   for (double t = 0; t <= ax.t1 + 1e-9; t += step_s)
@@ -171,8 +172,10 @@ std::string timeline(const ScoreResult& r) {
     const int yy = 10 + 26 * static_cast<int>(i);
     o += "<rect x=\"" + f(a, 1) + "\" y=\"" + std::to_string(yy) + "\" width=\"" + f(std::max(2.0, b - a), 1) +
          "\" height=\"18\" rx=\"3\" fill=\"" + kPhaseColours[i % 8] + "\"/>";
-    o += "<text x=\"" + f(b + 6, 1) + "\" y=\"" + std::to_string(yy + 13) + "\" class=\"lg\">" + esc(p.name) + " " +
-         f((p.to_step - p.from_step) * dt, 1) + " s</text>";
+    // The label right of the bar, or left of it near the right edge.
+    const bool left = b > ax.x1 - 160;
+    o += "<text x=\"" + f(left ? a - 6 : b + 6, 1) + "\" y=\"" + std::to_string(yy + 13) + "\" class=\"lg\"" +
+         (left ? " text-anchor=\"end\"" : "") + ">" + esc(p.name) + " " + f((p.to_step - p.from_step) * dt, 1) + " s</text>";
   }
   for (const auto& [step, kind] : r.key_events) {
     const double x = ax.x(step * dt);
@@ -258,7 +261,7 @@ std::string debrief_html(const ScoreResult& r, const std::vector<ReportFrame>& f
   }
 
   o += "<h2>Leak-risk breakdown</h2>\n<table id=\"leak-components\"><tr><th>component</th><th>measured</th>"
-       "<th>threshold</th><th>worst at</th><th>score</th><th>weight</th><th>points</th></tr>";
+       "<th>fine up to</th><th>score 1 at</th><th>score</th><th>weight</th><th>points</th></tr>";
   for (const LeakComponent& c : lr.components) {
     const int pct = static_cast<int>(std::lround(100 * c.score));
     o += "<tr><td>" + esc(component_name(c.id)) + (c.note.empty() ? "" : "<div class=\"def\">" + esc(c.note) + "</div>") +

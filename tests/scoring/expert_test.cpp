@@ -143,7 +143,14 @@ TEST(ScoringExpert, LiveScoreDuringRecordEqualsTheReplayScore) {
   ASSERT_TRUE(fs::exists(live));
   const std::string replayed = tmp("replayed.json");
   ASSERT_EQ(clitest::run("score " + db + " --quiet --json " + replayed).code, 0);
-  EXPECT_EQ(clitest::slurp(live), clitest::slurp(replayed));
+  // Equal bytes, but for the file name: the live score was written while the file had its temporary
+  // name (recorded() renames it when the recording is complete).
+  std::string l = clitest::slurp(live);
+  const std::string tmpname = fs::path(db).filename().string() + ".tmp";
+  const size_t at = l.find("\"file\": \"" + tmpname + "\"");
+  ASSERT_NE(at, std::string::npos);
+  l.replace(at, tmpname.size() + 10, "\"file\": \"" + fs::path(db).filename().string() + "\"");
+  EXPECT_EQ(l, clitest::slurp(replayed));
 }
 
 TEST(ScoringExpert, TableCsvAndReferencePercentiles) {
