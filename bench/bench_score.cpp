@@ -124,11 +124,16 @@ int run(const bench::Options& opt, nlohmann::json& j) {
     std::snprintf(b, sizeof b,
                   "Per-step tool force: recomputed by the replay (no format change). A stored force table would be "
                   "%lld rows (3 tools x steps); at the measured %.2f us per row reading it would cost about %.2f s, "
-                  "against the replay's %.2f s, but the replay is needed anyway for the strain and seam metrics, and "
-                  "its observers add only %.2f s over the bare replay. So the force stays recomputed; "
-                  "`--no-replay` scores events and samples in %.2f s when those metrics are not needed.\n",
+                  "against the replay's %.2f s; but the replay is needed anyway for the strain and seam metrics (the "
+                  "state), and the observers add %.2f s (%.0f %%, mostly the strain observer visiting every link "
+                  "every step) to the bare replay. So the force stays recomputed (no session format change); "
+                  "`--no-replay` scores events and samples in %.2f s when those metrics are not needed. The replay "
+                  "is re-simulation: its time is the step time times the steps (on an idle machine 118 us x %lld = "
+                  "%.1f s, see the step section); the times above scale with the machine's load.\n",
                   static_cast<long long>(3 * steps), per_row * 1e6, force_table_est, t_replay,
-                  std::max(0.0, t_replay - t_replay_bare - t_events), t_events);
+                  std::max(0.0, t_replay - t_replay_bare - t_events),
+                  100 * std::max(0.0, t_replay - t_replay_bare - t_events) / t_replay_bare, t_events,
+                  static_cast<long long>(steps), 118e-6 * steps);
     md << b;
     bench::write_results_section(opt.results_md, "score: time to score one session", md.str());
   }
