@@ -63,8 +63,11 @@ json base_scene() {
 TEST(Scene, ShippedScenesPassTheSchemaAndLoad) {
   std::vector<std::string> files;
   for (const auto& e : fs::directory_iterator(kSrc + "/sessions"))
-    if (e.path().extension() == ".json" && e.path().string().find("trajectory") == std::string::npos)
-      files.push_back(e.path().string());
+    if (e.path().extension() == ".json" && e.path().string().find("trajectory") == std::string::npos) {
+      std::ifstream in(e.path());
+      const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      if (text.find("\"staplesim_scene\"") != std::string::npos) files.push_back(e.path().string());  // not e.g. scoring.default.json
+    }
   std::sort(files.begin(), files.end());
   ASSERT_FALSE(files.empty());
   const auto verdicts = validate(files);
