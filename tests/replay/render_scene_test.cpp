@@ -584,7 +584,7 @@ TEST(RenderScene, StapleLineAppearsWhereTheSeamIsAfterADirectJoin) {
 // join the tissue moves for 1 ms (sub-pixel) and the overlay text changes (left out). Stated:
 // >= 95 % of the changed pixels within kSeamRadiusMm of the projected line of the joined state,
 // changes of at least the line's area, the line in its visible colour on >= 60 % of its core pixels
-// and drawn on >= 75 % of the pixels right on it (the closed forks cover part of it, see below).
+// and drawn on >= 75 % of the pixels right on it (see below).
 TEST(RenderScene, RecordedFireChangesTheStapleLineRegion) {
   const vistest::ExpertSession& s = expert_session();
   ASSERT_GE(s.join_step, 0);
@@ -618,9 +618,10 @@ TEST(RenderScene, RecordedFireChangesTheStapleLineRegion) {
               100.0 * c.core_green / std::max(1L, c.core), c.thin, 100.0 * c.thin_drawn / std::max(1L, c.thin));
   EXPECT_GT(c.line_px, 40.0);
   EXPECT_GE(c.near, 0.95 * c.changed);
-  // Since the expert cuts on the antimesenteric borders (issue 13: make_expert.py), the closed forks lie
-  // over part of the line seen from the top camera at the fire: 3.9 x the line's area changed and 83 %
-  // of the pixels on it drawn (4.0 and 90 % with the earlier cut 1-2 links off the borders).
+  // Measured since the expert cuts on the antimesenteric borders (issue 13: make_expert.py): 3.9 x the
+  // line's area changed and 83 % of the pixels on it drawn (above 4.0 and 90 % with the earlier cut 1-2
+  // links off the borders); the line now runs next to the closed forks, which likely cover part of it
+  // from the top camera (not analysed further).
   EXPECT_GE(c.changed, 3.5 * c.line_px);
   EXPECT_GE(c.core_green, 0.6 * c.core);
   EXPECT_GE(c.thin, 0.8 * c.side_px);
