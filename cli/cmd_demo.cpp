@@ -51,7 +51,6 @@ int run(const DemoOptions& o) {
   const scoring::ScoringConfig score_cfg = scoring::default_scoring_config(data);
   scoring::LiveObservers live(score_cfg);
   const std::vector<scoring::StepObserver*> observers = live.observers();
-  for (scoring::StepObserver* ob : observers) ob->begin(world);
   {
     record::Recorder rec(db, world, ro);
     const int64_t total = static_cast<int64_t>(src->end_time_us() * 1e-6 / scene->dt);
@@ -59,11 +58,10 @@ int run(const DemoOptions& o) {
     sum = cli::run_world(world, src.get(), -1,
                          [&](const sim::World& w, const sim::InputFrame& f, const sim::StepResult& r) {
                            rec.on_step(w, f, r, src->take_malformed());
-                           for (scoring::StepObserver* ob : observers) ob->after_step(w, f, r);
                            progress.update(w.step_count());
-                         });
+                         },
+                         {}, observers);
     progress.done();
-    for (scoring::StepObserver* ob : observers) ob->end(world);
     rec.finish(world, sum.stable ? "completed" : "failed:instability at step " + std::to_string(sum.unstable_step));
     records = rec.samples();
   }

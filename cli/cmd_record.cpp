@@ -61,20 +61,17 @@ int run(const RecordOptions& o) {
     live = std::make_unique<scoring::LiveObservers>(*score_cfg);
     observers = live->observers();
   }
-  for (scoring::StepObserver* ob : observers) ob->begin(world);
   const cli::RunSummary sum = cli::run_world(
       world, src.get(), o.seconds,
       [&](const sim::World& w, const sim::InputFrame& f, const sim::StepResult& r) {
         rec.on_step(w, f, r, src->take_malformed());
-        for (scoring::StepObserver* ob : observers) ob->after_step(w, f, r);
         progress.update(w.step_count());
       },
-      [] { return g_stop != 0; });
+      [] { return g_stop != 0; }, observers);
   progress.done();
   std::string status = "completed";
   if (!sum.stable) status = "failed:instability at step " + std::to_string(sum.unstable_step);
   else if (g_stop) status = "failed:interrupted";
-  for (scoring::StepObserver* ob : observers) ob->end(world);
   rec.finish(world, status, src->take_malformed());  // lines read after the last step, too
   if (live) {
     const scoring::ScoreResult sr = scoring::score_session_observed(o.out, *score_cfg, *live);

@@ -37,7 +37,7 @@ class SummaryObserver : public sim::StepObserver {
 }  // namespace
 
 RunSummary run_world(sim::World& world, sim::InputSource* src, double seconds, const StepObserver& obs,
-                     const std::function<bool()>& stop) {
+                     const std::function<bool()>& stop, const std::vector<sim::StepObserver*>& observers) {
   RunSummary sum;
   const double dt = world.scene().dt;
   sim::RunLimits lim;
@@ -46,7 +46,9 @@ RunSummary run_world(sim::World& world, sim::InputSource* src, double seconds, c
   lim.stop = stop;
   SummaryObserver so(sum, obs);
   const auto t0 = std::chrono::steady_clock::now();
-  sim::run_steps(world, src, {&so}, lim);
+  std::vector<sim::StepObserver*> all{&so};
+  all.insert(all.end(), observers.begin(), observers.end());
+  sim::run_steps(world, src, all, lim);
   sum.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return sum;
 }

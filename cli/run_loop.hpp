@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "sim/input_source.hpp"
+#include "sim/step_loop.hpp"
 #include "sim/world.hpp"
 
 namespace cli {
@@ -26,8 +27,9 @@ using StepObserver = std::function<void(const sim::World&, const sim::InputFrame
 // Runs until `seconds` of simulated time (or, if seconds < 0, until the source ends; 1 s without a
 // source) or an instability.
 // `stop` (optional) is asked before every step, e.g. after SIGINT.
+// `observers` (e.g. live scoring) watch the same loop after `obs`.
 RunSummary run_world(sim::World& world, sim::InputSource* src, double seconds, const StepObserver& obs,
-                     const std::function<bool()>& stop = {});
+                     const std::function<bool()>& stop = {}, const std::vector<sim::StepObserver*>& observers = {});
 
 // Writes the skinned meshes of every limb (one named mesh each) to .obj or .ply.
 void export_meshes(const sim::World& world, const std::string& path);
