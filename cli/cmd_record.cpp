@@ -11,6 +11,7 @@
 #include "cli/progress.hpp"
 #include "cli/run_loop.hpp"
 #include "record/recorder.hpp"
+#include "scoring/study_synth.hpp"
 
 namespace {
 
@@ -18,8 +19,8 @@ volatile std::sig_atomic_t g_stop = 0;
 void on_signal(int) { g_stop = 1; }
 
 struct RecordOptions {
-  std::string scene, input, out, participant, cohort;
-  bool use_stdin = false, overwrite = false;
+  std::string scene, input, out, participant, cohort, study, experience, handedness, device;
+  bool use_stdin = false, overwrite = false, synthetic = false;
   int64_t attempt = 1, checkpoint_every = 0;
   double seconds = -1;
 };
@@ -37,6 +38,13 @@ int run(const RecordOptions& o) {
   ro.participant = o.participant;
   ro.cohort = o.cohort;
   ro.attempt = o.attempt;
+  ro.study = o.study;
+  ro.experience = o.experience;
+  ro.handedness = o.handedness;
+  ro.device = o.device;
+  // A trajectory made by `staplesim synth` is labelled synthetic whatever the flags say, so synthetic
+  // data never passes for a person's.
+  ro.synthetic = o.synthetic || (!o.input.empty() && scoring::trajectory_is_synthetic(o.input));
   ro.checkpoint_interval = o.checkpoint_every;
   ro.writer.overwrite = o.overwrite;
   record::Recorder rec(o.out, world, ro);
@@ -82,6 +90,13 @@ cli::Registrar reg({"record", "record a session (scripted trajectory or live NDJ
                       app.add_option("--participant", o->participant, "participant id");
                       app.add_option("--cohort", o->cohort, "cohort (e.g. novice, intermediate, expert)");
                       app.add_option("--attempt", o->attempt, "attempt number")->check(CLI::PositiveNumber);
+                      app.add_option("--study", o->study, "study id");
+                      app.add_option("--experience", o->experience,
+                                     "participant's experience, e.g. PGY3 or '40 anastomoses'");
+                      app.add_option("--handedness", o->handedness, "e.g. right, left, ambidextrous");
+                      app.add_option("--device", o->device, "input device, e.g. 'Touch X'");
+                      app.add_flag("--synthetic", o->synthetic,
+                                   "label the session synthetic (automatic for staplesim synth trajectories)");
                       app.add_option("--seconds", o->seconds, "stop after this much simulated time");
                       app.add_option("--checkpoint-every", o->checkpoint_every,
                                      "steps between checkpoints (default: one simulated second)");

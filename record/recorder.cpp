@@ -22,6 +22,11 @@ SessionMeta meta_for(const sim::World& world, const RecorderOptions& o, int64_t 
   m.participant = o.participant;
   m.cohort = o.cohort;
   m.attempt = o.attempt;
+  m.study = o.study;
+  m.experience = o.experience;
+  m.handedness = o.handedness;
+  m.device = o.device;
+  m.synthetic = o.synthetic;
   m.checkpoint_interval = interval;
   return m;
 }

@@ -31,6 +31,8 @@ namespace record {
 struct RecorderOptions {
   std::string participant, cohort;
   int64_t attempt = 1;
+  std::string study, experience, handedness, device;  // study design meta (SessionMeta)
+  bool synthetic = false;
   int64_t checkpoint_interval = 0;  // steps; 0 = one simulated second
   int64_t max_queued_steps = 0;     // writer queue bound in steps; 0 = three checkpoint intervals
   WriterOptions writer;

@@ -341,6 +341,16 @@ SessionMeta SessionReader::session_meta() const {
   out.participant = get("participant");
   out.cohort = get("cohort");
   out.attempt = parse_number<int64_t>(get("attempt"), impl_->path, "attempt");
+  // Study keys came with issue 14: absent in older files (then empty / not synthetic).
+  auto opt = [&](const std::string& k) -> std::string {
+    auto it = m.find(k);
+    return it == m.end() ? std::string() : it->second;
+  };
+  out.study = opt("study");
+  out.experience = opt("experience");
+  out.handedness = opt("handedness");
+  out.device = opt("device");
+  out.synthetic = opt("synthetic") == "1";
   out.checkpoint_interval = parse_number<int64_t>(get("checkpoint_interval"), impl_->path, "checkpoint_interval");
   return out;
 }

@@ -22,6 +22,10 @@ struct SessionMeta {
   std::string participant;
   std::string cohort;
   int64_t attempt = 1;
+  // Study design (meta keys of the same names; empty = not given): the study id, the participant's
+  // experience (e.g. "PGY3" or "40 anastomoses"), handedness, the input device.
+  std::string study, experience, handedness, device;
+  bool synthetic = false;              // made by staplesim synth / synth-study, not by a person
   int64_t checkpoint_interval = 1000;  // steps between checkpoints
 };
 

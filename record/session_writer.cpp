@@ -256,6 +256,11 @@ SessionWriter SessionWriter::create(const std::string& path, const SessionMeta& 
     w.meta_text("participant", meta.participant);
     w.meta_text("cohort", meta.cohort);
     w.meta_int("attempt", meta.attempt);
+    w.meta_text("study", meta.study);
+    w.meta_text("experience", meta.experience);
+    w.meta_text("handedness", meta.handedness);
+    w.meta_text("device", meta.device);
+    w.meta_int("synthetic", meta.synthetic ? 1 : 0);
     w.meta_int("checkpoint_interval", meta.checkpoint_interval);
     w.meta_int("batch_steps", options.batch_steps);
     w.meta_text("status", "recording");
@@ -439,7 +444,8 @@ int64_t SessionWriter::steps_recorded() const { return impl_->steps_done; }
 bool SessionWriter::finished() const { return impl_->finished; }
 
 void attach_questionnaire(const std::string& path, const std::vector<QuestionnaireAnswer>& answers,
-                          const std::string& answers_file) {
+                          const std::string& answers_file,
+                          const std::vector<std::pair<std::string, std::string>>& meta) {
   const std::string& src = answers_file.empty() ? path : answers_file;
   for (const QuestionnaireAnswer& a : answers) validate_answer(a, src);
   {
@@ -460,6 +466,10 @@ void attach_questionnaire(const std::string& path, const std::vector<Questionnai
   Stmt st = db.prepare(kInsertQuestion, "questionnaire");
   for (const QuestionnaireAnswer& a : answers) insert_answer(st, a);
   st = {};
+  if (!meta.empty()) {
+    Stmt m = db.prepare("INSERT OR REPLACE INTO meta(key, value) VALUES (?1, ?2)", "meta");
+    for (const auto& [k, v] : meta) m.bind_text(1, k).bind_text(2, v).run();
+  }
   db.exec("COMMIT");
 }
 

@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "record/session_types.hpp"
@@ -98,9 +99,11 @@ class SessionWriter {
 // Adds questionnaire answers to an existing session file (validated like SessionReader does), in
 // one transaction: all or nothing. Bad answers (scale not 5 or 7, answer outside 1..scale, empty
 // participant or item, an answer already recorded) throw sim::InputError naming `answers_file`
-// (or `path` when empty) and nothing is written.
+// (or `path` when empty) and nothing is written. `meta` key/value pairs (e.g. the instrument's id and
+// version) are written in the same transaction.
 void attach_questionnaire(const std::string& path, const std::vector<QuestionnaireAnswer>& answers,
-                          const std::string& answers_file = "");
+                          const std::string& answers_file = "",
+                          const std::vector<std::pair<std::string, std::string>>& meta = {});
 
 // Throws sim::InputError(file, "questionnaire", ...) if `a` is not a valid answer.
 void validate_answer(const QuestionnaireAnswer& a, const std::string& file);

@@ -75,6 +75,15 @@ PRAGMA user_version = 2;             -- format version
 --   participant          participant id (may be empty)
 --   cohort               cohort label, e.g. novice / intermediate / expert / synthetic (may be empty)
 --   attempt              attempt number (INTEGER)
+--   study                study id (may be empty; absent in files before issue 14 = empty)
+--   experience           the participant's experience as given, e.g. 'PGY3', '40 anastomoses' (may be empty)
+--   handedness           e.g. 'right', 'left', 'ambidextrous' (may be empty)
+--   device               input device, e.g. 'Touch X' (may be empty)
+--   synthetic            1 when the input was made by staplesim synth / synth-study (not a person), else 0
+--                        (INTEGER; absent in files before issue 14 = 0)
+--   questionnaire_instrument, questionnaire_version
+--                        id and version of the instrument whose answers the questionnaire table holds
+--                        (set by staplesim questionnaire; absent when no answers were attached)
 --   checkpoint_interval  steps between checkpoints (INTEGER)
 --   batch_steps          steps per committed batch (INTEGER)
 --   status               'recording' | 'completed' | 'failed:<reason>'

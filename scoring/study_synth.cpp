@@ -1,0 +1,503 @@
+// Synthetic trajectories: the error models of study_synth.hpp applied to keyframes.
+#include "scoring/study_synth.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "sim/detmath.hpp"
+#include "sim/error.hpp"
+#include "sim/rng.hpp"
+#include "sim/vec3.hpp"
+
+namespace scoring {
+namespace {
+
+using nlohmann::json;
+using sim::Quat;
+using sim::Vec3;
+
+struct Key {
+  int64_t t_us = 0;
+  Vec3 pos;  // mm
+  Quat q;
+  double jaw = 1;
+  uint32_t buttons = 0;
+};
+
+struct Track {
+  std::string name;
+  sim::ToolKind kind = sim::ToolKind::Forceps;
+  std::vector<Key> keys;  // strictly increasing t_us
+};
+
+// One random stream per error model, so adding draws to one model leaves the others unchanged.
+enum Stream : uint64_t { kCompress = 1, kShallow, kRoll, kRegrasp, kOvershoot, kWander, kPause, kTremor };
+
+Key interp(const Track& tr, int64_t t) {
+  const auto& k = tr.keys;
+  if (t <= k.front().t_us) { Key r = k.front(); r.t_us = t; return r; }
+  if (t >= k.back().t_us) { Key r = k.back(); r.t_us = t; return r; }
+  size_t i = 1;
+  while (k[i].t_us < t) ++i;
+  const Key& a = k[i - 1];
+  const Key& b = k[i];
+  if (b.t_us == t) return b;
+  const double u = static_cast<double>(t - a.t_us) / static_cast<double>(b.t_us - a.t_us);
+  Key r;
+  r.t_us = t;
+  r.pos = a.pos + u * (b.pos - a.pos);
+  r.q = sim::nlerp(a.q, b.q, u);
+  r.jaw = a.jaw + u * (b.jaw - a.jaw);
+  r.buttons = a.buttons;
+  return r;
+}
+
+// Makes sure the track has a keyframe at t (inside its span); returns its index or -1.
+int ensure_key(Track& tr, int64_t t) {
+  if (t < tr.keys.front().t_us || t > tr.keys.back().t_us) return -1;
+  for (size_t i = 0; i < tr.keys.size(); ++i) {
+    if (tr.keys[i].t_us == t) return static_cast<int>(i);
+    if (tr.keys[i].t_us > t) {
+      const Key k = interp(tr, t);
+      tr.keys.insert(tr.keys.begin() + static_cast<long>(i), k);
+      return static_cast<int>(i);
+    }
+  }
+  return -1;
+}
+
+struct Trajectory {
+  std::vector<Track> tracks;
+  std::vector<std::string> applied;
+
+  int64_t end() const {
+    int64_t e = 0;
+    for (const Track& t : tracks) e = std::max(e, t.keys.back().t_us);
+    return e;
+  }
+  uint32_t buttons_at(int64_t t) const {
+    uint32_t b = 0;
+    for (const Track& tr : tracks) b |= interp(tr, t).buttons;
+    return b;
+  }
+
+  // Time warp: at original time T, `dur` of extra time. Tools without an override hold their pose
+  // at T; a tool with an override follows its keys (times relative to T, the last one at dur).
+  void insert_time(int64_t T, int64_t dur, int override_tool = -1, const std::vector<Key>& inner = {}) {
+    for (size_t ti = 0; ti < tracks.size(); ++ti) {
+      Track& tr = tracks[ti];
+      const int at = ensure_key(tr, T);
+      for (Key& k : tr.keys)
+        if (k.t_us > T) k.t_us += dur;
+      if (at < 0) continue;  // T before the tool's first keyframe: it just starts later; after: nothing
+      std::vector<Key> add;
+      if (static_cast<int>(ti) == override_tool) {
+        for (Key k : inner) { k.t_us += T; add.push_back(k); }
+      } else {
+        Key hold = tr.keys[static_cast<size_t>(at)];
+        hold.t_us = T + dur;
+        add.push_back(hold);
+      }
+      tr.keys.insert(tr.keys.begin() + at + 1, add.begin(), add.end());
+    }
+  }
+
+  // Time warp: the interval [a, b] shrinks to [a, a + (b - a) * f].
+  void compress(int64_t a, int64_t b, int64_t new_len) {
+    for (Track& tr : tracks) {
+      ensure_key(tr, a);
+      ensure_key(tr, b);
+      for (Key& k : tr.keys) {
+        if (k.t_us > b) k.t_us -= (b - a) - new_len;
+        else if (k.t_us > a) k.t_us = a + (k.t_us - a) * new_len / (b - a);  // integer: monotone
+      }
+      // Integer rounding may merge two keyframes inside the interval: keep the later one.
+      std::vector<Key> out;
+      for (const Key& k : tr.keys) {
+        if (!out.empty() && out.back().t_us >= k.t_us) out.back() = k;
+        else out.push_back(k);
+      }
+      tr.keys = out;
+    }
+  }
+};
+
+Vec3 read_vec(const json& j, const std::string& file, const std::string& path) {
+  if (!j.is_array() || j.size() != 3) throw sim::InputError(file, path, "expected [x, y, z]");
+  for (const auto& v : j)
+    if (!v.is_number()) throw sim::InputError(file, path, "expected numbers");
+  return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()};
+}
+
+Trajectory parse(const std::string& text, const std::string& file, const sim::Scene& scene) {
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const json::parse_error& e) {
+    throw sim::InputError(file, "", std::string("not JSON: ") + e.what());
+  }
+  if (!j.is_object() || !j.contains("tools") || !j["tools"].is_object())
+    throw sim::InputError(file, "/tools", "synth needs a keyframe trajectory (\"tools\")");
+  Trajectory tj;
+  // Tracks in the scene's tool order (a fixed order, whatever the JSON object order).
+  for (const sim::ToolSpec& ts : scene.tools) {
+    if (!j["tools"].contains(ts.name)) continue;
+    const std::string base = "/tools/" + ts.name + "/keyframes";
+    const json& ks = j["tools"][ts.name]["keyframes"];
+    if (!ks.is_array() || ks.empty()) throw sim::InputError(file, base, "expected a non-empty array");
+    Track tr;
+    tr.name = ts.name;
+    tr.kind = ts.kind;
+    Quat q = ts.start_orientation;
+    double jaw = 1;
+    for (size_t i = 0; i < ks.size(); ++i) {
+      const json& k = ks[i];
+      const std::string p = base + "/" + std::to_string(i);
+      if (!k.contains("t_s") || !k["t_s"].is_number()) throw sim::InputError(file, p + "/t_s", "expected a number");
+      Key key;
+      key.t_us = std::llround(k["t_s"].get<double>() * 1e6);
+      key.pos = read_vec(k.at("position_mm"), file, p + "/position_mm");
+      if (k.contains("orientation_wxyz")) {
+        const json& o = k["orientation_wxyz"];
+        if (!o.is_array() || o.size() != 4) throw sim::InputError(file, p + "/orientation_wxyz", "expected [w, x, y, z]");
+        q = sim::qnormalized({o[0].get<double>(), o[1].get<double>(), o[2].get<double>(), o[3].get<double>()});
+      }
+      if (k.contains("jaw")) jaw = k["jaw"].get<double>();
+      key.q = q;
+      key.jaw = jaw;
+      key.buttons = k.contains("buttons") ? k["buttons"].get<uint32_t>() : 0u;
+      if (!tr.keys.empty() && key.t_us <= tr.keys.back().t_us)
+        throw sim::InputError(file, p + "/t_s", "keyframe times must increase");
+      tr.keys.push_back(key);
+    }
+    tj.tracks.push_back(std::move(tr));
+  }
+  if (tj.tracks.empty()) throw sim::InputError(file, "/tools", "no tool of the scene has keyframes");
+  return tj;
+}
+
+std::string fmt(double v, int decimals = 2) {
+  std::ostringstream os;
+  os.setf(std::ios::fixed);
+  os.precision(decimals);
+  os << v;
+  return os.str();
+}
+
+double secs(int64_t us) { return static_cast<double>(us) * 1e-6; }
+
+bool parked(const Track& tr, const Vec3& p) {
+  auto same = [](const Vec3& a, const Vec3& b) { return sim::norm(a - b) < 1e-9; };
+  return same(p, tr.keys.front().pos) || same(p, tr.keys.back().pos);
+}
+
+Vec3 axis_x(const Quat& q) { return sim::rotate(q, Vec3{1, 0, 0}); }
+
+// 1. Firing soon after lock.
+void model_compress(Trajectory& tj, double s, uint64_t seed) {
+  sim::CounterRng rng(seed, kCompress);
+  int64_t t_lock = -1, t_fire = -1;
+  for (const Track& tr : tj.tracks) {
+    if (tr.kind != sim::ToolKind::StaplerCartridge) continue;
+    for (size_t i = 1; i < tr.keys.size(); ++i)
+      if (tr.keys[i].jaw == 0 && tr.keys[i - 1].jaw > 0) { t_lock = tr.keys[i].t_us; break; }
+  }
+  if (t_lock < 0) return;
+  for (const Track& tr : tj.tracks)
+    for (const Key& k : tr.keys)
+      if ((k.buttons & 1u) && k.t_us > t_lock && (t_fire < 0 || k.t_us < t_fire)) t_fire = k.t_us;
+  if (t_fire < 0) return;
+  const double factor = 1.0 - s * rng.uniform(0.5, 0.85);
+  const int64_t gap = t_fire - t_lock;
+  const int64_t new_len = std::max<int64_t>(std::min<int64_t>(gap, 100000), std::llround(static_cast<double>(gap) * factor));
+  if (new_len >= gap) return;
+  tj.compress(t_lock, t_fire, new_len);
+  tj.applied.push_back("fire soon after lock: lock-to-fire hold " + fmt(secs(gap)) + " s -> " + fmt(secs(new_len)) + " s");
+}
+
+// 2 and 3. Shallow / unequal insertion and roll, on each fork's deepest keyframes.
+void model_insertion(Trajectory& tj, double s, uint64_t seed) {
+  sim::CounterRng rs(seed, kShallow), rr(seed, kRoll);
+  for (Track& tr : tj.tracks) {
+    if (tr.kind == sim::ToolKind::Forceps) continue;
+    double deepest = -1e300;
+    for (const Key& k : tr.keys) deepest = std::max(deepest, sim::dot(k.pos, axis_x(k.q)));
+    const double loss = s * rs.uniform(0.0, 10.0);
+    const double roll_deg = s * rr.uniform(-15.0, 15.0);
+    double sn = 0, cs = 1;
+    sim::det::sincos(sim::det::deg2rad(roll_deg) * 0.5, &sn, &cs);
+    const Quat roll{cs, sn, 0, 0};
+    int n = 0;
+    for (Key& k : tr.keys) {
+      const Vec3 ax = axis_x(k.q);
+      if (sim::dot(k.pos, ax) < deepest - 1.0) continue;
+      k.pos = k.pos - loss * ax;
+      k.q = sim::qnormalized(k.q * roll);
+      ++n;
+    }
+    if (n > 0)
+      tj.applied.push_back(tr.name + ": insertion " + fmt(loss) + " mm shallower, rolled " + fmt(roll_deg) +
+                           " deg about its axis (" + std::to_string(n) + " keyframes)");
+  }
+}
+
+// 4. Regrasping.
+void model_regrasp(Trajectory& tj, double s, uint64_t seed) {
+  sim::CounterRng rng(seed, kRegrasp);
+  for (size_t ti = 0; ti < tj.tracks.size(); ++ti) {
+    if (tj.tracks[ti].kind != sim::ToolKind::Forceps) continue;
+    std::vector<int64_t> closes;
+    const auto& ks = tj.tracks[ti].keys;
+    for (size_t i = 1; i < ks.size(); ++i)
+      if (ks[i].jaw < 0.2 && ks[i - 1].jaw > 0.5) closes.push_back(ks[i].t_us);
+    // Later grasps first, so the earlier times stay valid while inserting.
+    for (auto it = closes.rbegin(); it != closes.rend(); ++it) {
+      const double p = rng.uniform();
+      const double dur_s = rng.uniform(1.2, 2.0);
+      const Vec3 off{rng.uniform(-3.0, 3.0), rng.uniform(-3.0, 3.0), rng.uniform(0.0, 2.0)};
+      if (p >= std::min(1.0, 0.9 * s)) continue;
+      const int64_t T = *it;
+      const int64_t D = std::llround(dur_s * 1e6);
+      const Key at = interp(tj.tracks[ti], T);
+      std::vector<Key> inner;
+      Key k = at;
+      k.t_us = D * 3 / 10; k.jaw = 1; inner.push_back(k);
+      k.t_us = D * 6 / 10; k.pos = at.pos + off; inner.push_back(k);
+      k.t_us = D * 8 / 10; k.pos = at.pos; inner.push_back(k);
+      k.t_us = D; k.jaw = at.jaw; inner.push_back(k);
+      tj.insert_time(T, D, static_cast<int>(ti), inner);
+      tj.applied.push_back(tj.tracks[ti].name + ": regrasp at " + fmt(secs(T)) + " s (" + fmt(dur_s) + " s)");
+    }
+  }
+}
+
+// 5. Corrective (overshoot) and extra (wandering) movements.
+void model_movements(Trajectory& tj, double s, uint64_t seed) {
+  sim::CounterRng ro(seed, kOvershoot), rw(seed, kWander);
+  struct Plan { int64_t T; int tool; int kind; Vec3 v; int64_t D; };  // kind 0 overshoot, 1 wander
+  std::vector<Plan> plans;
+  for (size_t ti = 0; ti < tj.tracks.size(); ++ti) {
+    const auto& ks = tj.tracks[ti].keys;
+    for (size_t i = 1; i < ks.size(); ++i) {
+      const Vec3 d = ks[i].pos - ks[i - 1].pos;
+      const double len = sim::norm(d);
+      // Draws happen for every candidate, used or not, so one decision does not shift the others.
+      const double p = ro.uniform(), mag = s * ro.uniform(2.0, 6.0), dur = ro.uniform(0.3, 0.7);
+      if (len > 5.0 && p < 0.6 * s && ks[i].buttons == 0)
+        plans.push_back({ks[i].t_us, static_cast<int>(ti), 0, (mag / len) * d, std::llround(dur * 1e6)});
+      const bool hold = len < 1e-9 && ks[i].t_us - ks[i - 1].t_us >= 1500000 && parked(tj.tracks[ti], ks[i].pos);
+      const double pw = rw.uniform(), wm = s * rw.uniform(5.0, 15.0), wd = rw.uniform(0.8, 1.6);
+      const double ux = rw.uniform(-1.0, 1.0), uy = rw.uniform(-1.0, 1.0), uz = rw.uniform(0.0, 1.0);
+      const double tu = rw.uniform(0.2, 0.8);
+      if (hold && pw < 0.7 * s) {
+        Vec3 dir{ux, uy, uz};
+        const double n = sim::norm(dir);
+        if (n > 1e-6) {
+          const int64_t T = ks[i - 1].t_us + std::llround(tu * static_cast<double>(ks[i].t_us - ks[i - 1].t_us));
+          plans.push_back({T, static_cast<int>(ti), 1, (wm / n) * dir, std::llround(wd * 1e6)});
+        }
+      }
+    }
+  }
+  // Latest first: an insertion only moves what comes after it.
+  std::stable_sort(plans.begin(), plans.end(), [](const Plan& a, const Plan& b) { return a.T > b.T; });
+  for (const Plan& pl : plans) {
+    Track& tr = tj.tracks[static_cast<size_t>(pl.tool)];
+    const Key at = interp(tr, pl.T);
+    std::vector<Key> inner;
+    Key k = at;
+    if (pl.kind == 0) {
+      k.t_us = pl.D;
+      inner.push_back(k);  // back on target at the end
+      tj.insert_time(pl.T, pl.D, pl.tool, inner);
+      const int i = ensure_key(tr, pl.T);
+      tr.keys[static_cast<size_t>(i)].pos = at.pos + pl.v;  // arrives overshot at T
+      tj.applied.push_back(tr.name + ": overshoot " + fmt(sim::norm(pl.v)) + " mm at " + fmt(secs(pl.T)) + " s, corrected");
+    } else {
+      k.t_us = pl.D / 2; k.pos = at.pos + pl.v; inner.push_back(k);
+      k.t_us = pl.D; k.pos = at.pos; inner.push_back(k);
+      tj.insert_time(pl.T, pl.D, pl.tool, inner);
+      tj.applied.push_back(tr.name + ": extra movement " + fmt(sim::norm(pl.v)) + " mm at " + fmt(secs(pl.T)) + " s");
+    }
+  }
+}
+
+// 6. Hesitation and idle pauses.
+void model_pauses(Trajectory& tj, double s, uint64_t seed) {
+  sim::CounterRng rng(seed, kPause);
+  const int n = static_cast<int>(std::floor(4.0 * s * rng.uniform(0.5, 1.0) + 0.5));
+  std::vector<std::pair<int64_t, int64_t>> pauses;
+  const int64_t end = tj.end();
+  for (int i = 0; i < n; ++i) {
+    const double dur = s * rng.uniform(1.0, 4.0);
+    int64_t T = -1;
+    for (int tries = 0; tries < 16; ++tries) {  // a time when no button is held
+      const int64_t c = std::llround(static_cast<double>(end) * rng.uniform(0.05, 0.95));
+      if (tj.buttons_at(c) == 0) { T = c; break; }
+    }
+    if (T >= 0 && dur > 0.001) pauses.push_back({T, std::llround(dur * 1e6)});
+  }
+  std::stable_sort(pauses.begin(), pauses.end(), [](auto& a, auto& b) { return a.first > b.first; });
+  for (const auto& [T, D] : pauses) {
+    tj.insert_time(T, D);
+    tj.applied.push_back("pause " + fmt(secs(D)) + " s at " + fmt(secs(T)) + " s");
+  }
+}
+
+// 7. Tremor (last: on the final timeline).
+void model_tremor(Trajectory& tj, double s, uint64_t seed) {
+  sim::CounterRng rng(seed, kTremor);
+  const double amp = 0.4 * s;
+  if (amp <= 0) return;
+  constexpr double kTwoPi = 2.0 * sim::det::kPi;
+  for (Track& tr : tj.tracks) {
+    double f[3][2], ph[3][2];
+    for (int a = 0; a < 3; ++a) {
+      f[a][0] = rng.uniform(8.0, 10.0);
+      f[a][1] = rng.uniform(4.0, 6.0);
+      ph[a][0] = rng.uniform(0.0, kTwoPi);
+      ph[a][1] = rng.uniform(0.0, kTwoPi);
+    }
+    auto offset = [&](int64_t t) {
+      const double ts = secs(t);
+      Vec3 o;
+      for (int a = 0; a < 3; ++a)
+        o[a] = amp * (0.7 * sim::det::sin(kTwoPi * f[a][0] * ts + ph[a][0]) +
+                      0.3 * sim::det::sin(kTwoPi * f[a][1] * ts + ph[a][1]));
+      return o;
+    };
+    std::vector<Key> out;
+    const std::vector<Key>& ks = tr.keys;
+    for (size_t i = 0; i < ks.size(); ++i) {
+      const bool rest_here = parked(tr, ks[i].pos);
+      Key k = ks[i];
+      if (!rest_here) k.pos += offset(k.t_us);
+      out.push_back(k);
+      if (i + 1 == ks.size()) break;
+      // Dense tremor keyframes inside the segment unless the tool is parked over all of it.
+      if (rest_here && parked(tr, ks[i + 1].pos) && sim::norm(ks[i + 1].pos - ks[i].pos) < 1e-9) continue;
+      for (int64_t t = (ks[i].t_us / 25000 + 1) * 25000; t < ks[i + 1].t_us; t += 25000) {
+        Key m = interp(tr, t);
+        m.pos += offset(t);
+        out.push_back(m);
+      }
+    }
+    tr.keys = out;
+  }
+  tj.applied.push_back("tremor " + fmt(amp, 3) + " mm (8-10 Hz and 4-6 Hz)");
+}
+
+double round_to(double v, double unit) { return std::nearbyint(v / unit) * unit; }
+
+std::string to_json(const Trajectory& tj, const sim::Scene& scene, const SynthOptions& o, double s) {
+  json out = json::object();
+  out["staplesim_trajectory"] = 1;
+  out["scene"] = scene.name;
+  out["generator"] = std::string(kSynthGenerator) + " --cohort " + synth_cohort_name(o.cohort) + " --seed " +
+                     std::to_string(o.seed) + " (deficit " + fmt(s, 4) + ")";
+  std::string desc = "SYNTHETIC " + std::string(synth_cohort_name(o.cohort)) +
+                     " trajectory: the expert trajectory perturbed by seeded error models (scoring/study_synth.hpp).";
+  for (const std::string& a : tj.applied) desc += " " + a + ";";
+  out["description"] = desc;
+  Vec3 lo{-1e9, -1e9, -1e9}, hi{1e9, 1e9, 1e9};
+  if (scene.workspace.present) {
+    lo = 1000.0 * scene.workspace.min + Vec3{0.5, 0.5, 0.5};
+    hi = 1000.0 * scene.workspace.max - Vec3{0.5, 0.5, 0.5};
+  }
+  json tools = json::object();
+  for (const Track& tr : tj.tracks) {
+    json ks = json::array();
+    for (const Key& k : tr.keys) {
+      json e = json::object();
+      e["t_s"] = static_cast<double>(k.t_us) / 1e6;
+      json p = json::array();
+      for (int a = 0; a < 3; ++a) p.push_back(round_to(std::clamp(k.pos[a], lo[a], hi[a]), 1e-4));
+      e["position_mm"] = p;
+      const Quat q = sim::qnormalized(k.q);
+      e["orientation_wxyz"] = {round_to(q.w, 1e-7), round_to(q.x, 1e-7), round_to(q.y, 1e-7), round_to(q.z, 1e-7)};
+      e["jaw"] = round_to(std::clamp(k.jaw, 0.0, 1.0), 1e-4);
+      if (k.buttons) e["buttons"] = k.buttons;
+      ks.push_back(e);
+    }
+    tools[tr.name] = {{"keyframes", ks}};
+  }
+  out["tools"] = tools;
+  return out.dump(1) + "\n";
+}
+
+}  // namespace
+
+std::optional<SynthCohort> parse_synth_cohort(const std::string& name) {
+  if (name == "novice") return SynthCohort::Novice;
+  if (name == "intermediate") return SynthCohort::Intermediate;
+  if (name == "expert") return SynthCohort::Expert;
+  return std::nullopt;
+}
+
+const char* synth_cohort_name(SynthCohort c) {
+  switch (c) {
+    case SynthCohort::Novice: return "novice";
+    case SynthCohort::Intermediate: return "intermediate";
+    case SynthCohort::Expert: return "expert";
+  }
+  return "?";
+}
+
+double cohort_deficit(SynthCohort c) {
+  switch (c) {
+    case SynthCohort::Novice: return 1.0;
+    case SynthCohort::Intermediate: return 0.5;
+    case SynthCohort::Expert: return 0.1;
+  }
+  return 1.0;
+}
+
+SynthResult synthesize_trajectory(const std::string& expert_text, const std::string& expert_file,
+                                  const sim::Scene& scene, const SynthOptions& o) {
+  Trajectory tj = parse(expert_text, expert_file, scene);
+  const double s = o.deficit >= 0 ? o.deficit : cohort_deficit(o.cohort);
+  // Order: geometry and timing of the plan first, then what inserts time, tremor on the final timeline.
+  model_compress(tj, s, o.seed);
+  model_insertion(tj, s, o.seed);
+  model_regrasp(tj, s, o.seed);
+  model_movements(tj, s, o.seed);
+  model_pauses(tj, s, o.seed);
+  model_tremor(tj, s, o.seed);
+  SynthResult r;
+  r.json = to_json(tj, scene, o, s);
+  r.applied = tj.applied;
+  r.duration_s = secs(tj.end());
+  return r;
+}
+
+bool trajectory_is_synthetic(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return false;
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const json j = json::parse(ss.str(), nullptr, false);
+  if (j.is_discarded() || !j.is_object() || !j.contains("generator") || !j["generator"].is_string()) return false;
+  return j["generator"].get<std::string>().rfind(kSynthGenerator, 0) == 0;
+}
+
+double learning_deficit(SynthCohort c, uint64_t study_seed, int participant, int attempt) {
+  sim::CounterRng rng(study_seed, 1000 + 100 * static_cast<uint64_t>(c) + static_cast<uint64_t>(participant));
+  const double f = 0.8 + 0.4 * rng.uniform();
+  const double r = c == SynthCohort::Expert ? 0.95 : 0.7;
+  double d = cohort_deficit(c) * f;
+  for (int a = 1; a < attempt; ++a) d *= r;
+  return d;
+}
+
+uint64_t synth_session_seed(uint64_t study_seed, SynthCohort c, int participant, int attempt) {
+  return sim::splitmix64(study_seed ^ sim::splitmix64((static_cast<uint64_t>(c) << 40) ^
+                                                      (static_cast<uint64_t>(participant) << 20) ^
+                                                      static_cast<uint64_t>(attempt)));
+}
+
+}  // namespace scoring

@@ -1,0 +1,77 @@
+// Synthetic cohorts (issue 14): the shipped expert trajectory perturbed by seeded error models, so
+// examples, tests and benchmarks have novice / intermediate / expert data. Everything made here is
+// labelled synthetic (trajectory "generator" starts with kSynthGenerator; sessions recorded from it
+// carry meta.synthetic = 1).
+//
+// The output feeds the simulation, so it is computed with + - * / sqrt and sim::det only, from a
+// counter-based generator (sim::CounterRng, one stream per error model): the same expert file,
+// scene, cohort, seed and deficit give the same bytes on every machine.
+//
+// Error models, each scaled by the skill deficit s (novice 1.0, intermediate 0.5, expert 0.1 by
+// default; U(a, b) is a uniform draw). Every time change is a time warp applied to all tools at
+// once, so the tools stay in step with each other; a keyframe is inserted wherever the warp bends.
+//  1. firing soon after lock: the hold between the stapler locking (cartridge lever closed,
+//     jaw -> 0) and the fire press is shortened by the factor 1 - s U(0.5, 0.85) (>= 0.1 s left);
+//  2. shallow or unequal insertion: each fork's keyframes at its deepest insertion (within 1 mm of
+//     the deepest along its own +x axis) are drawn back by s U(0, 10) mm, independently per fork;
+//  3. roll off the antimesenteric border: the same keyframes rolled about the fork's axis by
+//     s U(-15, 15) degrees (nlerp brings the roll in over the insertion);
+//  4. regrasping: a forceps grasp (jaw closing from > 0.5 to < 0.2) is, with probability min(1, 0.9 s),
+//     released, moved by (U(-3, 3), U(-3, 3), U(0, 2)) mm, brought back and closed again: a pause of
+//     U(1.2, 2.0) s for the others;
+//  5. extra and corrective movements: a move of a tool of more than 5 mm overshoots its target, with
+//     probability 0.6 s, by s U(2, 6) mm along the move and comes back over U(0.3, 0.7) s; a tool
+//     parked at its start or end pose for at least 1.5 s wanders, with probability 0.7 s, s U(5, 15) mm
+//     away and back over U(0.8, 1.6) s;
+//  6. hesitation and idle pauses: floor(4 s U(0.5, 1) + 0.5) pauses of s U(1, 4) s each at random
+//     times (never while a button is held) during which every tool holds still;
+//  7. tremor: on every tool that is not parked, keyframes every 25 ms offset by a two-sine tremor per
+//     axis, 0.4 s mm amplitude (0.7 at U(8, 10) Hz plus 0.3 at U(4, 6) Hz, random phases).
+// Positions are clamped to the scene's device workspace (0.5 mm inside) and rounded to 1e-4 mm,
+// orientations to 1e-7, jaws to 1e-4.
+#pragma once
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "sim/scene.hpp"
+
+namespace scoring {
+
+inline constexpr const char* kSynthGenerator = "staplesim synth";
+
+enum class SynthCohort { Novice, Intermediate, Expert };
+std::optional<SynthCohort> parse_synth_cohort(const std::string& name);
+const char* synth_cohort_name(SynthCohort c);
+// Default skill deficit of a cohort (1.0, 0.5, 0.1).
+double cohort_deficit(SynthCohort c);
+
+struct SynthOptions {
+  SynthCohort cohort = SynthCohort::Novice;
+  uint64_t seed = 1;
+  double deficit = -1;  // skill deficit s >= 0; < 0: the cohort's default
+};
+
+struct SynthResult {
+  std::string json;                 // the trajectory file text (schemas/trajectory.schema.json)
+  std::vector<std::string> applied;  // one line per error model instance applied, for people
+  double duration_s = 0;            // last keyframe time
+};
+
+// `expert_text` is a keyframe trajectory ("tools") for `scene` (read from `expert_file`, named in
+// errors). Throws sim::InputError for a trajectory that is not keyframes.
+SynthResult synthesize_trajectory(const std::string& expert_text, const std::string& expert_file,
+                                  const sim::Scene& scene, const SynthOptions& options);
+
+// True when the trajectory file's "generator" starts with kSynthGenerator (false when unreadable).
+bool trajectory_is_synthetic(const std::string& path);
+
+// The documented learning rule of synth-study: participant p's deficit on attempt a (1-based) is
+// cohort_deficit(c) * f_p * r_c^(a - 1), with f_p = 0.8 + 0.4 U (per participant, from the study
+// seed) and r_c = 0.7 for novices and intermediates, 0.95 for experts (already proficient).
+double learning_deficit(SynthCohort c, uint64_t study_seed, int participant, int attempt);
+// Seed of one synthetic session, from the study seed and the session's coordinates.
+uint64_t synth_session_seed(uint64_t study_seed, SynthCohort c, int participant, int attempt);
+
+}  // namespace scoring
