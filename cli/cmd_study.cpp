@@ -63,6 +63,7 @@ int run(const Options& o) {
 
   scoring::StudyScoringOptions so;
   so.config_path = o.config;
+  so.data_dir = cli::data_dir();
   so.with_replay = o.replay;
   so.jobs = o.jobs;
   const std::vector<scoring::ScoredSession> scored = scoring::score_sessions(dbs, so);

@@ -84,9 +84,15 @@ StudyResult analyse_study(std::vector<SessionScore> sessions, const StudyOptions
   const size_t nc = r.cohorts.size();
 
   // Metrics: order of first appearance, the leak-risk index last.
+  // A headline id names the session-level metric of that id, else every per-tool metric of it.
   std::set<std::string> headline;
   for (const SessionScore& s : r.included)
-    for (const std::string& h : s.headline) headline.insert(h);
+    for (const std::string& h : s.headline) {
+      bool session_level = false;
+      for (const StudyMetric& m : s.metrics) session_level = session_level || (m.base_id == h && m.tool.empty());
+      for (const StudyMetric& m : s.metrics)
+        if (m.base_id == h && (m.tool.empty() || !session_level)) headline.insert(m.id);
+    }
   std::vector<MetricInfo> infos;
   std::set<std::string> known;
   for (const SessionScore& s : r.included)

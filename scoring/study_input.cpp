@@ -68,9 +68,10 @@ SessionScore parse_session_score(const std::string& text, const std::string& src
   for (size_t i = 0; i < ms.size(); ++i) {
     const std::string p = "/metrics/" + std::to_string(i);
     StudyMetric m;
-    m.id = str(ms[i], "id", src, p);
+    m.base_id = str(ms[i], "id", src, p);
     m.group = str(ms[i], "group", src, p, false);
     m.tool = str(ms[i], "tool", src, p, false);
+    m.id = m.tool.empty() ? m.base_id : m.base_id + "." + m.tool;
     m.unit = str(ms[i], "unit", src, p, false);
     m.definition = str(ms[i], "definition", src, p, false);
     m.value = num(ms[i], "value", src, p);

@@ -12,7 +12,9 @@
 namespace scoring {
 
 struct StudyMetric {
-  std::string id, group, tool, unit, definition;
+  // id: the study's key, the score file's id, plus "." + tool for a per-tool metric (path_length.anvil);
+  // base_id: the score file's id.
+  std::string id, base_id, group, tool, unit, definition;
   std::optional<double> value;
   bool lower_is_better = true;
 };

@@ -5,10 +5,7 @@
 #include <thread>
 
 #include "record/session_reader.hpp"
-#if __has_include("scoring/score.hpp")  // TEMPORARY until the scoring branch is merged
 #include "scoring/score.hpp"
-#define STUDY_HAVE_SCORE 1
-#endif
 #include "scoring/study_input.hpp"
 
 
@@ -17,12 +14,8 @@ namespace scoring {
 std::vector<ScoredSession> score_sessions(const std::vector<std::string>& dbs, const StudyScoringOptions& o) {
   std::vector<ScoredSession> out(dbs.size());
   if (dbs.empty()) return out;
-#ifndef STUDY_HAVE_SCORE
-  for (size_t i = 0; i < dbs.size(); ++i) out[i] = {dbs[i], "", "scoring (issue 13) is not in this build"};
-  (void)o;
-  return out;
-#else
-  const ScoringConfig cfg = load_scoring_config(o.config_path);
+  const ScoringConfig cfg =
+      o.config_path.empty() ? default_scoring_config(o.data_dir) : load_scoring_config(o.config_path);
   int jobs = o.jobs > 0 ? o.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   jobs = std::min<int>(jobs, static_cast<int>(dbs.size()));
   std::atomic<size_t> next{0};
@@ -53,7 +46,6 @@ std::vector<ScoredSession> score_sessions(const std::vector<std::string>& dbs, c
   for (int t = 0; t < jobs; ++t) pool.emplace_back(work);
   for (auto& t : pool) t.join();
   return out;
-#endif
 }
 
 }  // namespace scoring

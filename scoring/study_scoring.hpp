@@ -9,7 +9,8 @@
 namespace scoring {
 
 struct StudyScoringOptions {
-  std::string config_path;  // empty: the shipped scoring configuration
+  std::string config_path;  // empty: the shipped scoring configuration under data_dir
+  std::string data_dir;
   bool with_replay = false;
   int jobs = 0;             // 0: hardware threads
 };

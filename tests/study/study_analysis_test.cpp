@@ -199,7 +199,7 @@ TEST(StudyAnalysis, OutputsDoNotDependOnInputOrder) {
   // Wide CSV: one row per session, units in the column names, leak-risk components.
   const std::string wide = scoring::study_wide_csv(a);
   EXPECT_EQ(std::count(wide.begin(), wide.end(), '\n'), 17);
-  EXPECT_NE(wide.find("time.total_s [s],motion.path_mm [mm]"), std::string::npos);
+  EXPECT_NE(wide.find("time.total_s [s],motion.path_mm.forceps [mm]"), std::string::npos);
   EXPECT_NE(wide.find("leak_risk.depth.raw [mm],leak_risk.depth.points [points]"), std::string::npos);
   const std::string lng = scoring::study_long_csv(a);
   EXPECT_EQ(std::count(lng.begin(), lng.end(), '\n'), 1 + 16 * 4);
