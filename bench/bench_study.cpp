@@ -40,7 +40,7 @@ double timed(const std::string& cmd) {
 int run(const bench::Options& o, nlohmann::json& j) {
   const std::string exe = self_exe();
   const int per_cohort = o.quick ? 2 : 34, attempts = 2;
-  const double seconds = o.quick ? 0.5 : 3.0;
+  const double seconds = o.quick ? 0.5 : 1.0;
   const int jobs = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const fs::path dir = fs::temp_directory_path() / ("staplesim_bench_study_" + std::to_string(getpid()));
   fs::remove_all(dir);

@@ -19,6 +19,7 @@
 #include "cli/data_dir.hpp"
 #include "cli/run_loop.hpp"
 #include "record/recorder.hpp"
+#include "record/session_reader.hpp"
 #include "scoring/study_questionnaire.hpp"
 #include "scoring/study_synth.hpp"
 #include "sim/error.hpp"
@@ -95,7 +96,7 @@ struct StudyOpts {
   std::vector<std::string> cohorts{"novice", "intermediate", "expert"};
   uint64_t seed = 1;
   double seconds = -1;
-  bool no_questionnaire = false;
+  bool no_questionnaire = false, resume = false;
 };
 
 const char* participant_prefix(scoring::SynthCohort c) {
@@ -127,8 +128,9 @@ int run_study(const StudyOpts& o) {
 
   struct Job { scoring::SynthCohort c; int p, a; };
   std::vector<Job> jobs;
-  for (scoring::SynthCohort c : cohorts)
-    for (int p = 1; p <= o.per_cohort; ++p)
+  // Participant-major, cohorts interleaved: a study cut short still has every cohort equally.
+  for (int p = 1; p <= o.per_cohort; ++p)
+    for (scoring::SynthCohort c : cohorts)
       for (int a = 1; a <= o.attempts; ++a) jobs.push_back({c, p, a});
 
   std::atomic<size_t> next{0};
@@ -162,6 +164,15 @@ int run_study(const StudyOpts& o) {
         ro.writer.overwrite = true;
         const std::string dbpath = (fs::path(o.out) / "sessions" / (base + ".db")).string();
         std::string status = "completed";
+        if (o.resume && fs::exists(dbpath)) {
+          // The same seed gives the same session: keep a finished one (with its answers on attempt 1).
+          record::SessionReader rd(dbpath);
+          if (rd.status() == "completed" && (o.no_questionnaire || j.a != 1 || !rd.questionnaire().empty())) {
+            std::lock_guard<std::mutex> lk(mu);
+            std::printf("%s: kept (--resume)\n", dbpath.c_str());
+            continue;
+          }
+        }
         {
           record::Recorder rec(dbpath, world, ro);
           const cli::RunSummary sum = cli::run_world(
@@ -238,6 +249,8 @@ cli::Registrar reg_study({"synth-study", "record a whole synthetic study (cohort
                             app.add_option("--scene", o->scene, "scene (default: the shipped side_to_side.json)");
                             app.add_option("--expert", o->expert, "expert trajectory (default: the shipped one)");
                             app.add_option("--instrument", o->instrument, "questionnaire (default: face_validity.v1)");
+                            app.add_flag("--resume", o->resume,
+                                         "keep sessions already completed in DIR (same seed, same session)");
                             app.add_flag("--no-questionnaire", o->no_questionnaire,
                                          "attach no synthetic questionnaire answers");
                             return [o] { return run_study(*o); };

@@ -77,57 +77,69 @@ std::string study_report_html(const StudyResult& r, const std::vector<SvgFile>& 
   }
   h += "</tbody></table>\n";
 
-  // Table 2: construct validity.
+  // Table 2: construct validity, one row per metric; the pair of the first and the last cohort
+  // (novice vs expert) in the table, every pair in Table 3.
   const size_t nc = r.cohorts.size();
+  const int first = 0, last = static_cast<int>(nc) - 1;
+  std::vector<std::string> unmeasured;
   h += "<table><caption>Table 2. Construct validity: median (IQR) per cohort, between-cohort tests</caption><thead><tr><th class=\"l\">Metric</th>";
   for (const std::string& c : r.cohorts) h += "<th>" + esc(c) + "</th>";
   if (nc >= 3) h += "<th>H</th><th>p</th><th>p (Holm)</th>";
-  h += "<th class=\"l\">Mann&ndash;Whitney pair</th><th>U</th><th>p</th><th>p (Holm)</th><th>r</th><th>r<sub>rb</sub></th></tr></thead><tbody>\n";
+  if (nc >= 2)
+    h += "<th>U (" + esc(r.cohorts[0]) + " vs " + esc(r.cohorts[nc - 1]) + ")</th><th>p</th><th>p (Holm)</th><th>r</th><th>r<sub>rb</sub></th>";
+  h += "</tr></thead><tbody>\n";
   for (const MetricStudy& m : r.metrics) {
-    const std::vector<PairTest>& pairs = m.pairs;
-    const size_t rows = std::max<size_t>(1, pairs.size());
-    for (size_t i = 0; i < rows; ++i) {
-      h += "<tr>";
-      if (i == 0) {
-        h += "<td class=\"l\" rowspan=\"" + std::to_string(rows) + "\">" + esc(m.info.id) +
-             (m.info.unit.empty() ? "" : " [" + esc(m.info.unit) + "]") + (m.info.lower_is_better ? " &darr;" : " &uarr;") + "</td>";
-        for (size_t c = 0; c < nc; ++c) h += "<td rowspan=\"" + std::to_string(rows) + "\">" + med_iqr(m.summary[c]) + "</td>";
-        if (nc >= 3) {
-          const std::string cls = m.kw && m.kw_p_holm < 0.05 ? " class=\"sig\"" : "";
-          h += "<td rowspan=\"" + std::to_string(rows) + "\">" + (m.kw ? f2(m.kw->h) : "&ndash;") + "</td><td rowspan=\"" +
-               std::to_string(rows) + "\">" + (m.kw ? p_str(m.kw->p) : "&ndash;") + "</td><td rowspan=\"" +
-               std::to_string(rows) + "\"" + cls + ">" + (m.kw ? p_str(m.kw_p_holm) : "&ndash;") + "</td>";
-        }
-      }
-      if (pairs.empty()) {
-        h += "<td class=\"l\">&ndash;</td><td></td><td></td><td></td><td></td><td></td>";
-      } else {
-        const PairTest& p = pairs[i];
-        const std::string cls = p.p_holm < 0.05 ? " class=\"sig\"" : "";
-        h += "<td class=\"l\">" + esc(r.cohorts[static_cast<size_t>(p.a)]) + " vs " + esc(r.cohorts[static_cast<size_t>(p.b)]) +
-             (p.mw.exact ? "" : "*") + "</td><td>" + fmt_num(p.mw.w) + "</td><td>" + p_str(p.mw.p) + "</td><td" + cls + ">" +
-             p_str(p.p_holm) + "</td><td>" + f2(p.mw.r) + "</td><td>" + f2(p.mw.rank_biserial) + "</td>";
-      }
-      h += "</tr>\n";
+    int n = 0;
+    for (const auto& v : m.values) n += static_cast<int>(v.size());
+    if (n == 0) { unmeasured.push_back(m.info.id); continue; }
+    h += "<tr><td class=\"l\">" + esc(m.info.id) + (m.info.unit.empty() ? "" : " [" + esc(m.info.unit) + "]") +
+         (m.info.lower_is_better ? " &darr;" : " &uarr;") + "</td>";
+    for (size_t c = 0; c < nc; ++c) h += "<td>" + med_iqr(m.summary[c]) + "</td>";
+    if (nc >= 3) {
+      const std::string cls = m.kw && m.kw_p_holm < 0.05 ? " class=\"sig\"" : "";
+      h += "<td>" + (m.kw ? f2(m.kw->h) : "&ndash;") + "</td><td>" + (m.kw ? p_str(m.kw->p) : "&ndash;") + "</td><td" + cls +
+           ">" + (m.kw ? p_str(m.kw_p_holm) : "&ndash;") + "</td>";
     }
+    if (nc >= 2) {
+      const PairTest* pt = nullptr;
+      for (const PairTest& p : m.pairs)
+        if (p.a == first && p.b == last) pt = &p;
+      if (pt) {
+        const std::string cls = pt->p_holm < 0.05 ? " class=\"sig\"" : "";
+        h += "<td>" + fmt_num(pt->mw.w) + (pt->mw.exact ? "" : "*") + "</td><td>" + p_str(pt->mw.p) + "</td><td" + cls + ">" +
+             p_str(pt->p_holm) + "</td><td>" + f2(pt->mw.r) + "</td><td>" + f2(pt->mw.rank_biserial) + "</td>";
+      } else {
+        h += "<td>&ndash;</td><td></td><td></td><td></td><td></td>";
+      }
+    }
+    h += "</tr>\n";
   }
   h += "</tbody></table>\n<p class=\"note\">Quartiles R type 7. Two-sided Mann&ndash;Whitney U, exact null distribution without ties "
        "and n &lt; 50 (* = normal approximation with tie and continuity correction); r = |z|/&radic;N; r<sub>rb</sub> = rank-biserial "
        "(&gt; 0: the first cohort scores higher). Kruskal&ndash;Wallis H with tie correction; Holm across metrics per family. "
-       "&darr; lower is better, &uarr; higher is better. Bold: p (Holm) &lt; 0.05.</p>\n";
+       "&darr; lower is better, &uarr; higher is better. Bold: p (Holm) &lt; 0.05.";
+  if (!unmeasured.empty()) {
+    h += " Not measured in any analysed session:";
+    for (size_t i = 0; i < unmeasured.size(); ++i) h += (i ? ", " : " ") + esc(unmeasured[i]);
+    h += ".";
+  }
+  h += "</p>\n";
 
-  // Dunn's pairwise tests.
-  bool any_kw = false;
-  for (const MetricStudy& m : r.metrics) any_kw = any_kw || m.kw.has_value();
-  if (any_kw) {
-    h += "<table><caption>Table 3. Dunn's pairwise tests after Kruskal&ndash;Wallis (z, p, Holm within the metric)</caption><thead><tr><th class=\"l\">Metric</th><th class=\"l\">Pair</th><th>z</th><th>p</th><th>p (Holm)</th></tr></thead><tbody>\n";
-    for (const MetricStudy& m : r.metrics) {
-      if (!m.kw) continue;
-      for (const stats::DunnPair& d : m.kw->dunn)
-        h += "<tr><td class=\"l\">" + esc(m.info.id) + "</td><td class=\"l\">" + esc(r.cohorts[static_cast<size_t>(d.a)]) + " vs " +
-             esc(r.cohorts[static_cast<size_t>(d.b)]) + "</td><td>" + f2(d.z) + "</td><td>" + p_str(d.p) + "</td><td>" +
-             p_str(d.p_holm) + "</td></tr>\n";
-    }
+  // Table 3: every pair of cohorts (Mann-Whitney) and Dunn's test after Kruskal-Wallis.
+  if (nc >= 2) {
+    h += "<table><caption>Table 3. Pairwise comparisons: Mann&ndash;Whitney U (Holm across metrics) and Dunn's z (Holm within the metric)</caption><thead><tr><th class=\"l\">Metric</th><th class=\"l\">Pair</th><th>U</th><th>p</th><th>p (Holm)</th><th>r</th><th>r<sub>rb</sub></th><th>Dunn z</th><th>p</th><th>p (Holm)</th></tr></thead><tbody>\n";
+    for (const MetricStudy& m : r.metrics)
+      for (const PairTest& p : m.pairs) {
+        const stats::DunnPair* d = nullptr;
+        if (m.kw)
+          for (const stats::DunnPair& x : m.kw->dunn)
+            if (x.a == p.a && x.b == p.b) d = &x;
+        h += "<tr><td class=\"l\">" + esc(m.info.id) + "</td><td class=\"l\">" + esc(r.cohorts[static_cast<size_t>(p.a)]) + " vs " +
+             esc(r.cohorts[static_cast<size_t>(p.b)]) + "</td><td>" + fmt_num(p.mw.w) + (p.mw.exact ? "" : "*") + "</td><td>" +
+             p_str(p.mw.p) + "</td><td" + (p.p_holm < 0.05 ? " class=\"sig\"" : "") + ">" + p_str(p.p_holm) + "</td><td>" +
+             f2(p.mw.r) + "</td><td>" + f2(p.mw.rank_biserial) + "</td><td>" + (d ? f2(d->z) : "&ndash;") + "</td><td>" +
+             (d ? p_str(d->p) : "&ndash;") + "</td><td>" + (d ? p_str(d->p_holm) : "&ndash;") + "</td></tr>\n";
+      }
     h += "</tbody></table>\n";
   }
 

@@ -197,7 +197,11 @@ std::string cusum_plot(const StudyResult& r, const LearningCurve& lc) {
 
 std::vector<SvgFile> study_plots(const StudyResult& r) {
   std::vector<SvgFile> out;
-  for (const MetricStudy& m : r.metrics) out.push_back({"box_" + file_id(m.info.id) + ".svg", box_plot(r, m)});
+  for (const MetricStudy& m : r.metrics) {
+    size_t n = 0;
+    for (const auto& v : m.values) n += v.size();
+    if (n > 0) out.push_back({"box_" + file_id(m.info.id) + ".svg", box_plot(r, m)});  // nothing to plot otherwise
+  }
   for (const LearningCurve& lc : r.learning) {
     const MetricInfo* info = nullptr;
     for (const MetricStudy& m : r.metrics)
