@@ -3,7 +3,7 @@
 # headless-browser test of the debrief report (tests/scoring/report_test.cpp; it skips with a
 # message where chromium is missing). Safe to run twice; a failed install only costs that test.
 set -uo pipefail
-PKGS=(chromium)
+PKGS=(chromium parallel)  # parallel: the GNU parallel study recipe (tests/study/study_cli_test.cpp)
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
