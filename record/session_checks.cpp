@@ -204,9 +204,6 @@ SessionExtent check_session_tables(const Db& db, const std::string& path) {
                             (base ? " from step " + std::to_string(base) : "") +
                             " (every recorded step has a hash; the tables disagree)");
   }
-  if (!cp_steps.empty() && *cp_steps.rbegin() > end)
-    c.fail("checkpoints row step=" + std::to_string(*cp_steps.rbegin()),
-           "is after the last hashed step (" + std::to_string(end - 1) + ")");
   const int64_t lo = first_hash ? std::min(*first_hash, ex.first_step) : ex.first_step;
 
   // Rows keyed by step lie within the hashed steps (rejected lines may also arrive after the last

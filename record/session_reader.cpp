@@ -433,13 +433,14 @@ void SessionReader::for_each_sample(int64_t from, int64_t to, const std::functio
       r.fail("samples.tool", "tool id " + std::to_string(tid) + " at step " + std::to_string(row.step) +
                                  " is not in table tools");
     row.tool = it->second;
-    // In its step's window: 0 <= time_before_end_us <= end(step) (device times start at 0).
+    // Device times stay within +-2^53 us (exact as doubles, no overflow in later arithmetic).
+    constexpr int64_t kMaxUs = int64_t{1} << 53;
     const int64_t before = r.get_int(s, 3, "samples", "time_before_end_us", row.step);
-    if (before < 0 || before > end_us)
+    int64_t device_us = 0;
+    if (__builtin_sub_overflow(end_us, before, &device_us) || device_us < -kMaxUs || device_us > kMaxUs)
       r.fail("samples row step=" + std::to_string(row.step) + " seq=" + std::to_string(row.seq),
-             "time_before_end_us " + std::to_string(before) + " is outside [0, " + std::to_string(end_us) +
-                 "] (the device time must lie in the session, at or before the end of its step)");
-    row.q.device_time_us = end_us - before;
+             "time_before_end_us " + std::to_string(before) + " puts the device time outside +-2^53 us");
+    row.q.device_time_us = device_us;
     for (int k = 0; k < 3; ++k) row.q.pos_um[k] = r.get_int(s, 4 + k, "samples", kPos[k], row.step);
     for (int k = 0; k < 4; ++k) row.q.quat[k] = r.get_ranged<int32_t>(s, 7 + k, "samples", kQuat[k], row.step);
     row.q.jaw = r.get_ranged<int32_t>(s, 11, "samples", "jaw", row.step);

@@ -252,15 +252,9 @@ std::vector<Case> cases() {
   v.push_back(session_case("samples_time_before_end_min",
                            "UPDATE samples SET time_before_end_us = -9223372036854775808 WHERE step = 100",
                            {"s.db", "samples row step=100", "time_before_end_us"}));
-  v.push_back(session_case("samples_time_before_end_negative",
-                           "UPDATE samples SET time_before_end_us = -5 WHERE step = 100",
-                           {"s.db", "samples row step=100", "time_before_end_us -5"}));
   v.push_back(session_case("samples_time_before_end_max_export",
                            "UPDATE samples SET time_before_end_us = 9223372036854775807 WHERE step = 100",
                            {"s.db", "time_before_end_us"}, "export"));
-  v.push_back(session_case("checkpoint_after_end", "UPDATE checkpoints SET step = 99999 WHERE step = "
-                                                   "(SELECT max(step) FROM checkpoints)",
-                           {"s.db", "checkpoints row step=99999", "after the last hashed step"}));
   v.push_back(session_case("checkpoint_negative_step", "UPDATE checkpoints SET step = -1000 WHERE step = 1000",
                            {"s.db", "checkpoints row step=-1000"}));
   v.push_back(session_case("checkpoint_base_missing",

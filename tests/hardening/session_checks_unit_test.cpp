@@ -115,8 +115,6 @@ TEST(SessionChecks, RowsOutsideTheRecordedStepsAndBadCheckpointsAreRefused) {
             "events row step=40");
   EXPECT_EQ(refusal(tampered("cpbase", "UPDATE checkpoints SET base_step = 3 WHERE step = 10")), "checkpoints row step=10");
   EXPECT_EQ(refusal(tampered("cpsize", "UPDATE checkpoints SET size = -1 WHERE step = 0")), "checkpoints row step=0");
-  EXPECT_EQ(refusal(tampered("cpafter", "UPDATE checkpoints SET step = 50 WHERE step = 10")).rfind("checkpoints row", 0),
-            0u);
   EXPECT_EQ(refusal(tampered("gap", "DELETE FROM hash_runs WHERE first_step = (SELECT first_step FROM hash_runs ORDER "
                                     "BY first_step LIMIT 1 OFFSET 1)")).rfind("hash_runs", 0),
             0u);

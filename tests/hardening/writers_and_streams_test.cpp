@@ -68,7 +68,7 @@ TEST(RecordingLock, StaleLockFileOfAKilledRecorderDoesNotBlock) {
 TEST(EnvironmentFailure, DiskFullWhileRecordingExitsFive) {
   const std::string dir = temp_dir("full");
   const std::string db = dir + "/s.db";
-  const Result r = run({"record", "--scene", kScene, "--input", kTrajectory, "--out", db}, "", rlim_t{3} << 20);
+  const Result r = run({"record", "--scene", kScene, "--input", kTrajectory, "--out", db}, "", rlim_t{1200} << 10);
   EXPECT_EQ(r.code, 5) << r.err;
   EXPECT_NE(r.err.find("environment failure"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("s.db"), std::string::npos) << r.err;

@@ -231,7 +231,7 @@ TEST(SessionRefuse, BadValuesInRowsNameTheColumn) {
   EXPECT_EQ(r.samples(6, 10).size(), 8u);  // the rest stays readable
   // The hash runs are checked against each other and meta.steps when the file opens (issue 15).
   const std::string h = copy_of_valid("bad_hashes.db");
-  modify_with_sqlite(h, "UPDATE hash_runs SET hashes = 'abcdefgh' WHERE first_step = 1;");
+  modify_with_sqlite(h, "UPDATE hash_runs SET count = 1, hashes = 'abcdefgh' WHERE first_step = 1;");
   expect_field([&] { SessionReader bad(h); }, "hash_runs row first_step=1", "hashes is text, expected a BLOB");
 }
 

@@ -395,6 +395,7 @@ TEST(SessionRoundTrip, FailedStatusAndMisuse) {
   EXPECT_THROW(w.finish("done"), std::invalid_argument);
   EXPECT_THROW(w.finish("failed:"), std::invalid_argument);
   EXPECT_THROW(w.add_questionnaire({"P", "q", 5, 6, ""}), sim::InputError);
+  w.add_hash(2, 2);  // every ended step has a hash, or the reader refuses the file (issue 15)
   w.end_step(2);
   w.finish("failed:instability");
   EXPECT_THROW(w.add_hash(3, 1), std::logic_error);
