@@ -113,16 +113,17 @@ void check_stl(const std::string& bytes, const std::string& name) {
   }
   if (ascii) return;
   if (bytes.size() < 84)
-    throw InputError(name, "header", "a binary STL needs at least 84 bytes (header and triangle count), the file has " +
+    throw InputError(name, "header", "cannot read the file as .stl: a binary STL needs at least 84 bytes (header and triangle count), the file has " +
                                          std::to_string(bytes.size()));
   const auto* p = reinterpret_cast<const unsigned char*>(bytes.data()) + 80;
   const uint32_t n = uint32_t{p[0]} | uint32_t{p[1]} << 8 | uint32_t{p[2]} << 16 | uint32_t{p[3]} << 24;
   if (n > budget::kMaxMeshElements)
-    throw InputError(name, "triangle count", std::to_string(n) + " triangles, over the budget of " +
+    throw InputError(name, "triangle count", "cannot read the file as .stl: " + std::to_string(n) +
+                                                 " triangles, over the budget of " +
                                                  std::to_string(budget::kMaxMeshElements));
   const uint64_t need = 84 + uint64_t{50} * n;
   if (need > bytes.size())
-    throw InputError(name, "triangle count", "the binary STL header declares " + std::to_string(n) + " triangles (" +
+    throw InputError(name, "triangle count", "cannot read the file as .stl: the binary STL header declares " + std::to_string(n) + " triangles (" +
                                                  std::to_string(need) + " bytes), the file has " +
                                                  std::to_string(bytes.size()));
 }
