@@ -7,6 +7,7 @@
 // layers can be cut; the row "20" runs L_c = 19, the whole length up to the last quad, which is
 // what the paper's Figure 9d shows (the cut stops short of the far end).
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 #include <cstdio>
 #include <sstream>
@@ -24,6 +25,7 @@ struct Row {
   double split_us, join_us, total_us;
   double paper_split_ms, paper_join_ms;
   int triangles, vertices_duplicated, vertices_inserted;
+  double max_shift_mm = 0, max_vertex_shift_mm = 0;
 };
 
 double median(std::vector<double> v) {
@@ -51,6 +53,8 @@ Row measure(const sim::Scene& base, int table, int L, int C, int layers_paper, d
       r.triangles = static_cast<int>(w.state().meshes[0].triangles.size() + w.state().meshes[1].triangles.size());
       r.vertices_duplicated = res.split.vertices_duplicated[0] + res.split.vertices_duplicated[1];
       r.vertices_inserted = res.join.vertices_inserted[0] + res.join.vertices_inserted[1];
+      r.max_shift_mm = res.join.max_shift_mm;
+      r.max_vertex_shift_mm = res.join.max_vertex_shift_mm;
       continue;
     }
     split.push_back(res.split.timing_us);
@@ -61,6 +65,69 @@ Row measure(const sim::Scene& base, int table, int L, int C, int layers_paper, d
   r.join_us = median(join);
   r.total_us = median(total);
   return r;
+}
+
+// Issue 17: the same split and join on sessions/bent_limbs.json (S-bent, elliptic and lobed limbs) with
+// the medial-axis grid and with the paper's straight one: fit of the particles to the mesh, the join's
+// largest vertex shift at firing, and the timings.
+struct BentRow {
+  const char* construction;
+  int Lc;
+  double fit_max_mm, fit_rms_mm;
+  Row r;
+};
+
+std::string bent_section(const bench::Options& opt, nlohmann::json& j, int reps) {
+  const sim::Scene base = sim::load_scene(cli::data_dir() + "/bent_limbs.json");
+  std::vector<BentRow> rows;
+  for (sim::GridConstruction c : {sim::GridConstruction::MedialAxis, sim::GridConstruction::Straight}) {
+    sim::Scene sc = base;
+    for (auto& l : sc.limbs) l.construction = c;
+    const sim::World w(std::make_shared<const sim::Scene>(sc));
+    double fmax = 0, fsum2 = 0;
+    size_t n = 0;
+    for (size_t l = 0; l < w.limbs().size(); ++l) {
+      const sim::GridFit f = sim::grid_fit(w.state(), w.limbs()[l], sc.rest_meshes[l]);
+      fmax = std::max(fmax, f.max_mm);
+      fsum2 += f.rms_mm * f.rms_mm * w.limbs()[l].particle_count();
+      n += w.limbs()[l].particle_count();
+    }
+    for (int Lc : {10, 19}) {
+      if (opt.quick && Lc != 10) continue;
+      BentRow b{c == sim::GridConstruction::MedialAxis ? "medial_axis" : "straight", Lc, fmax,
+                std::sqrt(fsum2 / static_cast<double>(n)), measure(sc, 3, 20, 20, Lc, 0, 0, reps)};
+      rows.push_back(b);
+    }
+  }
+  std::ostringstream md;
+  md << "\n**Bent limbs** (`sessions/bent_limbs.json`: S-curves with a 14 mm far-end offset, A elliptic 0.85, B three "
+        "lobes of 8 %, irregular rings; 20 x 20 per limb, cut at the facing links at rest). Fit: distance of the "
+        "particles to the mesh surface; shift: the largest move at firing of a vertex the join rebinds (`max_shift_mm`: "
+        "non-seam vertices only; `max_vertex_shift_mm`: every vertex, seam vertices included).\n\n"
+     << "| construction | L_c | fit max / rms mm | split us | join us | inserted | max_shift_mm | max_vertex_shift_mm |\n"
+        "|---|---|---|---|---|---|---|---|\n";
+  nlohmann::json arr = nlohmann::json::array();
+  for (const BentRow& b : rows) {
+    char line[256];
+    std::snprintf(line, sizeof line, "| %s | %d | %.3f / %.3f | %.1f | %.1f | %d | %.3f | %.3f |\n", b.construction, b.Lc,
+                  b.fit_max_mm, b.fit_rms_mm, b.r.split_us, b.r.join_us, b.r.vertices_inserted, b.r.max_shift_mm,
+                  b.r.max_vertex_shift_mm);
+    md << line;
+    std::printf("bent %-12s Lc %2d fit %.3f/%.3f mm split %.1f us join %.1f us inserted %d shift %.3f / %.3f mm\n",
+                b.construction, b.Lc, b.fit_max_mm, b.fit_rms_mm, b.r.split_us, b.r.join_us, b.r.vertices_inserted,
+                b.r.max_shift_mm, b.r.max_vertex_shift_mm);
+    arr.push_back({{"construction", b.construction},
+                   {"layers_cut", b.Lc},
+                   {"fit_max_mm", b.fit_max_mm},
+                   {"fit_rms_mm", b.fit_rms_mm},
+                   {"split_us", b.r.split_us},
+                   {"join_us", b.r.join_us},
+                   {"vertices_inserted", b.r.vertices_inserted},
+                   {"max_shift_mm", b.r.max_shift_mm},
+                   {"max_vertex_shift_mm", b.r.max_vertex_shift_mm}});
+  }
+  j["bent_limbs"] = arr;
+  return md.str();
 }
 
 int run(const bench::Options& opt, nlohmann::json& j) {
@@ -124,6 +191,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
                    {"vertices_inserted", r.vertices_inserted}});
     if (r.table == 3 && r.layers_paper == 20) target = r.total_us < 1000 && speedup > 100;
   }
+  md << bent_section(opt, j, reps);
   md << "\nTarget: split + join of \"20\" layers under 1 ms and more than 100x faster than the paper's 130 ms: "
      << (target ? "met" : "NOT met") << ".\n";
   std::printf("target (20 layers: < 1 ms, > 100x the paper): %s\n", target ? "met" : "NOT met");

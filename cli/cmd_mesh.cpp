@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <limits>
 #include <memory>
@@ -24,6 +25,14 @@ struct TubeOptions {
   double radius_noise = 0;
   uint64_t seed = 1;
   bool capped = false;
+  bool capped_far = false;
+  std::string bend = "none";
+  double bend_offset_mm = 0;
+  double bend_direction_deg = 0;
+  std::string section = "circle";
+  double aspect = 0.7;
+  int lobes = 3;
+  double lobe_depth = 0.1;
   std::string out;
   bool json = false;
 };
@@ -38,6 +47,24 @@ int run_tube(const TubeOptions& o) {
   p.radius_noise = o.radius_noise;
   p.seed = o.seed;
   p.capped = o.capped;
+  p.capped_far = o.capped_far;
+  p.bend = o.bend == "arc" ? sim::TubeParams::Bend::Arc : o.bend == "s" ? sim::TubeParams::Bend::S : sim::TubeParams::Bend::None;
+  p.bend_offset = o.bend_offset_mm * 1e-3;
+  p.bend_direction_deg = o.bend_direction_deg;
+  p.section = o.section == "ellipse" ? sim::TubeParams::Section::Ellipse
+              : o.section == "lobed" ? sim::TubeParams::Section::Lobed
+                                     : sim::TubeParams::Section::Circle;
+  p.aspect = o.aspect;
+  p.lobes = o.lobes;
+  p.lobe_depth = o.lobe_depth;
+  if (o.capped && o.capped_far) {
+    std::fprintf(stderr, "error: --capped already closes both ends; --capped-far closes the far end only\n");
+    return cli::kUsage;
+  }
+  if (p.bend != sim::TubeParams::Bend::None && (o.bend_offset_mm == 0 || std::fabs(o.bend_offset_mm) > o.length_mm)) {
+    std::fprintf(stderr, "error: --bend %s needs a non-zero --bend-offset-mm no larger than --length-mm\n", o.bend.c_str());
+    return cli::kUsage;
+  }
   const sim::TriMesh m = sim::make_tube(p);
   sim::save_mesh(o.out, {{"tube", &m}}, 1e3);  // files are in mm
 
@@ -71,7 +98,7 @@ const cli::Registrar reg{cli::Command{
     [](CLI::App& sub) -> std::function<int()> {
       sub.require_subcommand(1);
       auto o = std::make_shared<TubeOptions>();
-      CLI::App* tube = sub.add_subcommand("tube", "an open (or capped) tube along +z, written in millimetres");
+      CLI::App* tube = sub.add_subcommand("tube", "an open (or capped) tube along +z, optionally bent, elliptic or lobed, written in millimetres");
       tube->add_option("--length-mm", o->length_mm, "length along z, mm")->check(CLI::PositiveNumber)->capture_default_str();
       tube->add_option("--diameter-mm", o->diameter_mm, "diameter, mm")->check(CLI::PositiveNumber)->capture_default_str();
       tube->add_option("--around", o->around, "vertices per ring")->check(CLI::Range(3, 32768))->capture_default_str();
@@ -84,6 +111,24 @@ const cli::Registrar reg{cli::Command{
           ->capture_default_str();
       tube->add_option("--seed", o->seed, "seed of the jitter and noise")->capture_default_str();
       tube->add_flag("--capped", o->capped, "close both ends with a fan around a centre vertex");
+      tube->add_flag("--capped-far", o->capped_far, "close the far end (z = length) only");
+      tube->add_option("--bend", o->bend, "bent axis: none, arc (sagitta = offset) or s (far end offset)")
+          ->check(CLI::IsMember({"none", "arc", "s"}))
+          ->capture_default_str();
+      tube->add_option("--bend-offset-mm", o->bend_offset_mm, "offset of the bent axis (along +x, or --bend-direction-deg), mm")->capture_default_str();
+      tube->add_option("--bend-direction-deg", o->bend_direction_deg, "direction of the bend about +z from +x, degrees")
+          ->check(CLI::Range(-360.0, 360.0))
+          ->capture_default_str();
+      tube->add_option("--section", o->section, "cross-section: circle, ellipse or lobed")
+          ->check(CLI::IsMember({"circle", "ellipse", "lobed"}))
+          ->capture_default_str();
+      tube->add_option("--aspect", o->aspect, "ellipse: minor / major axis (major = diameter, in the bend plane)")
+          ->check(CLI::Range(0.1000001, 1.0))
+          ->capture_default_str();
+      tube->add_option("--lobes", o->lobes, "lobed: number of lobes")->check(CLI::Range(2, 12))->capture_default_str();
+      tube->add_option("--lobe-depth", o->lobe_depth, "lobed: relative depth, r = r0 (1 + depth cos(lobes angle))")
+          ->check(CLI::Range(0.0, 0.3))
+          ->capture_default_str();
       tube->add_option("--out", o->out, "output file, .obj or .ply")->required();
       tube->add_flag("--json", o->json, "print the summary as JSON");
       return [o, tube]() { return tube->parsed() ? run_tube(*o) : static_cast<int>(cli::kUsage); };

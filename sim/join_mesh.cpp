@@ -12,7 +12,7 @@ namespace {
 
 // A sheared vertex stays at least this far (in v) off the seam line on its own side.
 constexpr double kSideMargin = 0.01;
-// Smallest width (in v) the shear divides by.
+// Smallest width (in v) the shear divides by (seam_at_cut = false).
 constexpr double kMinWidth = 1e-3;
 
 }  // namespace
@@ -43,17 +43,17 @@ void join_mesh(State& s, const Cut& cut, int side, const SeamElements& se, const
         st.vertices_remapped[side] += 1;
         continue;
       }
-      M.bindings[mc.chain[k]] = seam_binding(se, above_side(side), mc.seam_t[k]);
-      M.bindings[mc.dup[k]] = seam_binding(se, below_side(side), mc.seam_t[k]);
+      M.bindings[mc.chain[k]] = seam_binding(s, cut, se, above_side(side), mc.seam_t[k]);
+      M.bindings[mc.dup[k]] = seam_binding(s, cut, se, below_side(side), mc.seam_t[k]);
       st.vertices_remapped[side] += 2;
     }
     M.bindings[mc.chain[m]] = end_binding(se);
     st.vertices_remapped[side] += 1;
   }
 
-  // The moved vertices: the shear maps [path, 1] onto [0.5, 1] above and [0, path] onto [0, 0.5]
-  // below (v in the cut column's frame, at the vertex's own t); u and h are kept. The seam quad of
-  // row r replaces exactly the half of Q(r, jc) on that side, so v = 0 and v = 1 keep their places.
+  // The moved vertices (those of removed quads, and the neighbours the path left on the wrong side)
+  // go to the seam quad of their side, bound where they are at firing (v kept on their half: at
+  // least kSideMargin off the seam line).
   TriMesh refit;
   std::vector<size_t> refit_of;
   for (size_t i = 0; i < mc.moved.size(); ++i) {
@@ -63,26 +63,42 @@ void join_mesh(State& s, const Cut& cut, int side, const SeamElements& se, const
       refit_of.push_back(i);
       continue;
     }
+    // Bound where it is at firing to the seam quad of its side (the half of it on that side): the
+    // seam quads stand across the gap between the limbs, at right angles to the walls, so a wall
+    // vertex between the cut line and the kept particle is reached by the normal offset h.
     const Binding b = M.bindings[vert];
     const uint32_t row = (b.element - lay.first_quad) / C;
-    const double f = chain_v_at(mc, row + b.u), x = mc.moved_v[i];
-    Binding nb = b;
-    double v, lo, hi;
-    if (mc.moved_side[i] > 0) {
-      nb.element = se.quad[above_side(side)][row];
-      v = 1 - (1 - x) * 0.5 / std::max(1 - f, kMinWidth);
-      lo = 0.5 + kSideMargin;
-      hi = 1;
-    } else {
-      nb.element = se.quad[below_side(side)][row];
-      v = x * 0.5 / std::max(f, kMinWidth);
-      lo = 0;
-      hi = 0.5 - kSideMargin;
+    if (!cut.seam_at_cut) {
+      // The shear maps [path, 1] onto [0.5, 1] above and [0, path] onto [0, 0.5] below (v in the cut
+      // column's frame, at the vertex's own t); u and h are kept.
+      const double f = chain_v_at(mc, row + b.u), x = mc.moved_v[i];
+      Binding nb = b;
+      double v, lo, hi;
+      if (mc.moved_side[i] > 0) {
+        nb.element = se.quad[above_side(side)][row];
+        v = 1 - (1 - x) * 0.5 / std::max(1 - f, kMinWidth);
+        lo = 0.5 + kSideMargin;
+        hi = 1;
+      } else {
+        nb.element = se.quad[below_side(side)][row];
+        v = x * 0.5 / std::max(f, kMinWidth);
+        lo = 0;
+        hi = 0.5 - kSideMargin;
+      }
+      if (v < lo || v > hi) st.vertices_clamped[side] += 1;
+      nb.v = std::clamp(v, lo, hi);
+      nb.u = std::clamp(nb.u, 0.0, 1.0);
+      M.bindings[vert] = nb;
+      st.vertices_remapped[side] += 1;
+      st.max_shift_mm = std::max(st.max_shift_mm, mm * norm(skin_vertex(s, nb) - mc.moved_pos[i]));
+      continue;
     }
-    if (v < lo || v > hi) st.vertices_clamped[side] += 1;
-    nb.v = std::clamp(v, lo, hi);
-    nb.u = std::clamp(nb.u, 0.0, 1.0);
+    const bool above = mc.moved_side[i] > 0;
+    const uint32_t q = se.quad[above ? above_side(side) : below_side(side)][row];
+    const Binding nb = above ? fit_to_quad(s, q, mc.moved_pos[i], 0.5 + kSideMargin, 1.0)
+                             : fit_to_quad(s, q, mc.moved_pos[i], 0.0, 0.5 - kSideMargin);
     M.bindings[vert] = nb;
+    if (nb.v == (above ? 0.5 + kSideMargin : 0.5 - kSideMargin)) st.vertices_clamped[side] += 1;
     st.vertices_remapped[side] += 1;
     st.max_shift_mm = std::max(st.max_shift_mm, mm * norm(skin_vertex(s, nb) - mc.moved_pos[i]));
   }

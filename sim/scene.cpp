@@ -1,5 +1,6 @@
 #include "sim/scene.hpp"
 
+#include <cmath>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -57,7 +58,8 @@ SpringMaterial parse_material(const jr::Node& n) {
 }
 
 TubeParams parse_tube(const jr::Node& n) {
-  n.only({"length_mm", "diameter_mm", "around", "along", "irregularity", "radius_noise", "seed", "capped"});
+  n.only({"length_mm", "diameter_mm", "around", "along", "irregularity", "radius_noise", "seed", "capped", "capped_far",
+          "bend", "bend_offset_mm", "bend_direction_deg", "section", "aspect", "lobes", "lobe_depth"});
   TubeParams t;
   t.length = n.at("length_mm").number(1, 1e4) * kMm;
   t.diameter = n.at("diameter_mm").number(1, 1e3) * kMm;
@@ -67,6 +69,23 @@ TubeParams parse_tube(const jr::Node& n) {
   t.radius_noise = jr::opt_number(n, "radius_noise", 0, 0, 0.5);
   t.seed = static_cast<uint64_t>(jr::opt_integer(n, "seed", 1, 0, INT64_MAX));
   t.capped = jr::opt_bool(n, "capped", false);
+  t.capped_far = jr::opt_bool(n, "capped_far", false);
+  if (t.capped && t.capped_far) n.at("capped_far").fail("\"capped\" already closes both ends");
+  const std::string bend = jr::opt_string(n, "bend", "none");
+  if (bend == "arc") t.bend = TubeParams::Bend::Arc;
+  else if (bend == "s") t.bend = TubeParams::Bend::S;
+  else if (bend != "none") n.at("bend").fail("expected \"none\", \"arc\" or \"s\", found \"" + bend + "\"");
+  t.bend_offset = jr::opt_number(n, "bend_offset_mm", 0, -1e4, 1e4) * kMm;
+  t.bend_direction_deg = jr::opt_number(n, "bend_direction_deg", 0, -360, 360);
+  if (t.bend != TubeParams::Bend::None && t.bend_offset == 0) n.at("bend").fail("a bent tube needs a non-zero bend_offset_mm");
+  if (std::fabs(t.bend_offset) > t.length) n.at("bend_offset_mm").fail("expected an offset no larger than length_mm");
+  const std::string section = jr::opt_string(n, "section", "circle");
+  if (section == "ellipse") t.section = TubeParams::Section::Ellipse;
+  else if (section == "lobed") t.section = TubeParams::Section::Lobed;
+  else if (section != "circle") n.at("section").fail("expected \"circle\", \"ellipse\" or \"lobed\", found \"" + section + "\"");
+  t.aspect = jr::opt_number(n, "aspect", t.aspect, 0.1000001, 1);
+  t.lobes = static_cast<int>(jr::opt_integer(n, "lobes", t.lobes, 2, 12));
+  t.lobe_depth = jr::opt_number(n, "lobe_depth", t.lobe_depth, 0, 0.3);
   return t;
 }
 
@@ -109,7 +128,11 @@ LimbSpec parse_limb(const jr::Node& n, Scene& sc, const std::string& base_dir, c
   l.position = n.at("position_mm").vec3(-kBig, kBig) * kMm;
   l.orientation = n.has("orientation_wxyz") ? n.at("orientation_wxyz").quat() : Quat{};
   const jr::Node g = n.at("grid");
-  g.only({"layers", "particles_per_layer", "rings"});
+  g.only({"layers", "particles_per_layer", "rings", "construction"});
+  const std::string construction = jr::opt_string(g, "construction", "medial_axis");
+  if (construction == "straight") l.construction = GridConstruction::Straight;
+  else if (construction != "medial_axis")
+    g.at("construction").fail("expected \"medial_axis\" or \"straight\", found \"" + construction + "\"");
   l.layers = static_cast<int>(g.at("layers").integer(2, 1000));
   l.per_layer = static_cast<int>(g.at("particles_per_layer").integer(3, 1000));
   l.rings = static_cast<int>(jr::opt_integer(g, "rings", 2, 1, 16));

@@ -31,6 +31,10 @@ struct SpringMaterial {
   double damping = 0;    // N s/m
 };
 
+// How the grid is laid on the mesh (sim/grid.hpp): along a fitted medial axis, or the paper's straight
+// bounding-box construction.
+enum class GridConstruction : uint8_t { MedialAxis = 0, Straight = 1 };
+
 struct LimbSpec {
   std::string name;
   std::string mesh_file;   // absolute or relative to the scene file; empty when generated
@@ -42,6 +46,7 @@ struct LimbSpec {
   int layers = 20;         // L
   int per_layer = 20;      // C
   int rings = 2;           // K
+  GridConstruction construction = GridConstruction::MedialAxis;
   double mass = 0.04;      // kg, whole limb, spread evenly on the particles
   SpringMaterial stretch;  // ring 1 links
   SpringMaterial bend;     // ring >= 2 links

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <tuple>
 
+#include "sim/skinning.hpp"
 #include "sim/split_join.hpp"
 
 namespace sim::sj {
@@ -14,7 +15,7 @@ constexpr double kConverge = 0.05;  // fraction of the slit in the partially spl
 constexpr double kBand = 0.1;       // half-width of the band, in the cube's v (x 0.5)
 }  // namespace
 
-Binding seam_binding(const SeamElements& se, SeamSide side, double t) {
+Binding seam_binding(const State& s, const Cut& cut, const SeamElements& se, SeamSide side, double t) {
   Binding b;
   b.h = 0;
   if (se.Lc >= 2 && t < se.Lc - 1) {
@@ -23,6 +24,21 @@ Binding seam_binding(const SeamElements& se, SeamSide side, double t) {
     b.element = se.quad[side][row];
     b.u = std::clamp(t - row, 0.0, 1.0);
     b.v = 0.5;
+    if (!cut.seam_at_cut) return b;
+    // Centre of the four cut particles, layer row and row + 1, at u.
+    const LimbLayout &A = *cut.lay[0], &B = *cut.lay[1];
+    auto centre = [&](int i) {
+      return (s.x[A.particle(i, cut.jc[0])] + s.x[A.particle(i, cut.jc[0] + 1)] + s.x[B.particle(i, cut.jc[1])] +
+              s.x[B.particle(i, cut.jc[1] + 1)]) *
+             0.25;
+    };
+    const Vec3 target = centre(row) * (1 - b.u) + centre(row + 1) * b.u;
+    const Vec3 w = skin_vertex(s, b);  // h = 0: the point on the seam quad
+    const std::array<uint32_t, 4>& p = s.quads[b.element].p;
+    // Normal of the triangle skin_vertex uses at (u, 0.5), as in skinning.cpp's Algorithm 1.
+    const Vec3 n = b.u + b.v <= 1 ? cross(s.x[p[1]] - s.x[p[0]], s.x[p[3]] - s.x[p[0]])
+                                  : cross(s.x[p[3]] - s.x[p[2]], s.x[p[1]] - s.x[p[2]]);
+    if (norm(n) > 0) b.h = dot(target - w, normalized(n));
     return b;
   }
   // Between the last cut layer and the split end the two seams run through the cube's virtual
@@ -34,7 +50,9 @@ Binding seam_binding(const SeamElements& se, SeamSide side, double t) {
   // over themselves there; a band of zero width would merge the two seams.
   const double u = std::clamp(t - (se.Lc - 1), 0.0, se.end_u);
   const double w = u / se.end_u;
-  const double lead = se.Lc == 1 ? 0.0 : std::max(0.0, 1 - w / kConverge);  // no seam quads to meet
+  // The seam quads' seam points are at the cut particles' centre (v = 0.5 here) at the last cut
+  // layer already, so the band starts there (kConverge is only for a seam that met the links).
+  const double lead = se.Lc == 1 || cut.seam_at_cut ? 0.0 : std::max(0.0, 1 - w / kConverge);
   const double g = (1 - w) * (kBand + (1 - kBand) * lead);
   b.kind = BindKind::CubeEnd;
   b.element = se.end_cube;
@@ -153,7 +171,7 @@ std::array<std::array<std::vector<uint32_t>, 2>, 2> build_seams(State& s, const 
         std::vector<uint32_t> created;
         for (double q : ins) {
           created.push_back(static_cast<uint32_t>(M.bindings.size()));
-          M.bindings.push_back(seam_binding(se, side, q));
+          M.bindings.push_back(seam_binding(s, cut, se, side, q));
           st.vertices_inserted[l] += 1;
         }
         if (a == a0) pts.insert(pts.end(), created.begin(), created.end());
@@ -165,9 +183,28 @@ std::array<std::array<std::vector<uint32_t>, 2>, 2> build_seams(State& s, const 
           st.triangles_added[l] += 1;
         }
         seam.insert(seam.end(), created.begin(), created.end());
+        // Inserted vertices: from the point of the seam edge at their parameter, at firing.
+        const size_t kb = std::min(k + 1, mc[l].chain_pos.size() - 1);
+        const double span = params[k + 1] - params[k];
+        for (size_t c = 0; c < created.size(); ++c) {
+          const double w = span > 0 ? (ins[c] - params[k]) / span : 0.0;
+          const Vec3 before = mc[l].chain_pos[k] + (mc[l].chain_pos[kb] - mc[l].chain_pos[k]) * w;
+          st.max_vertex_shift_mm =
+              std::max(st.max_vertex_shift_mm, 1e3 * norm(skin_vertex(s, M.bindings[created[c]]) - before));
+        }
       }
     }
+    // Splitting vertices and their duplicates: from where they were cut.
+    const MeshCut& c = mc[l];
+    for (size_t k = 0; k < c.chain.size() && k < c.chain_pos.size(); ++k) {
+      st.max_vertex_shift_mm =
+          std::max(st.max_vertex_shift_mm, 1e3 * norm(skin_vertex(s, M.bindings[c.chain[k]]) - c.chain_pos[k]));
+      if (k < c.dup.size())
+        st.max_vertex_shift_mm =
+            std::max(st.max_vertex_shift_mm, 1e3 * norm(skin_vertex(s, M.bindings[c.dup[k]]) - c.chain_pos[k]));
+    }
   }
+  st.max_vertex_shift_mm = std::max(st.max_vertex_shift_mm, st.max_shift_mm);
   return out;
 }
 

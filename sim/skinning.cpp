@@ -58,7 +58,7 @@ struct Fit {
 
 // Projects x onto the triangle of quad p that Algorithm 1 would use, clamps (u, v) to [0, 1] and
 // takes h as the normal component of what is left.
-Fit fit_quad(const State& s, const std::array<uint32_t, 4>& p, const Vec3& x) {
+Fit fit_quad(const State& s, const std::array<uint32_t, 4>& p, const Vec3& x, double v_lo = 0, double v_hi = 1) {
   const Vec3 &p0 = s.x[p[0]], &p1 = s.x[p[1]], &p2 = s.x[p[2]], &p3 = s.x[p[3]];
   Fit f;
   double a, b;
@@ -80,7 +80,7 @@ Fit fit_quad(const State& s, const std::array<uint32_t, 4>& p, const Vec3& x) {
     f.inside = false;
   }
   f.u = std::clamp(f.u, 0.0, 1.0);
-  f.v = std::clamp(f.v, 0.0, 1.0);
+  f.v = std::clamp(f.v, v_lo, v_hi);
   // h from the very triangle skin_vertex will pick for the stored (u, v).
   const Surface sf = algorithm1(p0, p1, p2, p3, f.u, f.v);
   const Vec3 r = x - sf.w;
@@ -123,7 +123,11 @@ SkinnedMesh bind_mesh(const TriMesh& world_mesh, const State& s, const LimbLayou
   if (spans.empty()) throw InputError("", "limb", "no alive particle-quad to bind the mesh to");
   std::sort(spans.begin(), spans.end(),
             [](const Span& a, const Span& b) { return a.lo != b.lo ? a.lo < b.lo : a.quad < b.quad; });
-  const double axial_tol = 1e-6 * std::max(longest, limb.layer_spacing);
+  // On a curved limb the quads' walls are tilted against the chord axis, so a vertex off its quad by h
+  // projects up to |h| outside the quad's axial span: a band of a quarter layer keeps the right quad
+  // among the candidates (the containment test, not the band, decides).
+  const double axial_tol = std::max(1e-6 * std::max(longest, limb.layer_spacing),
+                                    limb.construction == GridConstruction::MedialAxis ? 0.25 * limb.layer_spacing : 0.0);
 
   SkinnedMesh out;
   out.triangles = world_mesh.triangles;
@@ -161,7 +165,12 @@ SkinnedMesh bind_mesh(const TriMesh& world_mesh, const State& s, const LimbLayou
         fits.emplace_back(sp.quad, fit_quad(s, s.quads[sp.quad].p, x));
         nearest = std::min(nearest, fits.back().second.dist);
       }
-      const double band = nearest * (1 + 1e-9) + 1e-15;
+      // On a medial-axis grid the end rows are tilted against a cap: a cap vertex is represented
+      // best (h along the normal, nothing tangential left) by a quad somewhat farther than the
+      // nearest, so the band is wider there.
+      const double band = limb.construction == GridConstruction::MedialAxis
+                              ? 2 * nearest + 0.1 * limb.layer_spacing
+                              : nearest * (1 + 1e-9) + 1e-15;
       double best_err = 0;
       for (const auto& [q, f] : fits) {
         if (!(f.dist <= band)) continue;
@@ -186,6 +195,17 @@ SkinnedMesh bind_mesh(const TriMesh& world_mesh, const State& s, const LimbLayou
     b.h = best.h;
   }
   return out;
+}
+
+Binding fit_to_quad(const State& s, uint32_t q, const Vec3& x, double v_lo, double v_hi) {
+  const Fit f = fit_quad(s, s.quads[q].p, x, v_lo, v_hi);
+  Binding b;
+  b.kind = BindKind::Quad;
+  b.element = q;
+  b.u = f.u;
+  b.v = f.v;
+  b.h = f.h;
+  return b;
 }
 
 Vec3 skin_vertex(const State& s, const Binding& b) {

@@ -16,6 +16,10 @@ namespace sim {
 // Candidate quads are those whose span along the limb axis contains the vertex (paper 3.3.1).
 SkinnedMesh bind_mesh(const TriMesh& world_mesh, const State& s, const LimbLayout& limb);
 
+// Binding of x to quad q on the current state: x projected onto the Algorithm 1 triangle, (u, v)
+// clamped to [0, 1] x [v_lo, v_hi], h the normal part of what is left (the join's seam quads).
+Binding fit_to_quad(const State& s, uint32_t q, const Vec3& x, double v_lo = 0, double v_hi = 1);
+
 // Position of one bound vertex in the current state.
 Vec3 skin_vertex(const State& s, const Binding& b);
 

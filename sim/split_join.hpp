@@ -75,6 +75,11 @@ struct SplitJoinOptions {
   RestLength rest_length = RestLength::Current;
   bool conforming_seam = true;  // false: the paper's seam, with T-junctions between the limbs
   double end_u = 0.5;           // split end at (u, v) = (end_u, 0.5) of the partially split quad
+  // Issue 17: seam points where the two limbs' cut lines are at firing (the centre of the four cut
+  // particles, by a normal offset from the seam quad) and the other moved vertices bound where they
+  // are; false: the seam on the seam links' midpoints and the moved vertices sheared onto the seam
+  // quads (which moves them by up to half a column).
+  bool seam_at_cut = true;
 };
 
 struct SplitStats {
@@ -104,6 +109,10 @@ struct JoinStats {
   std::array<int, 2> triangles_added{};        // conforming seam
   int seam_points_merged = 0;                  // parameters of the two limbs taken as one point
   double max_shift_mm = 0;                     // largest move at firing of a remapped non-seam vertex
+  // Largest move at firing of any vertex the join rebinds: the moved ones above, the splitting
+  // vertices and their duplicates (from where they were cut) and the inserted seam vertices (from
+  // the point of the seam edge they were inserted into).
+  double max_vertex_shift_mm = 0;
   double timing_us = 0;
 };
 
@@ -148,6 +157,7 @@ struct Cut {
   std::array<bool, 2> has_mesh{};
   int Lc = 0;
   double end_u = 0.5;
+  bool seam_at_cut = true;  // SplitJoinOptions::seam_at_cut
   double t_end() const { return (Lc - 1) + end_u; }
 };
 
@@ -170,6 +180,7 @@ struct SeamElements {
 struct MeshCut {
   std::vector<uint32_t> chain;     // splitting vertices s_0 .. s_m; s_m is the split end
   std::vector<double> t, v;        // strip parameter and v (in the cut column's frame) before projection
+  std::vector<Vec3> chain_pos;     // positions of the splitting vertices at firing, before the split
   std::vector<double> seam_t;      // parameter of its seam point (merged between limbs)
   std::vector<uint32_t> dup;       // duplicate of chain[k], k < m (chain[k] itself: not duplicated)
   std::vector<std::vector<uint32_t>> chain_tris;  // triangles incident to chain[k] at the split
@@ -194,7 +205,14 @@ MeshCut split_mesh(State& s, const Cut& cut, int side, SplitStats& st);
 void join_mesh(State& s, const Cut& cut, int side, const SeamElements& se, const MeshCut& mc, JoinStats& st);
 
 // Seam points (sim/seam.cpp).
-Binding seam_binding(const SeamElements& se, SeamSide side, double t);
+// Seam point at parameter t. Over the seam quads it sits where the two limbs' cut lines are at
+// firing: on the seam quad's mid line (v = 0.5) with the normal offset h that puts it at the centre
+// of the four cut particles of that cross-section (A(jc), A(jc + 1), B(jc_B), B(jc_B + 1),
+// interpolated between the layers), so the join moves it by half the distance between the two
+// limbs' cut lines, not by half a column; in motion it keeps that offset from the seam link (the
+// stapled edge stands into the joined lumen as a ridge). Both limbs get the same binding for the
+// same t (computed from the state alone), so the seam stays watertight.
+Binding seam_binding(const State& s, const Cut& cut, const SeamElements& se, SeamSide side, double t);
 Binding end_binding(const SeamElements& se);
 Binding start_binding(const SeamElements& se);
 // The seam side a limb's above (original) and below (duplicate) copies go to.

@@ -185,6 +185,7 @@ void Splitter::walk(MeshCut& mc, SplitStats& stats) {
     mc.chain.push_back(vert);
     mc.t.push_back(sv(vert).t);
     mc.v.push_back(sv(vert).v);
+    mc.chain_pos.push_back(skin_vertex(s_, M_.bindings[vert]));
   };
   push(static_cast<uint32_t>(best));
 
@@ -411,7 +412,10 @@ MeshCut Splitter::run(SplitStats& stats) {
 
   mc.seam_t = mc.t;
   mc.seam_t[m] = cut_.t_end();
-  if (!mc.start_duplicated && m > 0) mc.seam_t[0] = 0;
+  // The path starts at layer 0 (on the open rim, or at the closed start): its seam point there is
+  // t = 0 for both limbs, whatever u the first vertex projects to (on a medial-axis grid the rim
+  // lies a hair off the end layer's quads), so the two limbs' seams start at one point.
+  if (m > 0) mc.seam_t[0] = 0;
   return mc;
 }
 

@@ -229,6 +229,7 @@ SplitJoinResult split_and_join(State& s, const std::vector<LimbLayout>& limbs, c
   sj::Cut cut;
   const std::string why = sj::check(s, limbs, f, opt, &cut);
   if (!why.empty()) throw std::invalid_argument(why);
+  cut.seam_at_cut = opt.seam_at_cut;
   SplitJoinResult r;
 
   // Split: particles, then each limb's mesh.
@@ -298,10 +299,12 @@ Events split_join_events(int64_t step, const FireRequest& f, const SplitJoinResu
   jp["triangles_added"] = pair(b.triangles_added);
   jp["seam_points_merged"] = b.seam_points_merged;
   jp["max_shift_mm"] = b.max_shift_mm;
+  jp["max_vertex_shift_mm"] = b.max_vertex_shift_mm;  // issue 17: every rebound vertex, seam included
   jp["rebuild_bending"] = opt.rebuild_bending;
   jp["conforming_seam"] = opt.conforming_seam;
   jp["rest_length"] = opt.rest_length == SplitJoinOptions::RestLength::Current ? "current" : "removed_average";
   jp["end_u"] = opt.end_u;
+  jp["seam_at_cut"] = opt.seam_at_cut;
   jp["timing_us"] = b.timing_us;
   return {{step, "split", sp.dump()}, {step, "join", jp.dump()}};
 }

@@ -22,6 +22,7 @@ sim::TriMesh box_mesh(double r, double len) {
 sim::LimbSpec spec(int L, int C, int K) {
   sim::LimbSpec s;
   s.name = "t";
+  s.construction = sim::GridConstruction::Straight;  // the paper's bounding-box construction (3.2.1)
   s.layers = L;
   s.per_layer = C;
   s.rings = K;

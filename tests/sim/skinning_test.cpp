@@ -34,6 +34,9 @@ Limb make_limb(const sim::TubeParams& tp, const sim::Quat& q, const Vec3& positi
   l.spec.position = position;
   l.spec.stretch = {100, 0.1};
   l.spec.bend = {10, 0.01};
+  // The paper's straight construction: the bounds below are stated against its particle circle
+  // (tests/sim/limb_geometry_test.cpp skins the medial-axis grid).
+  l.spec.construction = sim::GridConstruction::Straight;
   const sim::TriMesh local = sim::make_tube(tp);
   l.lay = sim::build_limb(l.spec, local, 0, l.s);
   l.world = local;
@@ -202,6 +205,7 @@ TEST(Skinning, ShippedMeshes) {
     l.spec.per_layer = 20;
     l.spec.orientation = tilted();
     l.spec.position = {0.02, -0.01, 0.04};
+    l.spec.construction = sim::GridConstruction::Straight;  // bounds against the particle circle
     l.lay = sim::build_limb(l.spec, local, 0, l.s);
     l.world = local;
     for (Vec3& v : l.world.vertices) v = l.spec.position + sim::rotate(l.spec.orientation, v);

@@ -23,6 +23,7 @@ sim::State grid_state() {
   sp.mass = 0.01;
   sp.stretch = {10, 0.01};
   sp.bend = {2, 0.001};
+  sp.construction = sim::GridConstruction::Straight;  // a point box: the paper's bounding-box grid
   sim::State s;
   sim::build_limb(sp, box, 0, s);
   sim::SkinnedMesh m;
