@@ -129,9 +129,12 @@ LimbSpec parse_limb(const jr::Node& n, Scene& sc, const std::string& base_dir, c
   l.orientation = n.has("orientation_wxyz") ? n.at("orientation_wxyz").quat() : Quat{};
   const jr::Node g = n.at("grid");
   g.only({"layers", "particles_per_layer", "rings", "construction"});
-  const std::string construction = jr::opt_string(g, "construction", "medial_axis");
-  if (construction == "straight") l.construction = GridConstruction::Straight;
-  else if (construction != "medial_axis")
+  // Default: the paper's straight grid (see README "Limb geometry": the medial-axis grid is opt-in
+  // until the seam stops folding triangles over on it).
+  const std::string construction = jr::opt_string(g, "construction", "straight");
+  l.construction = GridConstruction::Straight;
+  if (construction == "medial_axis") l.construction = GridConstruction::MedialAxis;
+  else if (construction != "straight")
     g.at("construction").fail("expected \"medial_axis\" or \"straight\", found \"" + construction + "\"");
   l.layers = static_cast<int>(g.at("layers").integer(2, 1000));
   l.per_layer = static_cast<int>(g.at("particles_per_layer").integer(3, 1000));

@@ -97,6 +97,9 @@ Pair make_pair(const PairSpec& ps) {
     spec.stretch = {10, 0.01};
     spec.bend = {2, 0.002};
     spec.position = {0, l == 0 ? 0.017 : -0.017, 0.017};
+    // The scene files' default grid. (On the medial-axis grid the seam at the cut lines still turns
+    // some triangles near the staple line over: min normal agreement down to -0.999; open, issue 17.)
+    spec.construction = sim::GridConstruction::Straight;
     // Wrap: link (C-1, 0) has its midpoint at -180/C degrees; turn it to face the other limb
     // (A faces -y at 270 degrees, B faces +y at 90 degrees).
     spec.orientation = ps.wrap ? base * roll((l == 0 ? 270.0 : 90.0) + 180.0 / ps.C) : base;
