@@ -46,7 +46,7 @@ struct LimbSpec {
   int layers = 20;         // L
   int per_layer = 20;      // C
   int rings = 2;           // K
-  GridConstruction construction = GridConstruction::MedialAxis;
+  GridConstruction construction = GridConstruction::Straight;  // scene files default to it too
   double mass = 0.04;      // kg, whole limb, spread evenly on the particles
   SpringMaterial stretch;  // ring 1 links
   SpringMaterial bend;     // ring >= 2 links
