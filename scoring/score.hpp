@@ -9,10 +9,11 @@
 #include <vector>
 
 #include "scoring/config.hpp"
+#include "scoring/step_observer.hpp"
 
 namespace scoring {
 
-class StepObserver;
+
 
 struct Metric {
   std::string id;

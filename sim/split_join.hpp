@@ -78,8 +78,10 @@ struct SplitJoinOptions {
   // Issue 17: seam points where the two limbs' cut lines are at firing (the centre of the four cut
   // particles, by a normal offset from the seam quad) and the other moved vertices bound where they
   // are; false: the seam on the seam links' midpoints and the moved vertices sheared onto the seam
-  // quads (which moves them by up to half a column).
-  bool seam_at_cut = true;
+  // quads (which moves them by up to half a column). Off by default: with it the staple line's
+  // triangles can turn over on medial-axis grids (normal agreement down to -0.999) and the tested
+  // seam invariants of the conforming seam do not all hold yet (issue 17 stays open).
+  bool seam_at_cut = false;
 };
 
 struct SplitStats {
@@ -157,7 +159,7 @@ struct Cut {
   std::array<bool, 2> has_mesh{};
   int Lc = 0;
   double end_u = 0.5;
-  bool seam_at_cut = true;  // SplitJoinOptions::seam_at_cut
+  bool seam_at_cut = false;  // SplitJoinOptions::seam_at_cut
   double t_end() const { return (Lc - 1) + end_u; }
 };
 

@@ -157,10 +157,7 @@ double min_dihedral_cos(const sim::State& s) {
 }
 
 // Smallest cosine between a triangle's normal and the mean normal of the quads its vertices are
-// bound to (vertices on the cube are skipped): -1 would be a triangle turned inside out. Vertices on
-// the seam quads are skipped too: the seam (SplitJoinOptions::seam_at_cut) binds them where they were
-// at firing by normal offsets from seam quads that stand at right angles to the walls, so their
-// triangles' normals are by design not their quads' normals.
+// bound to (vertices on the cube are skipped): -1 would be a triangle turned inside out.
 double min_normal_agreement(const sim::State& s) {
   double worst = 1;
   for (size_t l = 0; l < s.meshes.size(); ++l) {
@@ -169,8 +166,7 @@ double min_normal_agreement(const sim::State& s) {
       Vec3 ref;
       for (uint32_t v : f) {
         const sim::Binding& b = s.meshes[l].bindings[v];
-        if (b.kind == sim::BindKind::Quad && !(s.quads[b.element].flags & (sim::kQuadSeamTop | sim::kQuadSeamBottom)))
-          ref += sim::normalized(sim::quad_normal(s, s.quads[b.element]));
+        if (b.kind == sim::BindKind::Quad) ref += sim::normalized(sim::quad_normal(s, s.quads[b.element]));
       }
       if (!(norm(ref) > 0)) continue;
       const Vec3 n = cross(m.vertices[f[1]] - m.vertices[f[0]], m.vertices[f[2]] - m.vertices[f[0]]);
@@ -393,11 +389,9 @@ void expect_mesh_invariants(const Pair& p, const sim::SplitJoinResult& r, MeshNu
   n.min_agree = min_normal_agreement(s);
   // At rest the seam quads bridge the 4 mm between the limbs at right angles to the walls, and in
   // the partially split quads the walls meet the seams in webs across that gap: creases of 90
-  // degrees and more there, but no triangle turned over (the tubes alone: cos > 0.98). With the seam
-  // where the cut lines were (seam_at_cut) the two walls meet face to face at the staple line, a
-  // ridge: on coarse grids its fold comes near a full turn.
+  // degrees and more there, but no triangle turned over (the tubes alone: cos > 0.98).
   EXPECT_GT(n.min_agree, -0.5);
-  EXPECT_GT(n.min_cos, -0.995);
+  EXPECT_GT(n.min_cos, -0.9);
   EXPECT_TRUE(n.topo.manifold());
   EXPECT_TRUE(n.topo.consistently_oriented());
   EXPECT_EQ(n.topo.components, 1u);
@@ -498,9 +492,9 @@ TEST(SplitJoin, PaperSeamHasTJunctions) {
   Pair q = make_pair(ps);
   sim::split_and_join(q.s, q.limbs, q.fire);
   const sim::MeshTopology conforming = joined_topology(q.s);
-  // The seams stay open between the T-junctions: extra boundary edges along them. (chi is no witness:
-  // on the medial-axis grid the open slits happen to add as many vertices as edges, chi -1.)
+  // The seams stay open between the T-junctions: extra boundary edges along them, chi off -1.
   EXPECT_GT(t.boundary_edges, conforming.boundary_edges + 20);
+  EXPECT_NE(t.euler, -1);
   // Every seam point still lies on the other limb's seam line (the paper's claim), up to the
   // piecewise-linear bend of Algorithm 1, but not at a shared vertex.
   const double gap = max_seam_gap(p.s, r);
