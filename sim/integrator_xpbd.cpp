@@ -105,9 +105,13 @@ class Xpbd final : public Integrator {
   explicit Xpbd(const IntegratorParams& p)
       : substeps_(p.substeps < 1 ? 1 : p.substeps), iterations_(p.iterations < 1 ? 1 : p.iterations) {}
 
-  void advance(const Scene& sc, State& s, IntegratorStats* stats) override {
+  void advance(const Scene& sc, State& s, IntegratorStats* stats, const ForceTerms* terms) override {
     const size_t n = s.x.size();
     const double h = sc.dt / substeps_;
+    // Bending and contact terms: explicit forces at the step's start, held over its substeps and
+    // applied with gravity in the prediction (the same forces as the other integrators).
+    ext_.assign(terms ? n : 0, Vec3{});
+    if (terms) add_term_forces(*terms, s.v, s.inv_mass, sc.dt, ext_);
     const double h2 = h * h;
     const double* w = s.inv_mass.data();
 
@@ -218,6 +222,7 @@ class Xpbd final : public Integrator {
         xp[i] = x[i];
         if (w[i] == 0) { v[i] = {}; continue; }
         v[i] += gh;
+        if (!ext_.empty()) v[i] += ext_[i] * (h * w[i]);
         x[i] += v[i] * h;
       }
       if (multipliers) std::fill(lambda_.begin(), lambda_.end(), 0.0);
@@ -252,6 +257,7 @@ class Xpbd final : public Integrator {
   }
 
  private:
+  std::vector<Vec3> ext_;  // scratch: the terms' forces this step
   struct Anchor {
     uint32_t p = 0;
     double w = 0;
