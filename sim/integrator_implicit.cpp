@@ -543,11 +543,26 @@ class ImplicitEuler final : public Integrator {
 #endif
       if (Quad) ql[run++ & 3] += qrun;
     }
-    // Force-term stencils, in their order (plain scalar code in both builds).
+    // Force-term stencils, in their order: sp = sum_i ((gx px + gy py) + gz pz), y_i += g_i (w sp).
     double qs = 0;
     for (size_t t = 0; t < ns_; ++t) {
       const StencilRow& st = stencil_[t];
       double sp = 0;
+#if defined(__SSE2__) && !defined(STAPLESIM_SCALAR)
+      // (x, y) in one register: lane by lane the operations of the scalar code below.
+      for (int i = 0; i < st.n; ++i) {
+        const double* pi = p + 3 * st.p[i];
+        const __m128d w = _mm_mul_pd(_mm_loadu_pd(st.g + 3 * i), _mm_loadu_pd(pi));
+        sp += (_mm_cvtsd_f64(w) + _mm_cvtsd_f64(_mm_unpackhi_pd(w, w))) + st.g[3 * i + 2] * pi[2];
+      }
+      const double ws = st.w * sp;
+      const __m128d wsv = _mm_set1_pd(ws);
+      for (int i = 0; i < st.n; ++i) {
+        double* yi = y + 3 * st.p[i];
+        _mm_storeu_pd(yi, _mm_add_pd(_mm_loadu_pd(yi), _mm_mul_pd(_mm_loadu_pd(st.g + 3 * i), wsv)));
+        yi[2] += st.g[3 * i + 2] * ws;
+      }
+#else
       for (int i = 0; i < st.n; ++i) {
         const double* pi = p + 3 * st.p[i];
         sp += (st.g[3 * i] * pi[0] + st.g[3 * i + 1] * pi[1]) + st.g[3 * i + 2] * pi[2];
@@ -559,6 +574,7 @@ class ImplicitEuler final : public Integrator {
         yi[1] += st.g[3 * i + 1] * ws;
         yi[2] += st.g[3 * i + 2] * ws;
       }
+#endif
       if (Quad) qs += ws * sp;
     }
     return (((qd[0] + qd[1]) + (qd[2] + qd[3])) + ((ql[0] + ql[1]) + (ql[2] + ql[3]))) + qs;
