@@ -76,7 +76,7 @@ void TissueContact::terms(const Scene& sc, const State& s, const std::vector<dou
   if (sc.table.present) {
     for (uint32_t i = 0; i < n; ++i) {
       if (!(im[i] > 0)) continue;
-      const double depth = (sc.table.height + radius[i]) - s.x[i].z;
+      const double depth = (sc.table.height + radius[i] + cs.margin) - s.x[i].z;
       if (!(depth > 0)) continue;
       TableTerm t;
       t.p = i;

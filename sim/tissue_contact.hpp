@@ -2,14 +2,16 @@
 // (two triangles (p0, p1, p2), (p0, p2, p3)) a collider; a particle closer than the contact
 // thickness r_c to a quad that is not its own neighbourhood (the quad has the particle, or a
 // particle linked to it by a ring-1 link, as a corner) is pushed off by a penalty
-//   phi = d - r_c < 0, d = |x_p - c| to the closest point c = sum w_i x_i of the nearer triangle,
+//   phi = d - (r_c + margin) < 0, d = |x_p - c| to the closest point c = sum w_i x_i of the nearer
+//   triangle (the margin keeps a resting contact outside the thickness r_c),
 //   E = k/2 phi^2, g = dphi/dx = (n, -w_0 n, -w_1 n, -w_2 n), n = (x_p - c) / d,
 // with a dashpot c along n. Same limb (self contact, non-neighbours) and other limbs alike, the seam
 // quads and the partially split quads of the particle-cube included. The terms enter every
 // integrator as forces (sim/force_terms.hpp): implicitly with their Jacobian in the implicit solve.
-// The table is part of the same model: a penalty on every free particle below height + its radius,
-// with regularised Coulomb friction.
-// Broadphase: a uniform grid (cell side = the longest rest ring-1 link + 2 r_c), particles binned by
+// The table is part of the same model: a penalty on every free particle below height + its radius
+// + margin, with regularised Coulomb friction.
+// Broadphase: a uniform grid (cell side = half the longest rest ring-1 link + 2 (r_c + margin),
+// doubled while the grid would exceed 8 cells per particle), particles binned by
 // counting sort in particle order; quads in index order visit the cells their inflated bounding box
 // overlaps (z, y, x order) and test those cells' particles in index order. So the contact list is
 // ordered by (quad, cell, particle): a pure function of the state, no hashing, no pointer order.

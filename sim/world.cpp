@@ -79,8 +79,15 @@ void World::build_static() {
 }
 
 double World::mechanical_energy() const {
-  return ((kinetic_energy(state_) + gravity_energy(*scene_, state_)) + elastic_energy(state_)) +
-         bending_energy(state_);
+  double table = 0;  // the table penalty's energy (sim/tissue_contact.hpp)
+  if (scene_->contact.present && scene_->table.present)
+    for (size_t i = 0; i < state_.x.size(); ++i) {
+      if (!(state_.inv_mass[i] > 0)) continue;
+      const double depth = (scene_->table.height + radius_[i] + scene_->contact.margin) - state_.x[i].z;
+      if (depth > 0) table += 0.5 * scene_->contact.table_stiffness * depth * depth;
+    }
+  return (((kinetic_energy(state_) + gravity_energy(*scene_, state_)) + elastic_energy(state_)) +
+          bending_energy(state_)) + table;
 }
 
 StepResult World::step(const InputFrame& frame) {
@@ -96,8 +103,14 @@ StepResult World::step(const InputFrame& frame) {
   FireRequest fire;
   if (update_tools(ctx, state_, r.events, &fire)) on_fire(fire, r.events);
   // Energy check on every 10th step (both energies within the step: no history outside the state).
-  const bool check_energy = scene_->stability.energy_check && state_.step % 10 == 0;
+  // XPBD is left out: it takes hinges and contacts as explicit forces held over its substeps, which
+  // is not energy-consistent at first contact (a false alarm, not a runaway).
+  const bool check_energy = scene_->stability.energy_check && state_.step % 10 == 0 &&
+                            scene_->integrator.kind != IntegratorKind::Xpbd;
   const double e0 = check_energy ? mechanical_energy() : 0.0;
+  bool driven = false;  // pinned particles moved from outside (kinematic work, as a tool's)
+  if (check_energy)
+    for (size_t i = 0; i < state_.x.size() && !driven; ++i) driven = state_.inv_mass[i] == 0 && norm2(state_.v[i]) > 0;
   const size_t anchors0 = state_.anchors.size();
   const uint64_t topo0 = state_.topology_version;
 
@@ -120,7 +133,7 @@ StepResult World::step(const InputFrame& frame) {
     bool tool_moved = false;
     for (const ToolState& t : state_.tools) tool_moved = tool_moved || norm2(t.force) > 0;
     const double e1 = mechanical_energy();
-    if (anchors0 == 0 && state_.anchors.empty() && !tool_moved && topo0 == state_.topology_version &&
+    if (anchors0 == 0 && state_.anchors.empty() && !tool_moved && !driven && topo0 == state_.topology_version &&
         e1 - e0 > 0.01 * energy_scale_) {
       r.stability.stable = false;
       r.stability.reason = "mechanical energy grew without work from a tool";

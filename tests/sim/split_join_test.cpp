@@ -684,7 +684,7 @@ TEST(SplitJoin, SeamStaysClosedInMotion) {
       s.v[A.particle(far, j)] = vel;
     }
     const sim::StepResult sr = world.step(sim::InputFrame{});
-    ASSERT_TRUE(sr.stable) << "step " << k;
+    ASSERT_TRUE(sr.stable) << "step " << k << ": " << sr.stability.reason << " " << sr.stability.value;
   }
   std::vector<Vec3> a1;
   world.skinned_vertices(0, a1);
