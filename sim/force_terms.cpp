@@ -3,7 +3,7 @@
 namespace sim {
 
 void add_term_forces(const ForceTerms& t, const std::vector<Vec3>& v, const std::vector<double>& inv_mass, double dt,
-                     std::vector<Vec3>& f) {
+                     std::vector<Vec3>& f, bool table) {
   for (const Stencil& s : t.stencils) {
     double rate = 0;
     for (int i = 0; i < s.n; ++i) rate += dot(s.g[i], v[s.p[i]]);
@@ -11,6 +11,7 @@ void add_term_forces(const ForceTerms& t, const std::vector<Vec3>& v, const std:
     for (int i = 0; i < s.n; ++i)
       if (inv_mass[s.p[i]] > 0) f[s.p[i]] += s.g[i] * mag;
   }
+  if (!table) return;
   for (const TableTerm& tt : t.table) {
     const Vec3& vp = v[tt.p];
     f[tt.p].z += tt.k * tt.depth - tt.c * vp.z;

@@ -42,7 +42,7 @@ struct ForceTerms {
 // Adds the terms' forces at velocities v to f (symplectic Euler, XPBD's external forces). An
 // explicit integrator cannot take a friction dashpot beyond m / dt: it is capped at 0.5 m / dt.
 void add_term_forces(const ForceTerms& t, const std::vector<Vec3>& v, const std::vector<double>& inv_mass, double dt,
-                     std::vector<Vec3>& f);
+                     std::vector<Vec3>& f, bool table = true);
 // Penalty energy of the terms (J): sum k/2 phi^2 and table k/2 depth^2.
 double term_energy(const ForceTerms& t);
 

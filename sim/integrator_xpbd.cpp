@@ -51,6 +51,7 @@
 #include <bit>
 #include <cmath>
 #include <cstring>
+#include <utility>
 #include <vector>
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -110,8 +111,13 @@ class Xpbd final : public Integrator {
     const double h = sc.dt / substeps_;
     // Bending and contact terms: explicit forces at the step's start, held over its substeps and
     // applied with gravity in the prediction (the same forces as the other integrators).
+    // The table, as in XPBD generally, is a position constraint in every substep (z >= its contact
+    // height, sticking friction), not a penalty.
     ext_.assign(terms ? n : 0, Vec3{});
-    if (terms) add_term_forces(*terms, s.v, s.inv_mass, sc.dt, ext_);
+    if (terms) add_term_forces(*terms, s.v, s.inv_mass, sc.dt, ext_, false);
+    table_.clear();
+    if (terms)
+      for (const TableTerm& t : terms->table) table_.push_back({t.p, s.x[t.p].z + t.depth});
     const double h2 = h * h;
     const double* w = s.inv_mass.data();
 
@@ -242,6 +248,12 @@ class Xpbd final : public Integrator {
         }
       }
 
+      for (const auto& [p, zf] : table_)
+        if (x[p].z < zf) {
+          x[p].z = zf;
+          x[p].x = xp[p].x;
+          x[p].y = xp[p].y;
+        }
       for (size_t i = 0; i < n; ++i) v[i] = w[i] == 0 ? Vec3{} : (x[i] - xp[i]) * inv_h;
 
       damp_sweep(&x->x, &v->x);
@@ -258,6 +270,7 @@ class Xpbd final : public Integrator {
 
  private:
   std::vector<Vec3> ext_;  // scratch: the terms' forces this step
+  std::vector<std::pair<uint32_t, double>> table_;  // scratch: particles on the table, contact height
   struct Anchor {
     uint32_t p = 0;
     double w = 0;
