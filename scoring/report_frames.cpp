@@ -19,7 +19,7 @@ std::vector<ReportFrame> render_key_frames(const std::string& db, const ScoreRes
   for (const auto& [step, kind] : r.key_events) {  // in step order
     const int64_t at = std::min<int64_t>(step + 1, rp.recorded_steps());  // the state after the event's step
     if (!world || world->step_count() > at || at - world->step_count() > 1000) world = rp.world_at(at);
-    while (world->step_count() < at) rp.step(*world);
+    rp.advance(*world, at);
     char text[96];
     std::snprintf(text, sizeof text, "t %.2f s  %s", world->time(), kind.c_str());
     replay::build_frame(*world, cam, text, &geo);

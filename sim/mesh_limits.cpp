@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cctype>
 #include <charconv>
+#include <cstdlib>
+#include <cstring>
 #include <cstdint>
 #include <sstream>
 #include <vector>
@@ -23,6 +25,65 @@ int ply_type_size(const std::string& t) {
   return 0;
 }
 
+struct PlyProperty {
+  bool list = false;
+  std::string type, count_type, name;
+};
+
+// Reads the values of a PLY body one at a time: whitespace-separated numbers (ascii) or packed
+// scalars (binary, either byte order). Running out of data or a token that is not a number is an
+// InputError naming the element and property.
+class PlyBody {
+ public:
+  PlyBody(const std::string& b, size_t at, bool binary, bool big_endian, const std::string& name)
+      : b_(b), at_(at), binary_(binary), big_(big_endian), name_(name) {}
+  double value(const std::string& type, const std::string& where) {
+    if (binary_) {
+      const int n = ply_type_size(type);
+      if (n == 0 || b_.size() - at_ < static_cast<size_t>(n)) throw InputError(name_, where, "the file ends inside the data");
+      unsigned char raw[8];
+      for (int i = 0; i < n; ++i) raw[i] = static_cast<unsigned char>(b_[at_ + (big_ ? n - 1 - i : i)]);
+      at_ += static_cast<size_t>(n);
+      uint64_t u = 0;
+      for (int i = n - 1; i >= 0; --i) u = u << 8 | raw[i];
+      const bool is_signed = type == "char" || type == "int8" || type == "short" || type == "int16" || type == "int" || type == "int32";
+      if (type == "float" || type == "float32") {
+        float f;
+        const uint32_t w = static_cast<uint32_t>(u);
+        std::memcpy(&f, &w, 4);
+        return f;
+      }
+      if (type == "double" || type == "float64") {
+        double d;
+        std::memcpy(&d, &u, 8);
+        return d;
+      }
+      if (is_signed) {
+        const int bits = 8 * n;
+        const int64_t v = static_cast<int64_t>(u << (64 - bits)) >> (64 - bits);
+        return static_cast<double>(v);
+      }
+      return static_cast<double>(u);
+    }
+    while (at_ < b_.size() && std::isspace(static_cast<unsigned char>(b_[at_]))) ++at_;
+    const size_t start = at_;
+    while (at_ < b_.size() && !std::isspace(static_cast<unsigned char>(b_[at_]))) ++at_;
+    if (start == at_) throw InputError(name_, where, "the file ends inside the data");
+    const std::string tok = b_.substr(start, std::min<size_t>(at_ - start, 64));
+    char* e = nullptr;
+    const double v = std::strtod(tok.c_str(), &e);
+    if (at_ - start > 64 || e != tok.c_str() + tok.size())
+      throw InputError(name_, where, "\"" + tok.substr(0, 40) + "\" is not a number");
+    return v;
+  }
+
+ private:
+  const std::string& b_;
+  size_t at_;
+  bool binary_, big_;
+  const std::string& name_;
+};
+
 void check_ply(const std::string& bytes, const std::string& name) {
   // The header: ASCII lines up to "end_header", at most 64 KiB.
   constexpr size_t kMaxHeader = 64 * 1024;
@@ -38,6 +99,7 @@ void check_ply(const std::string& bytes, const std::string& name) {
     int64_t count = 0;
     int64_t min_bytes = 0;  // least bytes one element takes in the body
     int line = 0;
+    std::vector<PlyProperty> props;
   };
   std::vector<Element> elements;
   bool binary = false, have_format = false;
@@ -78,18 +140,27 @@ void check_ply(const std::string& bytes, const std::string& name) {
       std::string type;
       ls >> type;
       int64_t least = 0;
+      PlyProperty pp;
       if (type == "list") {
         std::string count_type;
-        ls >> count_type;
+        ls >> count_type >> pp.type >> pp.name;
+        pp.list = true;
+        pp.count_type = count_type;
         least = binary ? ply_type_size(count_type) : 2;  // the list's length ("0 ")
+        if (binary && ply_type_size(pp.type) == 0) least = 0;
       } else {
+        pp.type = type;
+        ls >> pp.name;
         least = binary ? ply_type_size(type) : 2;  // a value and a separator
       }
-      if (binary && least == 0) throw InputError(name, where, "unknown PLY property type \"" + type.substr(0, 40) + "\"");
+      if (ply_type_size(pp.type) == 0 || (pp.list && ply_type_size(pp.count_type) == 0))
+        throw InputError(name, where, "unknown PLY property type in \"" + line.substr(0, 60) + "\"");
       elements.back().min_bytes += least;
+      elements.back().props.push_back(pp);
     }
   }
   if (!have_format) throw InputError(name, "header", "PLY header without a format line");
+  const bool big_endian = bytes.find("binary_big_endian") < end;
   int64_t need = 0;
   for (const Element& e : elements) {
     // count <= 2e7, min_bytes <= 64 KiB: no overflow.
@@ -99,6 +170,38 @@ void check_ply(const std::string& bytes, const std::string& name) {
                        "element \"" + e.name.substr(0, 40) + "\" declares " + std::to_string(e.count) +
                            " entries; the elements declared so far need at least " + std::to_string(need) +
                            " bytes, the file holds " + std::to_string(body_bytes) + " after its header");
+  }
+  // The body, walked as the header declares it, before assimp sees it: assimp's PLY reader and
+  // post-processing assume well-formed face lists (a face of fewer than 3 indices or an index out of
+  // range makes Debian's libassimp abort() in an ai_assert).
+  PlyBody rd(bytes, body, binary, big_endian, name);
+  int64_t vertices = 0;
+  for (const Element& e : elements)
+    if (e.name == "vertex") vertices = e.count;
+  for (const Element& e : elements) {
+    const bool face = e.name == "face";
+    for (int64_t i = 0; i < e.count; ++i) {
+      for (const PlyProperty& pp : e.props) {
+        const std::string where = e.name.substr(0, 40) + " " + std::to_string(i) + ", property " + pp.name.substr(0, 40);
+        if (!pp.list) {
+          rd.value(pp.type, where);
+          continue;
+        }
+        const double n = rd.value(pp.count_type, where);
+        const bool indices = face && (pp.name == "vertex_indices" || pp.name == "vertex_index");
+        if (!(n >= 0 && n <= 1024 && n == static_cast<double>(static_cast<int64_t>(n))))
+          throw InputError(name, where, "a list length must be an integer in [0, 1024], not " + std::to_string(n));
+        if (indices && n < 3)
+          throw InputError(name, where, "a face needs at least 3 vertex indices, this one has " +
+                                            std::to_string(static_cast<int64_t>(n)));
+        for (int64_t k = 0; k < static_cast<int64_t>(n); ++k) {
+          const double v = rd.value(pp.type, where);
+          if (indices && !(v >= 0 && v < static_cast<double>(vertices) && v == static_cast<double>(static_cast<int64_t>(v))))
+            throw InputError(name, where, "vertex index " + std::to_string(v) + " is not an integer in [0, " +
+                                              std::to_string(vertices) + ")");
+        }
+      }
+    }
   }
 }
 

@@ -28,12 +28,6 @@ run_one() {
   if ! "build-san/tests/fuzz/fuzz_$t" -max_total_time="$seconds" -max_len=$max_len -timeout=10 -rss_limit_mb=1024 \
       -print_final_stats=1 -artifact_prefix="build-san/fuzz-artifacts/$t-" \
       "build-san/fuzz-work/$t" "tests/fuzz/corpus/$t" >"build-san/fuzz-$t.log" 2>&1; then
-    # Known open finding (tests/fuzz/open/README): libassimp's ai_assert abort in PLY
-    # triangulation. Reported loudly, not failing the stage until it is fixed; anything else fails.
-    if [ "$t" = mesh ] && grep -q "ai_assert failure in ./code/PostProcessing/TriangulateProcess.cpp" "build-san/fuzz-$t.log"; then
-      echo "30-fuzz: fuzz_mesh hit the KNOWN OPEN assimp ai_assert abort (tests/fuzz/open/README); not failing" >&2
-      return 0
-    fi
     echo "30-fuzz: fuzz_$t FAILED (build-san/fuzz-$t.log):" >&2
     tail -40 "build-san/fuzz-$t.log" >&2
     return 1
