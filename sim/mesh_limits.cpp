@@ -87,9 +87,19 @@ class PlyBody {
 void check_ply(const std::string& bytes, const std::string& name) {
   // The header: ASCII lines up to "end_header", at most 64 KiB.
   constexpr size_t kMaxHeader = 64 * 1024;
-  const size_t end = bytes.find("end_header");
-  if (end == std::string::npos || end > kMaxHeader)
-    throw InputError(name, "header", "a PLY header must end with end_header within the first 64 KiB");
+  // end_header on a line of its own (not inside another word of the header).
+  size_t end = std::string::npos;
+  for (size_t at = bytes.find("end_header"); at != std::string::npos && at <= kMaxHeader; at = bytes.find("end_header", at + 1)) {
+    const size_t after = at + 10;
+    const bool line_start = at > 0 && bytes[at - 1] == '\n';
+    const bool line_end = after == bytes.size() || bytes[after] == '\n' || bytes[after] == '\r';
+    if (line_start && line_end) {
+      end = at;
+      break;
+    }
+  }
+  if (end == std::string::npos)
+    throw InputError(name, "header", "a PLY header must end with a line end_header within the first 64 KiB");
   size_t body = bytes.find('\n', end);
   body = body == std::string::npos ? bytes.size() : body + 1;
   const int64_t body_bytes = static_cast<int64_t>(bytes.size() - body);
@@ -122,8 +132,9 @@ void check_ply(const std::string& bytes, const std::string& name) {
       have_format = true;
     } else if (word == "element") {
       Element e;
-      std::string count;
+      std::string count, extra;
       ls >> e.name >> count;
+      if (ls >> extra) throw InputError(name, where, "an element line is \"element NAME COUNT\", not \"" + line.substr(0, 60) + "\"");
       uint64_t n = 0;
       const auto r = std::from_chars(count.data(), count.data() + count.size(), n);
       if (count.empty() || r.ec != std::errc() || r.ptr != count.data() + count.size())
@@ -160,6 +171,19 @@ void check_ply(const std::string& bytes, const std::string& name) {
     }
   }
   if (!have_format) throw InputError(name, "header", "PLY header without a format line");
+  // What assimp's reader assumes: vertices with scalar x, y, z; faces with a vertex index list.
+  for (const Element& e : elements) {
+    auto has = [&](const char* p, bool list) {
+      for (const PlyProperty& pp : e.props)
+        if (pp.name == p && pp.list == list) return true;
+      return false;
+    };
+    const std::string where = "header line " + std::to_string(e.line);
+    if (e.name == "vertex" && !(has("x", false) && has("y", false) && has("z", false)))
+      throw InputError(name, where, "the vertex element needs scalar properties x, y and z");
+    if (e.name == "face" && !(has("vertex_indices", true) || has("vertex_index", true)))
+      throw InputError(name, where, "the face element needs a list property vertex_indices (or vertex_index)");
+  }
   const bool big_endian = bytes.find("binary_big_endian") < end;
   int64_t need = 0;
   for (const Element& e : elements) {

@@ -8,7 +8,12 @@
 # Builds what it needs (20-sanitizers.sh's build directory) when run alone. Safe to run twice.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-seconds=${FUZZ_SECONDS:-30}
+# Reproducible by default: a fixed seed and a fixed number of runs per target (about 30 s each on the
+# 2-core machine), so CI executes the same inputs every time and passes or fails for a reason; a
+# time cap only guards a slow machine. FUZZ_SECONDS switches to time-bounded exploratory runs.
+seconds=${FUZZ_SECONDS:-120}
+seed=${FUZZ_SEED:-1}
+explore=${FUZZ_SECONDS:+1}
 start=$(date +%s)
 if [ ! -x build-san/tests/fuzz/fuzz_session ]; then
   bash scripts/deps.sh
@@ -25,7 +30,14 @@ run_one() {
   local t=$1 max_len=16384
   [ "$t" = session ] && max_len=65536
   mkdir -p "build-san/fuzz-work/$t"
-  if ! "build-san/tests/fuzz/fuzz_$t" -max_total_time="$seconds" -max_len=$max_len -timeout=10 -rss_limit_mb=1024 \
+  local runs=()
+  if [ -z "$explore" ]; then
+    case $t in scene) runs=(-runs=150000) ;; trajectory) runs=(-runs=50000) ;; ndjson) runs=(-runs=100000) ;;
+      session) runs=(-runs=10000) ;; mesh) runs=(-runs=400) ;; esac
+    runs+=(-seed="$seed")
+  fi
+  rm -rf "build-san/fuzz-work/$t" && mkdir -p "build-san/fuzz-work/$t"
+  if ! "build-san/tests/fuzz/fuzz_$t" "${runs[@]}" -max_total_time="$seconds" -max_len=$max_len -timeout=10 -rss_limit_mb=1024 \
       -print_final_stats=1 -artifact_prefix="build-san/fuzz-artifacts/$t-" \
       "build-san/fuzz-work/$t" "tests/fuzz/corpus/$t" >"build-san/fuzz-$t.log" 2>&1; then
     echo "30-fuzz: fuzz_$t FAILED (build-san/fuzz-$t.log):" >&2
@@ -35,6 +47,6 @@ run_one() {
   echo "30-fuzz: fuzz_$t clean: $(grep -m1 -o 'stat::number_of_executed_units: *[0-9]*' "build-san/fuzz-$t.log" | grep -o '[0-9]*$') runs in ${seconds} s" >&2
 }
 export -f run_one
-export seconds
+export seconds seed explore
 printf '%s\n' scene trajectory ndjson mesh session | xargs -P 2 -I{} bash -c 'run_one {}'
 echo "30-fuzz: stage $(( $(date +%s) - start )) s" >&2
