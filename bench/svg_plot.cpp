@@ -1,4 +1,5 @@
 #include "bench/svg_plot.hpp"
+#include "scoring/html_escape.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -10,17 +11,7 @@ namespace bench {
 
 namespace {
 
-std::string esc(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    if (c == '<') o += "&lt;";
-    else if (c == '>') o += "&gt;";
-    else if (c == '&') o += "&amp;";
-    else if (c == '"') o += "&quot;";
-    else o += c;
-  }
-  return o;
-}
+std::string esc(const std::string& s) { return scoring::html_escape(s); }
 
 std::string num(double v) {
   char b[32];

@@ -2,6 +2,7 @@
 // leak-risk index and what drove it), then the timeline, the frames at the key moments, the plots
 // and the full metric table.
 #include "scoring/report.hpp"
+#include "scoring/html_escape.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -39,19 +40,7 @@ std::string base64(const std::string& in) {
 
 namespace {
 
-std::string esc(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    switch (c) {
-      case '<': o += "&lt;"; break;
-      case '>': o += "&gt;"; break;
-      case '&': o += "&amp;"; break;
-      case '"': o += "&quot;"; break;
-      default: o += c;
-    }
-  }
-  return o;
-}
+std::string esc(const std::string& s) { return scoring::html_escape(s); }
 
 std::string f(double v, int prec = 2) {
   char b[48];

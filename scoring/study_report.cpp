@@ -7,21 +7,12 @@
 #include <set>
 
 #include "scoring/study_output.hpp"
+#include "scoring/html_escape.hpp"
 
 namespace scoring {
 namespace {
 
-std::string esc(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    if (c == '<') o += "&lt;";
-    else if (c == '>') o += "&gt;";
-    else if (c == '&') o += "&amp;";
-    else if (c == '"') o += "&quot;";
-    else o += c;
-  }
-  return o;
-}
+std::string esc(const std::string& s) { return scoring::html_escape(s); }
 
 std::string p_str(double p) {
   if (!std::isfinite(p)) return "&ndash;";

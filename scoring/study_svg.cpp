@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include "scoring/study_output.hpp"
+#include "scoring/html_escape.hpp"
 
 namespace scoring {
 namespace {
@@ -19,17 +20,7 @@ std::string colour(const std::string& cohort) {
   return "#7f7f7f";
 }
 
-std::string esc(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    if (c == '<') o += "&lt;";
-    else if (c == '>') o += "&gt;";
-    else if (c == '&') o += "&amp;";
-    else if (c == '"') o += "&quot;";
-    else o += c;
-  }
-  return o;
-}
+std::string esc(const std::string& s) { return scoring::html_escape(s); }
 
 std::string f2(double v) {
   char b[32];
