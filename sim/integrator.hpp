@@ -7,6 +7,7 @@
 #pragma once
 #include <memory>
 
+#include "sim/force_terms.hpp"
 #include "sim/scene.hpp"
 #include "sim/state.hpp"
 
@@ -15,12 +16,15 @@ namespace sim {
 struct IntegratorStats {
   int iterations = 0;     // CG iterations (implicit) or constraint sweeps (XPBD)
   double residual = 0;    // relative CG residual reached (implicit)
+  bool capped = false;    // CG stopped at its iteration cap without reaching the tolerance
 };
 
 class Integrator {
  public:
   virtual ~Integrator() = default;
-  virtual void advance(const Scene& sc, State& s, IntegratorStats* stats) = 0;
+  // `terms`: bending and contact forces of this step (sim/force_terms.hpp), computed at the state
+  // the step starts from; nullptr: links, gravity and anchors only.
+  virtual void advance(const Scene& sc, State& s, IntegratorStats* stats, const ForceTerms* terms = nullptr) = 0;
 };
 
 std::unique_ptr<Integrator> make_integrator(const IntegratorParams& p);

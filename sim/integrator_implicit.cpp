@@ -35,7 +35,7 @@
 //
 // Conjugate gradient with the Jacobi preconditioner (exact diagonal of A; 1 where it is 0), warm
 // started from State::warm_dv, written here rather than Eigen::ConjugateGradient: the algorithm and
-// its stopping rule are Eigen's (stop when |r|^2 < max(tol^2 |b|^2, DBL_MIN), at most max iterations;
+// its stopping rule are Eigen's (stop when |r|^2 < max(tol^2 max(|b|^2, |dt M g|^2), DBL_MIN): Eigen's with a floor at the step's gravity impulse; at most max iterations;
 // IntegratorStats::iterations counts as Eigen does), but the passes are fused (the product with the
 // direction update and p.Ap; the x and r update with |r|^2, the preconditioner and r.z) and every
 // reduction has four independent accumulators combined in a fixed order written out in code (Eigen
@@ -103,11 +103,13 @@ class ImplicitEuler final : public Integrator {
  public:
   explicit ImplicitEuler(const IntegratorParams& p) : tol_(p.cg_tolerance), max_it_(p.cg_max_iterations) {}
 
-  void advance(const Scene& sc, State& s, IntegratorStats* stats) override {
+  void advance(const Scene& sc, State& s, IntegratorStats* stats, const ForceTerms* terms) override {
     const size_t n = s.x.size();
     const size_t dim = 3 * n;
     const double dt = sc.dt;
     const double dt2 = dt * dt;
+    compensate_ = sc.damping_model == DampingModel::CompensateNumerical;
+    dt_ = dt;
     if (s.warm_dv.size() != n) s.warm_dv.assign(n, Vec3{});
     diag_.resize(n);
     b_.resize(dim);
@@ -197,7 +199,7 @@ class ImplicitEuler final : public Integrator {
         const double gc = std::max(0.0, 1.0 - l.rest * inv_len);
         const double ks = dt2 * l.stiffness;
         const double beta = ks * gc;
-        const double ab = (ks + dt * l.damping) - beta;
+        const double ab = (ks + dt * damping_of(l.stiffness, l.damping)) - beta;
         const __m128d wxy = _mm_mul_pd(_mm_set1_pd(ab), uxy);                // (ab ux, ab uy)
         const __m128d t0 = _mm_mul_pd(_mm_unpacklo_pd(wxy, wxy), uxy);       // (ab ux ux, ab ux uy)
         const __m128d c0 = _mm_add_sd(t0, _mm_set_sd(beta));                  // (xx, xy)
@@ -264,7 +266,7 @@ class ImplicitEuler final : public Integrator {
         const double gc = std::max(0.0, 1.0 - l.rest * inv_len);
         const double ks = dt2 * l.stiffness;
         const double beta = ks * gc;
-        const double ab = (ks + dt * l.damping) - beta;
+        const double ab = (ks + dt * damping_of(l.stiffness, l.damping)) - beta;
         const double bxx = beta + ab * u.x * u.x, byy = beta + ab * u.y * u.y, bzz = beta + ab * u.z * u.z;
         const double bxy = ab * u.x * u.y, bxz = ab * u.x * u.z, byz = ab * u.y * u.z;
         const Vec3 dv = V[l.b] - V[a];
@@ -309,6 +311,54 @@ class ImplicitEuler final : public Integrator {
       b_[3 * p + 2] += add.z;
     }
 
+    // Force terms (sim/force_terms.hpp): table penalties on the diagonal blocks; stencils as rank-1
+    // blocks w g g^T, w = dt^2 k + dt c, with rhs -g (dt k phi + w g.v0) (K = -k g g^T, D = -c g g^T).
+    // Entries of pinned particles are left out (their rows stay the identity).
+    ns_ = 0;
+    if (terms) {
+      for (const TableTerm& t : terms->table) {
+        const uint32_t p = t.p;
+        if (!(im[p] > 0)) continue;
+        diag_[p].zz += dt2 * t.k + dt * t.c;
+        diag_[p].xx += dt * t.ct;
+        diag_[p].yy += dt * t.ct;
+        b_[3 * p] += dt * (-t.ct * V[p].x);
+        b_[3 * p + 1] += dt * (-t.ct * V[p].y);
+        b_[3 * p + 2] += dt * (t.k * t.depth - t.c * V[p].z) - dt2 * t.k * V[p].z;
+      }
+      stencil_.resize(terms->stencils.size());
+      for (size_t k = 0; k < terms->stencils.size(); ++k) {
+        const Stencil& st = terms->stencils[k];
+        const bool tissue = k < terms->bending;  // hinges are tissue dashpots; contacts are not
+        const double c = tissue ? damping_of(st.k, st.c) : st.c;
+        StencilRow& row = stencil_[ns_];
+        row.n = st.n;
+        row.w = dt2 * st.k + dt * c;
+        double rate = 0;
+        bool any = false;
+        for (int i = 0; i < st.n; ++i) {
+          const uint32_t p = st.p[i];
+          row.p[i] = p;
+          const bool fr = im[p] > 0;
+          any = any || fr;
+          rate += dot(st.g[i], V[p]);
+          row.g[3 * i] = fr ? st.g[i].x : 0.0;
+          row.g[3 * i + 1] = fr ? st.g[i].y : 0.0;
+          row.g[3 * i + 2] = fr ? st.g[i].z : 0.0;
+        }
+        if (!any) continue;
+        const double coef = -(dt * st.k * st.phi + row.w * rate);
+        for (int i = 0; i < st.n; ++i) {
+          const uint32_t p = row.p[i];
+          for (int c3 = 0; c3 < 3; ++c3) {
+            b_[3 * p + c3] += row.g[3 * i + c3] * coef;
+            main_diag_[3 * p + c3] += row.w * (row.g[3 * i + c3] * row.g[3 * i + c3]);
+          }
+        }
+        ++ns_;
+      }
+    }
+
     // Jacobi preconditioner (as Eigen's DiagonalPreconditioner: 1 where the diagonal is 0), and
     // max |b| for the scaling below.
     double bmax = 0;
@@ -339,6 +389,16 @@ class ImplicitEuler final : public Integrator {
     }
     for (size_t k = 0; k < dim; ++k) b_[k] *= down;
 
+    // Accuracy floor: the residual need not be smaller than tol times the gravity impulse of the
+    // step, |dt m g| over the free particles (near equilibrium |b| is tiny and a purely relative
+    // test would resolve numerical noise at many iterations).
+    {
+      double g2 = 0;
+      const double gdt2 = norm2(g) * dt2;
+      for (size_t i = 0; i < n; ++i)
+        if (im[i] > 0) g2 += (s.mass[i] * s.mass[i]) * gdt2;
+      floor2_ = g2 * (down * down);
+    }
     int iterations = 0;
     double residual = 0;
     solve(n, &iterations, &residual);
@@ -353,10 +413,28 @@ class ImplicitEuler final : public Integrator {
     if (stats) {
       stats->iterations = iterations;
       stats->residual = residual;
+      stats->capped = capped_;
     }
   }
 
  private:
+  // Dashpot coefficient the solver uses: the scene's, or with DampingModel::CompensateNumerical
+  // the scene's less backward Euler's own numerical damping (Rayleigh beta = dt, i.e. k dt) where
+  // the scene's is at least that, else none (the numerical damping alone is already more).
+  double damping_of(double k, double c) const {
+    if (!compensate_) return c;
+    const double num = k * dt_;
+    return c >= num ? c - num : 0.0;
+  }
+
+  // One force-term stencil in the product's form: y_i += w g_i (g . p).
+  struct StencilRow {
+    uint32_t p[6];
+    double g[18];
+    double w;
+    int n;
+  };
+
   // y = A p; returns p.Ap when Quad (sum of the block quadratic forms, file comment). With Update,
   // first p = M^-1 r + beta p (CG's direction update, fused into the particle pass).
   // Links come in runs of equal a (sim/grid.cpp: each particle's links are consecutive): y_a is kept
@@ -465,7 +543,41 @@ class ImplicitEuler final : public Integrator {
 #endif
       if (Quad) ql[run++ & 3] += qrun;
     }
-    return ((qd[0] + qd[1]) + (qd[2] + qd[3])) + ((ql[0] + ql[1]) + (ql[2] + ql[3]));
+    // Force-term stencils, in their order: sp = sum_i ((gx px + gy py) + gz pz), y_i += g_i (w sp).
+    double qs = 0;
+    for (size_t t = 0; t < ns_; ++t) {
+      const StencilRow& st = stencil_[t];
+      double sp = 0;
+#if defined(__SSE2__) && !defined(STAPLESIM_SCALAR)
+      // (x, y) in one register: lane by lane the operations of the scalar code below.
+      for (int i = 0; i < st.n; ++i) {
+        const double* pi = p + 3 * st.p[i];
+        const __m128d w = _mm_mul_pd(_mm_loadu_pd(st.g + 3 * i), _mm_loadu_pd(pi));
+        sp += (_mm_cvtsd_f64(w) + _mm_cvtsd_f64(_mm_unpackhi_pd(w, w))) + st.g[3 * i + 2] * pi[2];
+      }
+      const double ws = st.w * sp;
+      const __m128d wsv = _mm_set1_pd(ws);
+      for (int i = 0; i < st.n; ++i) {
+        double* yi = y + 3 * st.p[i];
+        _mm_storeu_pd(yi, _mm_add_pd(_mm_loadu_pd(yi), _mm_mul_pd(_mm_loadu_pd(st.g + 3 * i), wsv)));
+        yi[2] += st.g[3 * i + 2] * ws;
+      }
+#else
+      for (int i = 0; i < st.n; ++i) {
+        const double* pi = p + 3 * st.p[i];
+        sp += (st.g[3 * i] * pi[0] + st.g[3 * i + 1] * pi[1]) + st.g[3 * i + 2] * pi[2];
+      }
+      const double ws = st.w * sp;
+      for (int i = 0; i < st.n; ++i) {
+        double* yi = y + 3 * st.p[i];
+        yi[0] += st.g[3 * i] * ws;
+        yi[1] += st.g[3 * i + 1] * ws;
+        yi[2] += st.g[3 * i + 2] * ws;
+      }
+#endif
+      if (Quad) qs += ws * sp;
+    }
+    return (((qd[0] + qd[1]) + (qd[2] + qd[3])) + ((ql[0] + ql[1]) + (ql[2] + ql[3]))) + qs;
   }
 
   // Preconditioned CG on A x = b from the guess in x_ (Eigen's conjugate_gradient, fused).
@@ -505,9 +617,10 @@ class ImplicitEuler final : public Integrator {
       std::fill(x_.begin(), x_.end(), 0.0);
       *iterations = 0;
       *residual = 0;
+      capped_ = false;
       return;
     }
-    const double threshold = std::max(tol_ * tol_ * rhs2, DBL_MIN);
+    const double threshold = std::max(tol_ * tol_ * std::max(rhs2, floor2_), DBL_MIN);
     double r2 = rr.total();
     double abs_new = rz.total();
     int i = 0;
@@ -570,6 +683,7 @@ class ImplicitEuler final : public Integrator {
     }
     *iterations = i;
     *residual = std::sqrt(r2 / rhs2);
+    capped_ = i >= max_it_ && !(r2 < threshold);
   }
 
   double tol_;
@@ -581,6 +695,12 @@ class ImplicitEuler final : public Integrator {
   std::vector<uint32_t> sel_;         // links that act this step
   std::vector<double> len_, inv_len_;  // their |d| (first |d|^2) and 1 / |d|
   size_t nc_ = 0;
+  std::vector<StencilRow> stencil_;  // force-term stencils that act this step
+  size_t ns_ = 0;
+  bool compensate_ = false;
+  double dt_ = 0;
+  bool capped_ = false;
+  double floor2_ = 0;  // (gravity impulse)^2 in the solve's scaling
   std::vector<double> b_, main_diag_, inv_diag_, x_, r_, p_, q_;
 };
 

@@ -6,8 +6,9 @@ namespace sim {
 namespace {
 class SymplecticEuler final : public Integrator {
  public:
-  void advance(const Scene& sc, State& s, IntegratorStats* stats) override {
+  void advance(const Scene& sc, State& s, IntegratorStats* stats, const ForceTerms* terms) override {
     accumulate_forces(sc, s, s.x, s.v, f_);
+    if (terms) add_term_forces(*terms, s.v, s.inv_mass, sc.dt, f_);
     const double dt = sc.dt;
     for (size_t i = 0; i < s.x.size(); ++i) {
       if (s.inv_mass[i] == 0) { s.v[i] = {}; continue; }

@@ -51,6 +51,7 @@
 #include <bit>
 #include <cmath>
 #include <cstring>
+#include <utility>
 #include <vector>
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -105,9 +106,18 @@ class Xpbd final : public Integrator {
   explicit Xpbd(const IntegratorParams& p)
       : substeps_(p.substeps < 1 ? 1 : p.substeps), iterations_(p.iterations < 1 ? 1 : p.iterations) {}
 
-  void advance(const Scene& sc, State& s, IntegratorStats* stats) override {
+  void advance(const Scene& sc, State& s, IntegratorStats* stats, const ForceTerms* terms) override {
     const size_t n = s.x.size();
     const double h = sc.dt / substeps_;
+    // Bending and contact terms: explicit forces at the step's start, held over its substeps and
+    // applied with gravity in the prediction (the same forces as the other integrators).
+    // The table, as in XPBD generally, is a position constraint in every substep (z >= its contact
+    // height, sticking friction), not a penalty.
+    ext_.assign(terms ? n : 0, Vec3{});
+    if (terms) add_term_forces(*terms, s.v, s.inv_mass, sc.dt, ext_, false);
+    table_.clear();
+    if (terms)
+      for (const TableTerm& t : terms->table) table_.push_back({t.p, s.x[t.p].z + t.depth});
     const double h2 = h * h;
     const double* w = s.inv_mass.data();
 
@@ -218,6 +228,7 @@ class Xpbd final : public Integrator {
         xp[i] = x[i];
         if (w[i] == 0) { v[i] = {}; continue; }
         v[i] += gh;
+        if (!ext_.empty()) v[i] += ext_[i] * (h * w[i]);
         x[i] += v[i] * h;
       }
       if (multipliers) std::fill(lambda_.begin(), lambda_.end(), 0.0);
@@ -237,6 +248,12 @@ class Xpbd final : public Integrator {
         }
       }
 
+      for (const auto& [p, zf] : table_)
+        if (x[p].z < zf) {
+          x[p].z = zf;
+          x[p].x = xp[p].x;
+          x[p].y = xp[p].y;
+        }
       for (size_t i = 0; i < n; ++i) v[i] = w[i] == 0 ? Vec3{} : (x[i] - xp[i]) * inv_h;
 
       damp_sweep(&x->x, &v->x);
@@ -252,6 +269,8 @@ class Xpbd final : public Integrator {
   }
 
  private:
+  std::vector<Vec3> ext_;  // scratch: the terms' forces this step
+  std::vector<std::pair<uint32_t, double>> table_;  // scratch: particles on the table, contact height
   struct Anchor {
     uint32_t p = 0;
     double w = 0;

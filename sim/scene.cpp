@@ -54,6 +54,34 @@ SpringMaterial parse_material(const jr::Node& n) {
   return {n.at("stiffness_N_per_m").number(0, 1e9), jr::opt_number(n, "damping_N_s_per_m", 0, 0, 1e6)};
 }
 
+WallMaterial parse_wall(const jr::Node& n) {
+  n.only({"youngs_modulus_kPa", "thickness_mm", "poisson_ratio", "density_kg_m3", "rayleigh_beta_ms"});
+  WallMaterial m;
+  m.present = true;
+  m.youngs_modulus = n.at("youngs_modulus_kPa").number(1e-3, 1e7) * 1e3;
+  m.thickness = n.at("thickness_mm").number(1e-3, 100) * kMm;
+  m.poisson = jr::opt_number(n, "poisson_ratio", m.poisson, 0, 0.499);
+  m.density = jr::opt_number(n, "density_kg_m3", m.density, 1, 1e5);
+  m.beta = jr::opt_number(n, "rayleigh_beta_ms", m.beta * 1e3, 0, 1e4) * 1e-3;
+  return m;
+}
+
+ContactSpec parse_contact(const jr::Node& n) {
+  n.only({"stiffness_N_per_m", "damping_N_s_per_m", "thickness_mm", "self", "table_stiffness_N_per_m",
+          "table_damping_N_s_per_m", "slip_speed_mm_s", "margin_mm"});
+  ContactSpec c;
+  c.present = true;
+  c.stiffness = jr::opt_number(n, "stiffness_N_per_m", c.stiffness, 0, 1e9);
+  c.damping = jr::opt_number(n, "damping_N_s_per_m", c.damping, 0, 1e6);
+  c.thickness = n.has("thickness_mm") ? n.at("thickness_mm").number(0, 100) * kMm : -1;
+  c.self = jr::opt_bool(n, "self", true);
+  c.margin = jr::opt_number(n, "margin_mm", c.margin / kMm, 0, 100) * kMm;
+  c.table_stiffness = jr::opt_number(n, "table_stiffness_N_per_m", c.table_stiffness, 0, 1e9);
+  c.table_damping = jr::opt_number(n, "table_damping_N_s_per_m", c.table_damping, 0, 1e6);
+  c.slip_speed = jr::opt_number(n, "slip_speed_mm_s", c.slip_speed / kMm, 1e-3, 1e6) * kMm;
+  return c;
+}
+
 TubeParams parse_tube(const jr::Node& n) {
   n.only({"length_mm", "diameter_mm", "around", "along", "irregularity", "radius_noise", "seed", "capped", "capped_far",
           "bend", "bend_offset_mm", "bend_direction_deg", "section", "aspect", "lobes", "lobe_depth"});
@@ -92,7 +120,7 @@ TubeParams parse_tube(const jr::Node& n) {
 LimbSpec parse_limb(const jr::Node& n, Scene& sc, const std::string& base_dir, const std::vector<MeshBlob>* blobs,
                     TriMesh* local_mesh) {
   n.only({"name", "mesh", "position_mm", "orientation_wxyz", "grid", "mass_g", "stretch", "bend", "pinned_layers",
-          "antimesenteric_index", "particle_radius_mm"});
+          "antimesenteric_index", "particle_radius_mm", "wall"});
   LimbSpec l;
   l.name = n.at("name").string();
   const jr::Node mesh = n.at("mesh");
@@ -142,8 +170,11 @@ LimbSpec parse_limb(const jr::Node& n, Scene& sc, const std::string& base_dir, c
   if (2 * l.rings > l.per_layer)
     g.at("rings").fail("expected rings <= particles_per_layer / 2 (" + std::to_string(l.per_layer / 2) + ")");
   if (l.rings >= l.layers) g.at("rings").fail("expected rings < layers (" + std::to_string(l.layers) + ")");
-  l.mass = n.at("mass_g").number(1e-6, 1e6) * 1e-3;
-  l.stretch = parse_material(n.at("stretch"));
+  if (n.has("wall")) l.wall = parse_wall(n.at("wall"));
+  l.mass_given = n.has("mass_g") || !l.wall.present;
+  if (l.mass_given) l.mass = n.at("mass_g").number(1e-6, 1e6) * 1e-3;
+  if (n.has("stretch")) l.stretch = parse_material(n.at("stretch"));
+  else if (!l.wall.present) n.fail("expected \"stretch\" or \"wall\"");
   l.bend = n.has("bend") ? parse_material(n.at("bend")) : SpringMaterial{};
   if (n.has("pinned_layers")) {
     const jr::Node pl = n.at("pinned_layers");
@@ -201,7 +232,7 @@ Scene parse_scene(const std::string& json_text, const std::string& file, const s
   const jr::json doc = jr::parse(json_text, file);
   const jr::Node r = jr::root(doc, file);
   r.only({"staplesim_scene", "name", "description", "seed", "dt_s", "integrator", "gravity_mm_s2", "table",
-          "stability", "device", "limbs", "tools", "cameras"});
+          "stability", "device", "limbs", "tools", "cameras", "contact", "damping_model"});
   Scene sc;
   sc.path = file;
   sc.json_text = json_text;
@@ -220,9 +251,11 @@ Scene parse_scene(const std::string& json_text, const std::string& file, const s
   }
   if (r.has("stability")) {
     const jr::Node s = r.at("stability");
-    s.only({"max_speed_mm_s", "max_stretch"});
+    s.only({"max_speed_mm_s", "max_stretch", "max_strain", "energy_check"});
     sc.stability.max_speed = jr::opt_number(s, "max_speed_mm_s", sc.stability.max_speed / kMm, 1, 1e9) * kMm;
     sc.stability.max_stretch = jr::opt_number(s, "max_stretch", sc.stability.max_stretch, 1.01, 1e6);
+    sc.stability.max_strain = jr::opt_number(s, "max_strain", 0, 0, 1e6);
+    sc.stability.energy_check = jr::opt_bool(s, "energy_check", false);
   }
   if (r.has("device")) {
     const jr::Node d = r.at("device");
@@ -237,6 +270,13 @@ Scene parse_scene(const std::string& json_text, const std::string& file, const s
       for (int k = 0; k < 3; ++k)
         if (!(sc.workspace.min[k] < sc.workspace.max[k])) w.at("max").fail("expected max > min on every axis");
     }
+  }
+  if (r.has("contact")) sc.contact = parse_contact(r.at("contact"));
+  if (r.has("damping_model")) {
+    const std::string d = r.at("damping_model").string();
+    if (d == "as_given") sc.damping_model = DampingModel::AsGiven;
+    else if (d == "compensate_numerical") sc.damping_model = DampingModel::CompensateNumerical;
+    else r.at("damping_model").fail("expected \"as_given\" or \"compensate_numerical\", found \"" + d + "\"");
   }
   const jr::Node limbs = r.at("limbs");
   if (limbs.size() == 0) limbs.fail("expected at least one limb");

@@ -35,6 +35,16 @@ struct SpringMaterial {
 // bounding-box construction.
 enum class GridConstruction : uint8_t { MedialAxis = 0, Straight = 1 };
 
+// Wall material in physical units (sim/material.hpp maps it onto links, shear links and hinges).
+struct WallMaterial {
+  bool present = false;
+  double youngs_modulus = 0;  // Pa
+  double thickness = 0;       // m
+  double poisson = 0.45;
+  double density = 1040;      // kg/m^3
+  double beta = 1e-3;         // s: Rayleigh stiffness-proportional damping, c = beta k
+};
+
 struct LimbSpec {
   std::string name;
   std::string mesh_file;   // absolute or relative to the scene file; empty when generated
@@ -48,6 +58,8 @@ struct LimbSpec {
   int rings = 2;           // K
   GridConstruction construction = GridConstruction::Straight;  // scene files default to it too
   double mass = 0.04;      // kg, whole limb, spread evenly on the particles
+  bool mass_given = true;  // false: from the wall material (density x thickness x area)
+  WallMaterial wall;       // when present: ring-1 links, shear links and hinges from it
   SpringMaterial stretch;  // ring 1 links
   SpringMaterial bend;     // ring >= 2 links
   std::vector<int> pinned_layers;
@@ -90,6 +102,28 @@ struct WorkspaceSpec {
 struct StabilitySpec {
   double max_speed = 20.0;       // m/s: any particle faster than this is a runaway
   double max_stretch = 20.0;     // link length / rest length beyond which the run is unstable
+  double max_strain = 0;         // tissue failure strain of stretch links (0: not checked)
+  bool energy_check = false;     // stop when energy grows by more than 1 % m g L in a step without tool work
+};
+
+// Tissue contact (sim/tissue_contact.hpp): particle spheres against particle-quads of the same limb
+// (non-neighbours) and of the other limbs, and against the table; penalty forces.
+struct ContactSpec {
+  bool present = false;
+  double stiffness = 100;      // N/m per contact
+  double damping = 0.01;       // N s/m along the normal
+  double thickness = -1;       // m: sphere-quad contact distance (< 0: the particle radius)
+  double margin = 0.0005;      // m: the penalty starts this far outside the thickness, so that a
+                               // resting contact (force < k margin) stays outside the thickness
+  bool self = true;            // contact within one limb
+  double table_stiffness = 100;  // N/m per particle on the table
+  double table_damping = 0.01;   // N s/m
+  double slip_speed = 0.005;     // m/s: regularised Coulomb friction on the table
+};
+
+enum class DampingModel : uint8_t {
+  AsGiven = 0,             // the scene's dashpots as they are (backward Euler adds its own beta = dt)
+  CompensateNumerical = 1  // implicit Euler: every dashpot c - k dt where c >= k dt (else 0)
 };
 
 struct MeshBlob {
@@ -113,6 +147,8 @@ struct Scene {
   std::vector<CameraSpec> cameras;
   WorkspaceSpec workspace;
   StabilitySpec stability;
+  ContactSpec contact;
+  DampingModel damping_model = DampingModel::AsGiven;
   double device_rate_hz = 1000;  // rate trajectories are sampled at
   // The bytes of every mesh file the scene names, keyed by the path as written in the scene, so a
   // session can embed them and be rebuilt elsewhere exactly.

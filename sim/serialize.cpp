@@ -13,7 +13,7 @@ namespace sim {
 namespace {
 
 constexpr uint32_t kMagic = 0x53545354;  // "TSTS"
-constexpr uint32_t kFormat = 2;  // 2: particle arrays one after another (x, v, inv_mass, mass)
+constexpr uint32_t kFormat = 3;  // 2: particle arrays one after another (x, v, inv_mass, mass); 3: hinges, shear links
 
 static_assert(sizeof(Vec3) == 3 * sizeof(double) && std::is_trivially_copyable_v<Vec3>,
               "particle arrays are written and hashed as contiguous doubles");
@@ -95,6 +95,12 @@ void walk_topology(W& w, const State& s) {
   w.count(s.cubes.size());
   for (const Cube& c : s.cubes)
     for (uint32_t p : c.p) w.pod(p);
+  w.count(s.hinges.size());
+  for (const Hinge& h : s.hinges) {
+    for (uint32_t p : h.p) w.pod(p);
+    w.pod(h.quad[0]); w.pod(h.quad[1]); w.pod(h.rest); w.pod(h.stiffness); w.pod(h.damping);
+    w.pod(static_cast<uint8_t>(h.alive));
+  }
   w.count(s.meshes.size());
   for (const SkinnedMesh& m : s.meshes) {
     w.count(m.bindings.size());
@@ -158,7 +164,7 @@ class HashW {
 
 std::string serialize_state(const State& s) {
   Out o;
-  size_t bytes = 128 + s.x.size() * 88 + s.links.size() * 36 + s.quads.size() * 19 + s.cubes.size() * 32 +
+  size_t bytes = 128 + s.x.size() * 88 + s.links.size() * 36 + s.quads.size() * 19 + s.cubes.size() * 32 + s.hinges.size() * 57 +
                  s.tools.size() * 200 + s.anchors.size() * 46;  // a bound, so the string grows once
   for (const SkinnedMesh& m : s.meshes) bytes += 16 + m.bindings.size() * 29 + m.triangles.size() * 12;
   o.s.reserve(bytes);
@@ -210,6 +216,8 @@ State deserialize_state(const std::string& bytes, const std::string& what) {
     l.a = in.pod<uint32_t>(); l.b = in.pod<uint32_t>(); l.rest = in.pod<double>(); l.stiffness = in.pod<double>();
     l.damping = in.pod<double>(); l.ring = in.pod<uint16_t>(); l.kind = static_cast<LinkKind>(in.pod<uint8_t>());
     l.alive = in.pod<uint8_t>() != 0;
+    if (static_cast<uint8_t>(l.kind) > static_cast<uint8_t>(LinkKind::Shear))
+      throw InputError(what, "links", "unknown link kind " + std::to_string(static_cast<int>(l.kind)));
     check_particle(l.a, "links"); check_particle(l.b, "links");
   }
   s.quads.resize(in.count(19));
@@ -220,6 +228,15 @@ State deserialize_state(const std::string& bytes, const std::string& what) {
   s.cubes.resize(in.count(32));
   for (Cube& c : s.cubes)
     for (uint32_t& p : c.p) { p = in.pod<uint32_t>(); check_particle(p, "cubes"); }
+  s.hinges.resize(in.count(57));
+  for (Hinge& h : s.hinges) {
+    for (uint32_t& p : h.p) { p = in.pod<uint32_t>(); check_particle(p, "hinges"); }
+    h.quad[0] = in.pod<uint32_t>(); h.quad[1] = in.pod<uint32_t>();
+    if (h.quad[0] >= s.quads.size() || h.quad[1] >= s.quads.size())
+      throw InputError(what, "hinges", "quad index out of range");
+    h.rest = in.pod<double>(); h.stiffness = in.pod<double>(); h.damping = in.pod<double>();
+    h.alive = in.pod<uint8_t>() != 0;
+  }
   s.meshes.resize(in.count(8));
   for (SkinnedMesh& m : s.meshes) {
     m.bindings.resize(in.count(29));

@@ -104,6 +104,8 @@ struct JoinStats {
   int bending_links_added = 0;  // ring >= 2
   int quads_added = 0;
   int cubes_added = 0;
+  int shear_links_removed = 0, shear_links_added = 0;  // sim/shear.hpp
+  int hinges_removed = 0, hinges_added = 0;            // sim/bending.hpp
   std::array<int, 2> vertices_remapped{};      // rebound to seam quads or the cube, seam vertices included
   std::array<int, 2> vertices_refit{};         // off-surface or ambiguous vertices bound again by bind_mesh
   std::array<int, 2> vertices_clamped{};       // shear result clamped to its side of the seam

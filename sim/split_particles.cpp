@@ -5,6 +5,8 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
+#include "sim/bending.hpp"
+#include "sim/shear.hpp"
 #include "sim/split_join.hpp"
 
 namespace sim {
@@ -248,6 +250,14 @@ SplitJoinResult split_and_join(State& s, const std::vector<LimbLayout>& limbs, c
   for (int k = 0; k < 2; ++k)
     if (cut.has_mesh[k]) sj::join_mesh(s, cut, k, se, mc[k], r.join);
   r.seam = sj::build_seams(s, cut, se, mc, opt.conforming_seam && cut.has_mesh[0] && cut.has_mesh[1], r.join);
+  // Shear links and hinges across the seam (sim/shear.hpp, sim/bending.hpp): those of the removed
+  // and partially split quads die, the seam quads get their own.
+  const auto shear = sync_shear_links(s);
+  const auto hinge = sync_hinges(s);
+  r.join.shear_links_removed = static_cast<int>(shear[0]);
+  r.join.shear_links_added = static_cast<int>(shear[1]);
+  r.join.hinges_removed = static_cast<int>(hinge[0]);
+  r.join.hinges_added = static_cast<int>(hinge[1]);
   s.topology_version += 1;
   const auto t2 = Clock::now();
 
@@ -291,6 +301,12 @@ Events split_join_events(int64_t step, const FireRequest& f, const SplitJoinResu
   jp["seam_links_added"] = b.seam_links_added;
   jp["bending_links_added"] = b.bending_links_added;
   jp["quads_added"] = b.quads_added;
+  if (b.shear_links_removed || b.hinges_removed) {
+    jp["shear_links_removed"] = b.shear_links_removed;
+    jp["shear_links_added"] = b.shear_links_added;
+    jp["hinges_removed"] = b.hinges_removed;
+    jp["hinges_added"] = b.hinges_added;
+  }
   jp["cubes_added"] = b.cubes_added;
   jp["vertices_remapped"] = pair(b.vertices_remapped);
   jp["vertices_refit"] = pair(b.vertices_refit);

@@ -29,6 +29,23 @@ StabilityReport report(const Scene& sc, const State& s) {
       if (r.particles.size() < kMaxListed) r.particles.push_back(l.b);
     }
   }
+  if (!r.stable) {
+    r.remedy = "lower dt_s, or use the implicit_euler integrator (symplectic Euler is stable only for dt < 2 / omega_max)";
+    return r;
+  }
+  if (sc.stability.max_strain > 0) {
+    for (const Link& l : s.links) {
+      if (!l.alive || l.rest <= 0 || l.ring != 1) continue;
+      const double strain = norm(s.x[l.b] - s.x[l.a]) / l.rest - 1.0;
+      if (strain > sc.stability.max_strain) {
+        flag("tissue strained beyond its failure strain (stability.max_strain)", l.a, strain);
+        if (r.particles.size() < kMaxListed) r.particles.push_back(l.b);
+      }
+    }
+    if (!r.stable)
+      r.remedy = "a tool pulled harder than the tissue holds, or the step diverged: lower dt_s, soften the grasp "
+                 "(grasp_stiffness_N_per_m), or use the implicit_euler integrator";
+  }
   return r;
 }
 
@@ -51,10 +68,13 @@ StabilityReport check_stability(const Scene& sc, const State& s) {
   // shrunk by 1e-9 relative, far more than the rounding of either form; a rest length so small that
   // its square underflows only gives false alarms.
   const double ms2 = sc.stability.max_stretch * sc.stability.max_stretch * (1 - 1e-9);
+  const double fs = 1.0 + sc.stability.max_strain;
+  const double fs2 = sc.stability.max_strain > 0 ? fs * fs * (1 - 1e-9) : ms2;
   for (const Link& l : s.links) {
     if (!l.alive || l.rest <= 0) continue;
     const double d2 = norm2(s.x[l.b] - s.x[l.a]);
-    suspect |= d2 > ms2 * (l.rest * l.rest) || d2 > 1e300;  // (the threshold itself may overflow)
+    const double lim = l.ring == 1 && fs2 < ms2 ? fs2 : ms2;
+    suspect |= d2 > lim * (l.rest * l.rest) || d2 > 1e300;  // (the threshold itself may overflow)
   }
   if (!suspect) return {};
   return report(sc, s);

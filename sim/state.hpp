@@ -19,6 +19,7 @@ enum class LinkKind : uint8_t {
   InLayer = 0,     // same layer i, particle indices j and j + ring (wrapping)
   CrossLayer = 1,  // same j, layers i and i + ring
   Seam = 2,        // built by the join: in-layer link between the two limbs (paper 4.1.2 A)
+  Shear = 3,       // a diagonal of a particle-quad: in-plane shear resistance (sim/shear.hpp)
 };
 struct Link {
   uint32_t a = 0, b = 0;
@@ -65,6 +66,17 @@ struct SkinnedMesh {
   std::vector<Tri> triangles;
 };
 
+// Bending element across the edge two alive particle-quads share (sim/bending.hpp): the dihedral
+// angle between the triangles (edge, midpoint of each quad's far edge).
+struct Hinge {
+  std::array<uint32_t, 6> p{};   // edge e0, e1 (in quad[0]'s order), quad[0]'s far pair, quad[1]'s far pair
+  std::array<uint32_t, 2> quad{};
+  double rest = 0;       // rest value of psi = 2 tan(theta / 2), theta the signed dihedral angle
+  double stiffness = 0;  // N m: E = k/2 (psi - rest)^2
+  double damping = 0;    // N m s: force -c (dpsi/dt) grad psi
+  bool alive = true;
+};
+
 // A zero-rest-length spring from a particle to a point moving with a tool (grasps).
 struct AnchorSpring {
   uint32_t particle = 0;
@@ -98,6 +110,7 @@ struct State {
   std::vector<Link> links;
   std::vector<Quad> quads;
   std::vector<Cube> cubes;
+  std::vector<Hinge> hinges;
   std::vector<SkinnedMesh> meshes;  // one per limb
   std::vector<AnchorSpring> anchors;
   std::vector<ToolState> tools;
@@ -105,7 +118,7 @@ struct State {
   // Warm start of the implicit solver (previous velocity change), part of the state by rule 6.
   std::vector<Vec3> warm_dv;
 
-  uint64_t topology_version = 0;  // bumped by every change to links, quads, cubes or bindings
+  uint64_t topology_version = 0;  // bumped by every change to links, quads, cubes, hinges or bindings
 
   // Cache of topology_hash() (not state: derived from the fields above, keyed by the version).
   struct TopologyHashCache {

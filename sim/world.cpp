@@ -5,7 +5,12 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
+#include <chrono>
+
+#include "sim/bending.hpp"
 #include "sim/contact.hpp"
+#include "sim/forces.hpp"
+#include "sim/material.hpp"
 #include "sim/error.hpp"
 #include "sim/serialize.hpp"
 #include "sim/skinning.hpp"
@@ -20,10 +25,23 @@ int64_t step_end_time_us(double dt, int64_t k) {
   return static_cast<int64_t>(std::floor(static_cast<double>(k + 1) * dt_us));
 }
 
+// The limbs' grids, with their wall material (links, shear links, masses) and hinges. Both
+// constructors run it, so the layouts (first link of each limb) are the same.
+void World::build_limbs(State& s) {
+  const Scene& sc = *scene_;
+  limbs_.clear();
+  std::vector<double> plate(sc.limbs.size(), 0), beta(sc.limbs.size(), 0);
+  for (size_t l = 0; l < sc.limbs.size(); ++l) {
+    limbs_.push_back(build_limb(sc.limbs[l], sc.local_meshes[l], static_cast<uint16_t>(l), s));
+    plate[l] = apply_wall_material(sc.limbs[l], limbs_.back(), s);
+    beta[l] = sc.limbs[l].wall.beta;
+  }
+  build_hinges(s, plate, beta);
+}
+
 World::World(std::shared_ptr<const Scene> scene) : scene_(std::move(scene)) {
   const Scene& sc = *scene_;
-  for (size_t l = 0; l < sc.limbs.size(); ++l)
-    limbs_.push_back(build_limb(sc.limbs[l], sc.local_meshes[l], static_cast<uint16_t>(l), state_));
+  build_limbs(state_);
   for (size_t l = 0; l < sc.limbs.size(); ++l)
     state_.meshes.push_back(bind_mesh(sc.rest_meshes[l], state_, limbs_[l]));
   init_tools(sc, state_);
@@ -35,8 +53,7 @@ World::World(std::shared_ptr<const Scene> scene, State restored) : scene_(std::m
   // Rebuild the layouts from the scene on a scratch state, then take the restored state whole.
   State scratch;
   const Scene& sc = *scene_;
-  for (size_t l = 0; l < sc.limbs.size(); ++l)
-    limbs_.push_back(build_limb(sc.limbs[l], sc.local_meshes[l], static_cast<uint16_t>(l), scratch));
+  build_limbs(scratch);
   if (scratch.x.size() != restored.x.size() || restored.tools.size() != sc.tools.size())
     throw InputError(sc.path, "checkpoint", "the restored state does not belong to this scene (" +
                                                 std::to_string(restored.x.size()) + " particles, scene has " +
@@ -54,6 +71,23 @@ void World::build_static() {
       particle_limb_[limbs_[l].first_particle + p] = static_cast<uint16_t>(l);
     }
   integrator_ = make_integrator(scene_->integrator);
+  double m = 0, len = 0;
+  for (size_t i = 0; i < state_.x.size(); ++i)
+    if (state_.inv_mass[i] > 0) m += state_.mass[i];
+  for (const LimbLayout& l : limbs_) len = std::max(len, l.layer_spacing * (l.layers - 1));
+  energy_scale_ = m * norm(scene_->gravity) * len;
+}
+
+double World::mechanical_energy() const {
+  double table = 0;  // the table penalty's energy (sim/tissue_contact.hpp)
+  if (scene_->contact.present && scene_->table.present)
+    for (size_t i = 0; i < state_.x.size(); ++i) {
+      if (!(state_.inv_mass[i] > 0)) continue;
+      const double depth = (scene_->table.height + radius_[i] + scene_->contact.margin) - state_.x[i].z;
+      if (depth > 0) table += 0.5 * scene_->contact.table_stiffness * depth * depth;
+    }
+  return (((kinetic_energy(state_) + gravity_energy(*scene_, state_)) + elastic_energy(state_)) +
+          bending_energy(state_)) + table;
 }
 
 StepResult World::step(const InputFrame& frame) {
@@ -68,10 +102,47 @@ StepResult World::step(const InputFrame& frame) {
   r.samples = apply_input(ctx, state_, frame, r.events);
   FireRequest fire;
   if (update_tools(ctx, state_, r.events, &fire)) on_fire(fire, r.events);
-  integrator_->advance(*scene_, state_, &r.integrator);
-  resolve_table_contact(*scene_, radius_, state_);
+  // Energy check on every 10th step (both energies within the step: no history outside the state).
+  // XPBD is left out: it takes hinges and contacts as explicit forces held over its substeps, which
+  // is not energy-consistent at first contact (a false alarm, not a runaway).
+  const bool check_energy = scene_->stability.energy_check && state_.step % 10 == 0 &&
+                            scene_->integrator.kind != IntegratorKind::Xpbd;
+  const double e0 = check_energy ? mechanical_energy() : 0.0;
+  bool driven = false;  // pinned particles moved from outside (kinematic work, as a tool's)
+  if (check_energy)
+    for (size_t i = 0; i < state_.x.size() && !driven; ++i) driven = state_.inv_mass[i] == 0 && norm2(state_.v[i]) > 0;
+  const size_t anchors0 = state_.anchors.size();
+  const uint64_t topo0 = state_.topology_version;
+
+  // Force terms at the state the step starts from: hinges, then contact (table included when the
+  // scene declares contact; otherwise the table is the old post-step projection).
+  terms_.clear();
+  bending_terms(state_, terms_);
+  if (scene_->contact.present) {
+    const auto c0 = std::chrono::steady_clock::now();
+    contact_.terms(*scene_, state_, radius_, particle_limb_, terms_, &r.contact);
+    r.contact_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - c0).count();
+  }
+  integrator_->advance(*scene_, state_, &r.integrator, &terms_);
+  if (!scene_->contact.present) resolve_table_contact(*scene_, radius_, state_);
   resolve_tool_contacts(ctx, state_);
   r.stability = check_stability(*scene_, state_);
+  r.stability.cg_capped = r.integrator.capped;
+  if (check_energy && r.stability.stable) {
+    // Without tool work (no grasp, no tool moved a particle, no firing) the energy may not grow.
+    bool tool_moved = false;
+    for (const ToolState& t : state_.tools) tool_moved = tool_moved || norm2(t.force) > 0;
+    const double e1 = mechanical_energy();
+    if (anchors0 == 0 && state_.anchors.empty() && !tool_moved && !driven && topo0 == state_.topology_version &&
+        e1 - e0 > 0.01 * energy_scale_) {
+      r.stability.stable = false;
+      r.stability.reason = "mechanical energy grew without work from a tool";
+      r.stability.value = (e1 - e0) / energy_scale_;
+      r.stability.remedy = r.integrator.capped ? "the implicit solver stopped at its iteration cap: raise "
+                                                 "integrator.cg_max_iterations or lower dt_s"
+                                               : "lower dt_s, or use the implicit_euler integrator";
+    }
+  }
   ++state_.step;
   if (!r.stability.stable) {
     stopped_ = true;
@@ -80,6 +151,7 @@ StepResult World::step(const InputFrame& frame) {
     p["reason"] = r.stability.reason;
     p["particles"] = r.stability.particles;
     p["value"] = r.stability.value;
+    if (!r.stability.remedy.empty()) p["remedy"] = r.stability.remedy;
     r.events.push_back({state_.step - 1, "instability", p.dump()});
   }
   return r;

@@ -5,12 +5,14 @@
 #include <vector>
 
 #include "sim/event.hpp"
+#include "sim/force_terms.hpp"
 #include "sim/grid.hpp"
 #include "sim/input.hpp"
 #include "sim/integrator.hpp"
 #include "sim/scene.hpp"
 #include "sim/stability.hpp"
 #include "sim/state.hpp"
+#include "sim/tissue_contact.hpp"
 #include "sim/tools.hpp"
 
 namespace sim {
@@ -21,6 +23,8 @@ struct StepResult {
   Events events;                       // everything that happened in this step, in order
   StabilityReport stability;
   IntegratorStats integrator;
+  ContactStats contact;
+  double contact_us = 0;  // wall clock of the contact terms (a statistic, never state)
 };
 
 class World {
@@ -50,7 +54,13 @@ class World {
   // Skinned vertex positions of limb `limb` (computed on demand, not part of the step).
   void skinned_vertices(size_t limb, std::vector<Vec3>& out) const;
 
+  // Mechanical energy (J): kinetic + gravity + links, anchors and hinges (contact penalties left out),
+  // and the scale m g L the energy check compares a step's growth with.
+  double mechanical_energy() const;
+  double energy_scale() const { return energy_scale_; }
+
  private:
+  void build_limbs(State& s);
   void build_static();
   void on_fire(const FireRequest& fire, Events& ev);
   std::shared_ptr<const Scene> scene_;
@@ -59,6 +69,9 @@ class World {
   std::vector<double> radius_;
   std::vector<uint16_t> particle_limb_;
   std::unique_ptr<Integrator> integrator_;
+  TissueContact contact_;
+  ForceTerms terms_;               // scratch of the step
+  double energy_scale_ = 0;
   bool stopped_ = false;
 };
 

@@ -14,6 +14,8 @@ std::unique_ptr<Integrator> make_implicit_euler_scalar(const IntegratorParams& p
 
 #include <cstring>
 
+#include "sim/bending.hpp"
+#include "sim/tissue_contact.hpp"
 #include "sim/world.hpp"
 
 namespace {
@@ -40,10 +42,15 @@ TEST(ImplicitScalar, SameBitsAsTheSse2Code) {
   auto simd = sim::make_implicit_euler(sc->integrator);
   auto scalar = sim::make_implicit_euler_scalar(sc->integrator);
   int iterations = 0;
+  sim::TissueContact contact;
   for (int k = 0; k < 300; ++k) {
     sim::IntegratorStats a, b;
-    simd->advance(*sc, s1, &a);
-    scalar->advance(*sc, s2, &b);
+    // Hinges and contacts (the force-term stencils and the table penalty) from the same state.
+    sim::ForceTerms t;
+    sim::bending_terms(s1, t);
+    contact.terms(*sc, s1, w.particle_radius(), w.particle_limb(), t, nullptr);
+    simd->advance(*sc, s1, &a, &t);
+    scalar->advance(*sc, s2, &b, &t);
     ASSERT_EQ(a.iterations, b.iterations) << "step " << k;
     ASSERT_EQ(std::memcmp(&a.residual, &b.residual, sizeof(double)), 0) << "step " << k;
     ASSERT_TRUE(same_bits(s1.x, s2.x)) << "step " << k;

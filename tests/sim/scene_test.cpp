@@ -87,7 +87,10 @@ TEST(Scene, DefaultSceneHasThePaperConfiguration) {
   for (size_t l = 0; l < 2; ++l) {
     EXPECT_EQ(sc.limbs[l].layers, 20);
     EXPECT_EQ(sc.limbs[l].per_layer, 20);
-    EXPECT_EQ(sc.limbs[l].rings, 2);
+    // Ring 1 only: wall bending is carried by hinges from the wall material (issue 12), which
+    // replace the paper's ring-2 chords (K = 2).
+    EXPECT_EQ(sc.limbs[l].rings, 1);
+    EXPECT_TRUE(sc.limbs[l].wall.present);
     const size_t tris = sc.rest_meshes[l].triangles.size();
     EXPECT_GE(tris, 5000u);
     EXPECT_LE(tris, 7000u);

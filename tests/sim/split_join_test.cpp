@@ -650,8 +650,11 @@ TEST(SplitJoin, ExportedJoinedMeshKeepsItsTopology) {
 // The seam stays closed while the tissue moves: the default scene, joined at firing, then 2 s with
 // the pinned far end of limb A swept 20 mm up and 15 mm sideways (and gravity, the table).
 TEST(SplitJoin, SeamStaysClosedInMotion) {
-  const auto scene = std::make_shared<const sim::Scene>(
-      sim::load_scene(std::string(STAPLESIM_SOURCE_DIR) + "/sessions/side_to_side.json"));
+  // The drive is kinematic and strains the stiffer default wall (issue 12) past its 140 % failure
+  // strain at the crotch; this test is about the seam mesh, so the failure check is off.
+  sim::Scene sc0 = sim::load_scene(std::string(STAPLESIM_SOURCE_DIR) + "/sessions/side_to_side.json");
+  sc0.stability.max_strain = 0;
+  const auto scene = std::make_shared<const sim::Scene>(std::move(sc0));
   sim::World world(scene);
   const std::vector<sim::LimbLayout>& limbs = world.limbs();
   sim::FireRequest f;
@@ -687,7 +690,7 @@ TEST(SplitJoin, SeamStaysClosedInMotion) {
       s.v[A.particle(far, j)] = vel;
     }
     const sim::StepResult sr = world.step(sim::InputFrame{});
-    ASSERT_TRUE(sr.stable) << "step " << k;
+    ASSERT_TRUE(sr.stable) << "step " << k << ": " << sr.stability.reason << " " << sr.stability.value;
   }
   std::vector<Vec3> a1;
   world.skinned_vertices(0, a1);

@@ -13,9 +13,13 @@ namespace {
 
 const std::string kSrc = STAPLESIM_SOURCE_DIR;
 
+// Symplectic Euler on the default wall (E 60 kPa, Rayleigh beta 1 ms) is stable only for
+// dt < 2 / (beta omega_max^2) ~ 0.09 ms (explicit stiffness-proportional damping), so it runs at
+// 0.05 ms here; the implicit integrators keep the scene's 1 ms.
 std::shared_ptr<const sim::Scene> default_scene(sim::IntegratorKind k) {
   sim::Scene sc = sim::load_scene(kSrc + "/sessions/side_to_side.json");
   sc.integrator.kind = k;
+  if (k == sim::IntegratorKind::SymplecticEuler) sc.dt = 5e-5;
   return std::make_shared<const sim::Scene>(std::move(sc));
 }
 
@@ -25,7 +29,7 @@ std::vector<uint64_t> hash_sequence(std::shared_ptr<const sim::Scene> sc, int st
   const sim::InputFrame none;
   for (int i = 0; i < steps; ++i) {
     const sim::StepResult r = w.step(none);
-    EXPECT_TRUE(r.stable);
+    EXPECT_TRUE(r.stable) << r.stability.reason;
     h.push_back(w.hash());
   }
   return h;
@@ -47,7 +51,7 @@ TEST_P(WorldPerIntegrator, OneUlpOfOneInputChangesTheHash) {
   const auto ref = hash_sequence(base, 5);
   {
     sim::Scene sc = *base;
-    sc.limbs[1].stretch.stiffness = std::nextafter(sc.limbs[1].stretch.stiffness, 1e9);
+    sc.limbs[1].wall.youngs_modulus = std::nextafter(sc.limbs[1].wall.youngs_modulus, 1e9);
     const auto h = hash_sequence(std::make_shared<const sim::Scene>(sc), 5);
     EXPECT_NE(h[4], ref[4]);
   }
@@ -64,7 +68,8 @@ TEST_P(WorldPerIntegrator, OneUlpOfOneInputChangesTheHash) {
 TEST_P(WorldPerIntegrator, DefaultSceneStaysStableForTwoSeconds) {
   sim::World w(default_scene(GetParam()));
   const sim::InputFrame none;
-  for (int i = 0; i < 2000; ++i) ASSERT_TRUE(w.step(none).stable) << "step " << i;
+  const int steps = static_cast<int>(2.0 / w.scene().dt + 0.5);
+  for (int i = 0; i < steps; ++i) ASSERT_TRUE(w.step(none).stable) << "step " << i;
   // Resting on the table, nothing falls through it (pinned particles are held off it).
   const sim::Scene& sc = w.scene();
   for (size_t p = 0; p < w.state().x.size(); ++p)

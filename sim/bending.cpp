@@ -1,0 +1,186 @@
+#include "sim/bending.hpp"
+
+#include <algorithm>
+#include <tuple>
+
+namespace sim {
+
+namespace {
+
+constexpr double kFoldLimit = 1e-2;  // 1 + cos(theta) below this: theta beyond ~172 degrees
+
+bool usable(const Quad& q) { return q.alive() && !(q.flags & kQuadPartiallySplit); }
+
+// One edge of a quad: (lo, hi) particle pair, the quad, and the edge's position k in the quad.
+struct EdgeRef {
+  uint32_t lo, hi, quad;
+  uint8_t k;
+  bool operator<(const EdgeRef& o) const { return std::tie(lo, hi, quad, k) < std::tie(o.lo, o.hi, o.quad, o.k); }
+};
+
+// Hinges of the shared edges of usable quads, in edge order (lo, hi), without stiffness.
+std::vector<Hinge> candidate_hinges(const State& s) {
+  std::vector<EdgeRef> e;
+  e.reserve(s.quads.size() * 4);
+  for (uint32_t q = 0; q < s.quads.size(); ++q) {
+    if (!usable(s.quads[q])) continue;
+    const auto& p = s.quads[q].p;
+    for (uint8_t k = 0; k < 4; ++k) {
+      const uint32_t a = p[k], b = p[(k + 1) & 3];
+      if (a == b) continue;
+      e.push_back({std::min(a, b), std::max(a, b), q, k});
+    }
+  }
+  std::sort(e.begin(), e.end());
+  std::vector<Hinge> out;
+  for (size_t i = 0; i < e.size();) {
+    size_t j = i;
+    while (j < e.size() && e[j].lo == e[i].lo && e[j].hi == e[i].hi) ++j;
+    if (j - i == 2) {  // exactly two quads on the edge (more: a non-manifold edge, no hinge)
+      const Quad& q0 = s.quads[e[i].quad];
+      const Quad& q1 = s.quads[e[i + 1].quad];
+      const uint8_t k0 = e[i].k, k1 = e[i + 1].k;
+      // Consistent orientation: quad 1 runs the edge the other way.
+      if (q0.p[k0] == q1.p[(k1 + 1) & 3] && q0.p[(k0 + 1) & 3] == q1.p[k1]) {
+        Hinge h;
+        h.p = {q0.p[k0], q0.p[(k0 + 1) & 3], q0.p[(k0 + 2) & 3], q0.p[(k0 + 3) & 3],
+               q1.p[(k1 + 2) & 3], q1.p[(k1 + 3) & 3]};
+        h.quad = {e[i].quad, e[i + 1].quad};
+        out.push_back(h);
+      }
+    }
+    i = j;
+  }
+  return out;
+}
+
+// |e| / h_e of a hinge at positions x (file comment of bending.hpp), 0 when degenerate.
+double length_over_height(const std::vector<Vec3>& x, const Hinge& h) {
+  const Vec3 e0 = x[h.p[0]], e1 = x[h.p[1]];
+  const Vec3 A = (x[h.p[2]] + x[h.p[3]]) * 0.5, B = (x[h.p[4]] + x[h.p[5]]) * 0.5;
+  const Vec3 E = e1 - e0;
+  const double n1 = norm(cross(A - e0, A - e1)), n2 = norm(cross(B - e1, B - e0));
+  const double e2 = norm2(E);
+  if (!(n1 + n2 > 0)) return 0;
+  return 2.0 * e2 / (n1 + n2);  // |e| / (0.5 (|N1| + |N2|) / |e|)
+}
+
+}  // namespace
+
+bool hinge_psi(const std::vector<Vec3>& x, const Hinge& h, double* psi, std::array<Vec3, 6>* g) {
+  const Vec3 x3 = x[h.p[0]], x4 = x[h.p[1]];
+  const Vec3 x1 = (x[h.p[2]] + x[h.p[3]]) * 0.5, x2 = (x[h.p[4]] + x[h.p[5]]) * 0.5;
+  const Vec3 E = x4 - x3;
+  const double le2 = norm2(E);
+  const Vec3 N1 = cross(x1 - x3, x1 - x4), N2 = cross(x2 - x4, x2 - x3);
+  const double a1 = norm2(N1), a2 = norm2(N2);
+  if (!(le2 > 0) || !(a1 > 0) || !(a2 > 0)) return false;
+  const double le = std::sqrt(le2);
+  const double r1 = std::sqrt(a1), r2 = std::sqrt(a2);
+  const Vec3 n1 = N1 / r1, n2 = N2 / r2;
+  const double c = dot(n1, n2);
+  const double sn = dot(cross(n1, n2), E) / le;
+  if (!(1.0 + c > kFoldLimit)) return false;
+  *psi = 2.0 * sn / (1.0 + c);
+  if (g) {
+    // dtheta/dx (Bridson et al. 2003), times dpsi/dtheta = 2 / (1 + cos theta); the sign makes it
+    // the gradient of theta = atan2(sn, c) as defined here (tests/sim/bending_test.cpp checks it
+    // against finite differences).
+    const double s = -2.0 / (1.0 + c);
+    const Vec3 w1 = N1 / a1, w2 = N2 / a2;
+    const Vec3 u1 = w1 * le, u2 = w2 * le;
+    const Vec3 u3 = w1 * (dot(x1 - x4, E) / le) + w2 * (dot(x2 - x4, E) / le);
+    const Vec3 u4 = w1 * (-dot(x1 - x3, E) / le) - w2 * (dot(x2 - x3, E) / le);
+    (*g)[0] = u3 * s;
+    (*g)[1] = u4 * s;
+    (*g)[2] = u1 * (0.5 * s);
+    (*g)[3] = (*g)[2];
+    (*g)[4] = u2 * (0.5 * s);
+    (*g)[5] = (*g)[4];
+  }
+  return true;
+}
+
+size_t build_hinges(State& s, const std::vector<double>& plate_stiffness_per_limb, const std::vector<double>& beta) {
+  std::vector<std::pair<uint32_t, uint32_t>> have;
+  for (const Hinge& h : s.hinges)
+    if (h.alive) have.push_back({h.quad[0], h.quad[1]});
+  std::sort(have.begin(), have.end());
+  size_t added = 0;
+  for (Hinge h : candidate_hinges(s)) {
+    if (std::binary_search(have.begin(), have.end(), std::make_pair(h.quad[0], h.quad[1]))) continue;
+    const uint16_t limb = s.quads[h.quad[0]].limb;
+    const double D = limb < plate_stiffness_per_limb.size() ? plate_stiffness_per_limb[limb] : 0.0;
+    if (!(D > 0)) continue;
+    double psi = 0;
+    if (!hinge_psi(s.x, h, &psi, nullptr)) continue;
+    h.rest = psi;
+    h.stiffness = D * length_over_height(s.x, h);
+    h.damping = (limb < beta.size() ? beta[limb] : 0.0) * h.stiffness;
+    s.hinges.push_back(h);
+    ++added;
+  }
+  if (added) s.topology_version += 1;
+  return added;
+}
+
+std::array<size_t, 2> sync_hinges(State& s) {
+  size_t died = 0;
+  double ks = 0, cs = 0;
+  for (Hinge& h : s.hinges) {
+    if (!h.alive) continue;
+    if (usable(s.quads[h.quad[0]]) && usable(s.quads[h.quad[1]])) continue;
+    h.alive = false;
+    ++died;
+    ks += h.stiffness;
+    cs += h.damping;
+  }
+  size_t added = 0;
+  if (died > 0) {
+    std::vector<std::pair<uint32_t, uint32_t>> have;
+    for (const Hinge& h : s.hinges)
+      if (h.alive) have.push_back({h.quad[0], h.quad[1]});
+    std::sort(have.begin(), have.end());
+    for (Hinge h : candidate_hinges(s)) {
+      if (std::binary_search(have.begin(), have.end(), std::make_pair(h.quad[0], h.quad[1]))) continue;
+      double psi = 0;
+      if (!hinge_psi(s.x, h, &psi, nullptr)) continue;
+      h.rest = psi;  // stapled as it lies: no moment at firing
+      h.stiffness = ks / static_cast<double>(died);
+      h.damping = cs / static_cast<double>(died);
+      s.hinges.push_back(h);
+      ++added;
+    }
+    s.topology_version += 1;
+  }
+  return {died, added};
+}
+
+void bending_terms(const State& s, ForceTerms& out) {
+  for (const Hinge& h : s.hinges) {
+    if (!h.alive || !(h.stiffness > 0 || h.damping > 0)) continue;
+    Stencil st;
+    double psi = 0;
+    if (!hinge_psi(s.x, h, &psi, &st.g)) continue;
+    st.p = h.p;
+    st.n = 6;
+    st.phi = psi - h.rest;
+    st.k = h.stiffness;
+    st.c = h.damping;
+    out.stencils.push_back(st);
+  }
+  out.bending = out.stencils.size();
+}
+
+double bending_energy(const State& s) {
+  double e = 0;
+  for (const Hinge& h : s.hinges) {
+    if (!h.alive) continue;
+    double psi = 0;
+    if (!hinge_psi(s.x, h, &psi, nullptr)) continue;
+    e += 0.5 * h.stiffness * (psi - h.rest) * (psi - h.rest);
+  }
+  return e;
+}
+
+}  // namespace sim

@@ -1,0 +1,249 @@
+#include "sim/tissue_contact.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace sim {
+
+double closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c, double w[3]) {
+  const Vec3 ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = dot(ab, ap), d2 = dot(ac, ap);
+  auto set = [&](double u, double v, double x) { w[0] = u; w[1] = v; w[2] = x; };
+  if (d1 <= 0 && d2 <= 0) { set(1, 0, 0); return norm2(p - a); }
+  const Vec3 bp = p - b;
+  const double d3 = dot(ab, bp), d4 = dot(ac, bp);
+  if (d3 >= 0 && d4 <= d3) { set(0, 1, 0); return norm2(p - b); }
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+    const double v = d1 / (d1 - d3);
+    set(1 - v, v, 0);
+    return norm2(p - (a + ab * v));
+  }
+  const Vec3 cp = p - c;
+  const double d5 = dot(ab, cp), d6 = dot(ac, cp);
+  if (d6 >= 0 && d5 <= d6) { set(0, 0, 1); return norm2(p - c); }
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+    const double v = d2 / (d2 - d6);
+    set(1 - v, 0, v);
+    return norm2(p - (a + ac * v));
+  }
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+    const double v = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    set(0, 1 - v, v);
+    return norm2(p - (b + (c - b) * v));
+  }
+  const double den = 1.0 / (va + vb + vc);
+  const double v = vb * den, x = vc * den;
+  set(1 - v - x, v, x);
+  return norm2(p - (a + ab * v + ac * x));
+}
+
+void TissueContact::neighbours(const State& s) {
+  if (nb_version_ == s.topology_version && nb_links_ == s.links.size() && nb_n_ == s.x.size()) return;
+  nb_version_ = s.topology_version;
+  nb_links_ = s.links.size();
+  nb_n_ = s.x.size();
+  const size_t n = s.x.size();
+  nb_start_.assign(n + 1, 0);
+  rest_max_ = 0;
+  for (const Link& l : s.links) {
+    if (!l.alive || l.ring != 1 || l.a == l.b) continue;
+    ++nb_start_[l.a + 1];
+    ++nb_start_[l.b + 1];
+    if (l.kind != LinkKind::Shear) rest_max_ = std::max(rest_max_, l.rest);
+  }
+  for (size_t i = 0; i < n; ++i) nb_start_[i + 1] += nb_start_[i];
+  nb_.assign(nb_start_[n], 0);
+  std::vector<uint32_t> fill(nb_start_.begin(), nb_start_.end() - 1);
+  for (const Link& l : s.links) {
+    if (!l.alive || l.ring != 1 || l.a == l.b) continue;
+    nb_[fill[l.a]++] = l.b;
+    nb_[fill[l.b]++] = l.a;
+  }
+  for (size_t i = 0; i < n; ++i) std::sort(nb_.begin() + nb_start_[i], nb_.begin() + nb_start_[i + 1]);
+}
+
+void TissueContact::terms(const Scene& sc, const State& s, const std::vector<double>& radius,
+                          const std::vector<uint16_t>& limb, ForceTerms& out, ContactStats* stats) {
+  ContactStats st;
+  const ContactSpec& cs = sc.contact;
+  const size_t n = s.x.size();
+  const double* im = s.inv_mass.data();
+  // Table.
+  if (sc.table.present) {
+    for (uint32_t i = 0; i < n; ++i) {
+      if (!(im[i] > 0)) continue;
+      const double depth = (sc.table.height + radius[i] + cs.margin) - s.x[i].z;
+      if (!(depth > 0)) continue;
+      TableTerm t;
+      t.p = i;
+      t.depth = depth;
+      t.k = cs.table_stiffness;
+      t.c = cs.table_damping;
+      t.ct = sc.table.friction * (cs.table_stiffness * depth) / cs.slip_speed;
+      out.table.push_back(t);
+    }
+    st.table = static_cast<int>(out.table.size());
+  }
+  if (n == 0 || !(cs.stiffness > 0 || cs.damping > 0)) {
+    if (stats) *stats = st;
+    return;
+  }
+  neighbours(s);
+  double rc_max = 0;
+  for (uint32_t i = 0; i < n; ++i) rc_max = std::max(rc_max, (cs.thickness >= 0 ? cs.thickness : radius[i]) + cs.margin);
+  if (!(rc_max > 0)) {
+    if (stats) *stats = st;
+    return;
+  }
+
+  // Bin the particles.
+  Vec3 lo = s.x[0], hi = s.x[0];
+  for (const Vec3& p : s.x)
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = std::min(lo[k], p[k]);
+      hi[k] = std::max(hi[k], p[k]);
+    }
+  double h = 0.5 * rest_max_ + 2 * rc_max;
+  auto dims = [&](double cell, long long d[3]) {
+    for (int k = 0; k < 3; ++k) d[k] = static_cast<long long>((hi[k] - lo[k]) / cell) + 1;
+  };
+  long long d[3];
+  dims(h, d);
+  const long long cap = 8 * static_cast<long long>(n) + 4096;
+  while (d[0] * d[1] * d[2] > cap) {
+    h *= 2;
+    dims(h, d);
+  }
+  const double inv_h = 1.0 / h;
+  const size_t cells = static_cast<size_t>(d[0] * d[1] * d[2]);
+  auto cell_coord = [&](double v, int k) {
+    long long c = static_cast<long long>((v - lo[k]) * inv_h);
+    return std::clamp<long long>(c, 0, d[k] - 1);
+  };
+  cell_start_.assign(cells + 1, 0);
+  cell_of_.resize(n);
+  for (uint32_t i = 0; i < n; ++i) {
+    const size_t c = static_cast<size_t>(cell_coord(s.x[i].x, 0) + d[0] * (cell_coord(s.x[i].y, 1) + d[1] * cell_coord(s.x[i].z, 2)));
+    cell_of_[i] = static_cast<uint32_t>(c);
+    ++cell_start_[c + 1];
+  }
+  for (size_t c = 0; c < cells; ++c) cell_start_[c + 1] += cell_start_[c];
+  cell_items_.resize(n);
+  {
+    std::vector<uint32_t>& fill = cell_of_;  // reuse: cell index -> next free slot below
+    std::vector<uint32_t> next(cell_start_.begin(), cell_start_.end() - 1);
+    for (uint32_t i = 0; i < n; ++i) cell_items_[next[fill[i]]++] = i;
+  }
+
+  auto excluded = [&](uint32_t p, const Quad& q) {
+    const uint32_t* b = nb_.data() + nb_start_[p];
+    const uint32_t* e = nb_.data() + nb_start_[p + 1];
+    for (uint32_t c : q.p)
+      if (c == p || std::binary_search(b, e, c)) return true;
+    return false;
+  };
+
+  double min_phi = 0;
+  for (uint32_t qi = 0; qi < s.quads.size(); ++qi) {
+    const Quad& q = s.quads[qi];
+    if (!q.alive()) continue;
+    const Vec3 &c0 = s.x[q.p[0]], &c1 = s.x[q.p[1]], &c2 = s.x[q.p[2]], &c3 = s.x[q.p[3]];
+    if (!(im[q.p[0]] > 0) && !(im[q.p[1]] > 0) && !(im[q.p[2]] > 0) && !(im[q.p[3]] > 0)) {
+      // a quad of pinned particles still pushes free particles
+    }
+    Vec3 qlo = c0, qhi = c0;
+    for (const Vec3* c : {&c1, &c2, &c3})
+      for (int k = 0; k < 3; ++k) {
+        qlo[k] = std::min(qlo[k], (*c)[k]);
+        qhi[k] = std::max(qhi[k], (*c)[k]);
+      }
+    for (int k = 0; k < 3; ++k) {
+      qlo[k] -= rc_max;
+      qhi[k] += rc_max;
+    }
+    // Bounding sphere of the quad (centre: corner average), inflated by r_c.
+    const Vec3 qc = ((c0 + c1) + (c2 + c3)) * 0.25;
+    const double qr = std::sqrt(std::max(std::max(norm2(c0 - qc), norm2(c1 - qc)), std::max(norm2(c2 - qc), norm2(c3 - qc)))) + rc_max;
+    const double qr2 = qr * qr;
+    const long long x0 = cell_coord(qlo.x, 0), x1 = cell_coord(qhi.x, 0);
+    const long long y0 = cell_coord(qlo.y, 1), y1 = cell_coord(qhi.y, 1);
+    const long long z0 = cell_coord(qlo.z, 2), z1 = cell_coord(qhi.z, 2);
+    for (long long cz = z0; cz <= z1; ++cz)
+      for (long long cy = y0; cy <= y1; ++cy)
+        for (long long cx = x0; cx <= x1; ++cx) {
+          const size_t c = static_cast<size_t>(cx + d[0] * (cy + d[1] * cz));
+          for (uint32_t k = cell_start_[c]; k < cell_start_[c + 1]; ++k) {
+            const uint32_t p = cell_items_[k];
+            const Vec3& xp = s.x[p];
+            if (xp.x < qlo.x || xp.x > qhi.x || xp.y < qlo.y || xp.y > qhi.y || xp.z < qlo.z || xp.z > qhi.z) continue;
+            if (norm2(xp - qc) > qr2) continue;
+            if (!cs.self && limb[p] == q.limb) continue;
+            if (excluded(p, q)) continue;
+            ++st.candidates;
+            const double rc = (cs.thickness >= 0 ? cs.thickness : radius[p]) + cs.margin;
+            double wa[3], wb[3];
+            const double da = closest_on_triangle(xp, c0, c1, c2, wa);
+            const double db = closest_on_triangle(xp, c0, c2, c3, wb);
+            const bool first = da <= db;
+            const double d2 = first ? da : db;
+            if (!(d2 < rc * rc) || !(d2 > 0)) continue;
+            const double* w = first ? wa : wb;
+            const uint32_t t1 = first ? q.p[1] : q.p[2], t2 = first ? q.p[2] : q.p[3];
+            const Vec3 cp = first ? (c0 * w[0] + c1 * w[1]) + c2 * w[2] : (c0 * w[0] + c2 * w[1]) + c3 * w[2];
+            const double dist = std::sqrt(d2);
+            const Vec3 nrm = (xp - cp) / dist;
+            if (!(im[p] > 0) && !(im[q.p[0]] > 0) && !(im[t1] > 0) && !(im[t2] > 0)) continue;
+            Stencil sten;
+            sten.n = 4;
+            sten.p = {p, q.p[0], t1, t2, 0, 0};
+            sten.g[0] = nrm;
+            sten.g[1] = nrm * -w[0];
+            sten.g[2] = nrm * -w[1];
+            sten.g[3] = nrm * -w[2];
+            sten.phi = dist - rc;
+            sten.k = cs.stiffness;
+            sten.c = cs.damping;
+            out.stencils.push_back(sten);
+            ++st.tissue;
+            min_phi = std::min(min_phi, sten.phi);
+          }
+        }
+  }
+  st.min_phi = min_phi;
+  if (stats) *stats = st;
+}
+
+SurfaceGaps surface_gaps(const State& s, const std::vector<uint16_t>& limb) {
+  // Neighbourhoods from the ring-1 links, as the contact model excludes them.
+  const size_t n = s.x.size();
+  std::vector<std::vector<uint32_t>> nb(n);
+  for (const Link& l : s.links) {
+    if (!l.alive || l.ring != 1 || l.a == l.b) continue;
+    nb[l.a].push_back(l.b);
+    nb[l.b].push_back(l.a);
+  }
+  SurfaceGaps g{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
+  for (const Quad& q : s.quads) {
+    if (!q.alive()) continue;
+    for (uint32_t p = 0; p < n; ++p) {
+      bool ex = false;
+      for (uint32_t c : q.p) {
+        ex = ex || c == p;
+        for (uint32_t m : nb[p]) ex = ex || m == c;
+      }
+      if (ex) continue;
+      double w[3];
+      const double d2 = std::min(closest_on_triangle(s.x[p], s.x[q.p[0]], s.x[q.p[1]], s.x[q.p[2]], w),
+                                 closest_on_triangle(s.x[p], s.x[q.p[0]], s.x[q.p[2]], s.x[q.p[3]], w));
+      double& slot = limb[p] == q.limb ? g.same_limb : g.other_limb;
+      slot = std::min(slot, std::sqrt(d2));
+    }
+  }
+  return g;
+}
+
+}  // namespace sim

@@ -1,0 +1,62 @@
+// Tissue contact (issue 12; paper 5.3 and 6.1): every particle is a sphere, every alive particle-quad
+// (two triangles (p0, p1, p2), (p0, p2, p3)) a collider; a particle closer than the contact
+// thickness r_c to a quad that is not its own neighbourhood (the quad has the particle, or a
+// particle linked to it by a ring-1 link, as a corner) is pushed off by a penalty
+//   phi = d - (r_c + margin) < 0, d = |x_p - c| to the closest point c = sum w_i x_i of the nearer
+//   triangle (the margin keeps a resting contact outside the thickness r_c),
+//   E = k/2 phi^2, g = dphi/dx = (n, -w_0 n, -w_1 n, -w_2 n), n = (x_p - c) / d,
+// with a dashpot c along n. Same limb (self contact, non-neighbours) and other limbs alike, the seam
+// quads and the partially split quads of the particle-cube included. The terms enter every
+// integrator as forces (sim/force_terms.hpp): implicitly with their Jacobian in the implicit solve.
+// The table is part of the same model: a penalty on every free particle below height + its radius
+// + margin, with regularised Coulomb friction.
+// Broadphase: a uniform grid (cell side = half the longest rest ring-1 link + 2 (r_c + margin),
+// doubled while the grid would exceed 8 cells per particle), particles binned by
+// counting sort in particle order; quads in index order visit the cells their inflated bounding box
+// overlaps (z, y, x order) and test those cells' particles in index order. So the contact list is
+// ordered by (quad, cell, particle): a pure function of the state, no hashing, no pointer order.
+// The neighbour lists (from the alive ring-1 links) are cached per topology version.
+#pragma once
+#include <cstdint>
+#include <vector>
+
+#include "sim/force_terms.hpp"
+#include "sim/scene.hpp"
+#include "sim/state.hpp"
+
+namespace sim {
+
+struct ContactStats {
+  int tissue = 0;       // sphere-quad contacts this step
+  int table = 0;        // particles on the table
+  int candidates = 0;   // particle-quad pairs tested in the narrow phase
+  double min_phi = 0;   // most negative phi (m): deepest penetration of the contact thickness
+};
+
+class TissueContact {
+ public:
+  // Appends the table and tissue contact terms at the state's positions.
+  void terms(const Scene& sc, const State& s, const std::vector<double>& radius, const std::vector<uint16_t>& limb,
+             ForceTerms& out, ContactStats* stats);
+
+ private:
+  void neighbours(const State& s);
+  uint64_t nb_version_ = ~uint64_t{0};
+  size_t nb_links_ = 0, nb_n_ = 0;
+  std::vector<uint32_t> nb_start_, nb_;
+  double rest_max_ = 0;  // longest rest length of an alive ring-1 link
+  std::vector<uint32_t> cell_start_, cell_items_, cell_of_;
+};
+
+// Closest point of triangle (a, b, c) to p (Ericson, Real-Time Collision Detection 5.1.5):
+// barycentric weights w (sum 1) and the squared distance.
+double closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c, double w[3]);
+
+// Smallest distance between a particle and a quad outside its neighbourhood, per kind (same limb,
+// other limb), for bench shape and tests. Brute force (no broadphase), m; infinity when none.
+struct SurfaceGaps {
+  double same_limb = 0, other_limb = 0;
+};
+SurfaceGaps surface_gaps(const State& s, const std::vector<uint16_t>& limb);
+
+}  // namespace sim
