@@ -8,10 +8,11 @@ Perturbed performances for tests of the scoring (tests/scoring/): --out FILE, --
 --tip-depth-mm D (insert both forks only this deep), --anvil-tip-depth-mm D (the anvil only).
 
 Scene facts it relies on (world frame, mm): limbs along +x from the open ends (layer 0) at x = 0 to
-x = 120; A centred at y = +17, B at y = -17, radius 15; 20 layers, 6.32 mm apart. The soft default
-limbs lie collapsed flat on the table (particle centres at z = 2) a few tenths of a second after the
-start, the antimesenteric borders (A: j = 15, B: j = 5) being the edges of the flattened tubes that
-face each other near y = 0. Tool frames (sim/tool_geometry.hpp): origin = forceps jaw hinge / fork
+x = 120; A centred at y = +17, B at y = -17, radius 15; 20 layers, 6.32 mm apart. The limbs keep
+their lumen (shear links, hinge bending, tissue contact: issue 12) but sag on the table under their
+weight: after 1 s the open ends (layer 0) are ovals about 38 mm wide and 18 mm high (particle centres
+from z = 2.5 to 20), mid-length rings 34 x 24 mm; the antimesenteric borders (A: j = 15, B: j = 5)
+face each other near y = +-1.4 at z = 11 (layer 0) to 14 (layer 10). Tool frames (sim/tool_geometry.hpp): origin = forceps jaw hinge / fork
 heel, local +x towards the tip; identity orientation = pointing along +x, up = +z. Forks are 60 mm
 long, 6 mm wide, 4 mm thick.
 
@@ -19,8 +20,9 @@ The performance (62 s):
    0 -  1 s  nothing moves (the limbs settle on the table)
    1 - 15 s  forceps: to the open end of limb A, grasps its rim (top of layer 0) between open jaws,
              closes, lifts it 2 mm, lowers it, opens (release), backs out along -x and goes away
-  14 - 24 s  anvil: to the entry line in front of A's open end, 6.5 mm high (just above the flat
-             tissue) and 7 mm from A's axis on its antimesenteric side (y = 7), then in along +x
+  14 - 24 s  anvil: to the entry line in front of A's open end, 12.5 mm high (in the lumen, just
+             above the antimesenteric particle of layer 0) and 5.6 mm inside A's antimesenteric wall
+             (y = 7), then in along +x
              to a tip depth of 52 mm (heel at x = -8): 9 layers covered
   19 - 29 s  cartridge: the same into limb B (y = -7)
   29 - 31 s  both forks brought together (y = +-6; parallel, heels aligned)
@@ -39,7 +41,8 @@ import os
 
 ENTRY_X = -70.0     # heel x in front of the open ends
 HEEL_IN = -8.0      # heel x when inserted: tip at 52 mm
-Z_FORK = 6.5        # fork centre height: its inflated underside 0.5 mm above the flat tissue
+Z_FORK = 12.5       # fork centre height: the cutting plane (horizontal through both forks) crosses
+                    # layer 0 between particles 14 and 15 of A (5 and 6 of B)
 Y_IN, Y_CLOSED = 7.0, 6.0
 END_T = 62.0        # session end
 FIRE_T = 48.0       # fire button pressed: 15 s after the lock (near 33 s)
@@ -55,14 +58,17 @@ def kf(t, pos, jaw=None, buttons=None):
 
 
 def forceps():
-    rim = (0.0, 17.0, 2.0)              # top of A's layer 0, on the flattened tube
-    hinge = (rim[0] - 14.0, rim[1], rim[2])  # the rim sits 14 mm along the jaws, between them
+    rim = (0.0, 17.0, 20.7)             # top of A's layer 0 (the sagging open end's upper wall)
+    # The rim sits 9 mm along the 20 mm jaws, on their centre line, so layer 1 (6.3 mm further in)
+    # is between the jaws too: with the rim 14 mm along, layer 1 lay at the jaw tips, rode up over
+    # the closing upper jaw and pulled the rim out of the grasp.
+    hinge = (rim[0] - 9.0, rim[1], rim[2])
     start = (-60.0, 0.0, 80.0)
     return [
         kf(0.0, start, jaw=1.0),
         kf(1.0, start),
         kf(2.5, (-40.0, 17.0, 30.0)),
-        kf(4.0, (-35.0, 17.0, 2.0)),
+        kf(4.0, (-35.0, 17.0, 20.7)),
         kf(6.0, hinge),
         kf(6.5, hinge),
         kf(7.0, hinge, jaw=0.0),                                  # close: grasp below jaw 0.2
@@ -71,7 +77,7 @@ def forceps():
         kf(10.0, (hinge[0], hinge[1], hinge[2] + 2.0)),           # rolls limb A's ring off its border)
         kf(11.5, (hinge[0], hinge[1], hinge[2] + 1.0)),           # lower it back
         kf(12.0, (hinge[0], hinge[1], hinge[2] + 1.0), jaw=1.0),  # open: release above 0.5
-        kf(13.0, (-35.0, 17.0, 3.0)),                             # back out along -x, jaws open
+        kf(13.0, (-35.0, 17.0, 21.7)),                            # back out along -x, jaws open
         kf(15.0, (-60.0, 40.0, 80.0)),
         kf(END_T, (-60.0, 40.0, 80.0)),
     ]

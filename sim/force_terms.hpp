@@ -35,8 +35,12 @@ struct TableTerm {
 struct ForceTerms {
   std::vector<Stencil> stencils;  // bending first, then contacts, in their fixed orders
   std::vector<TableTerm> table;   // in particle order
+  // With a table: the contact height (table + radius + margin, m) of every particle, for
+  // integrators that take the table as a position constraint in every substep (XPBD): a particle
+  // that reaches the table within the step is held there too, not only those below it at the start.
+  std::vector<double> table_z;
   size_t bending = 0;             // stencils[0 .. bending) are hinges
-  void clear() { stencils.clear(); table.clear(); bending = 0; }
+  void clear() { stencils.clear(); table.clear(); table_z.clear(); bending = 0; }
 };
 
 // Adds the terms' forces at velocities v to f (symplectic Euler, XPBD's external forces). An

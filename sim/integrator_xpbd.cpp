@@ -109,15 +109,33 @@ class Xpbd final : public Integrator {
   void advance(const Scene& sc, State& s, IntegratorStats* stats, const ForceTerms* terms) override {
     const size_t n = s.x.size();
     const double h = sc.dt / substeps_;
-    // Bending and contact terms: explicit forces at the step's start, held over its substeps and
-    // applied with gravity in the prediction (the same forces as the other integrators).
-    // The table, as in XPBD generally, is a position constraint in every substep (z >= its contact
-    // height, sticking friction), not a penalty.
-    ext_.assign(terms ? n : 0, Vec3{});
-    if (terms) add_term_forces(*terms, s.v, s.inv_mass, sc.dt, ext_, false);
-    table_.clear();
-    if (terms)
-      for (const TableTerm& t : terms->table) table_.push_back({t.p, s.x[t.p].z + t.depth});
+    // Bending and contact terms: compliant constraints, linearised at the step's start (the
+    // stencil's phi and gradient g, sim/force_terms.hpp), C(x) = phi + sum_i g_i . (x_i - x0_i),
+    // compliance 1 / k, projected after the links and anchors in every substep in stencil order;
+    // a hinge is an equality, a contact acts only while C < 0. Their dashpots (c along g) join the
+    // velocity pass. The table, as in XPBD generally, is a position constraint in every substep
+    // (z >= its contact height, sticking friction), not a penalty.
+    stencils_.clear();
+    if (terms) {
+      x0_.assign(s.x.begin(), s.x.end());
+      for (size_t k = 0; k < terms->stencils.size(); ++k) {
+        const Stencil& st = terms->stencils[k];
+        StencilC c;
+        c.st = &st;
+        c.contact = k >= terms->bending;
+        double gw2 = 0;
+        for (int i = 0; i < st.n; ++i) gw2 += s.inv_mass[st.p[i]] * dot(st.g[i], st.g[i]);
+        if (!(gw2 > 0)) continue;
+        c.gw2 = gw2;
+        c.at = st.k > 0 ? 1.0 / (st.k * (h * h)) : 0.0;
+        if (st.c > 0) {
+          const double ch = st.c * h;
+          c.fac = ch / (1.0 + ch * gw2);
+        }
+        stencils_.push_back(c);
+      }
+    }
+    const double* table_z = terms && terms->table_z.size() == n ? terms->table_z.data() : nullptr;
     const double h2 = h * h;
     const double* w = s.inv_mass.data();
 
@@ -228,7 +246,6 @@ class Xpbd final : public Integrator {
         xp[i] = x[i];
         if (w[i] == 0) { v[i] = {}; continue; }
         v[i] += gh;
-        if (!ext_.empty()) v[i] += ext_[i] * (h * w[i]);
         x[i] += v[i] * h;
       }
       if (multipliers) std::fill(lambda_.begin(), lambda_.end(), 0.0);
@@ -246,17 +263,39 @@ class Xpbd final : public Integrator {
           lambda_anchor_[k] += dl;
           x[a.p] += dl * a.w;
         }
+        for (const StencilC& c : stencils_) {
+          if (!(c.at > 0)) continue;
+          const double C = stencil_value(c, x);
+          if (c.contact && !(C < 0)) continue;
+          const double dl = -C / (c.gw2 + c.at);
+          for (int i = 0; i < c.st->n; ++i) {
+            const uint32_t p = c.st->p[i];
+            x[p] += c.st->g[i] * (dl * w[p]);
+          }
+        }
       }
 
-      for (const auto& [p, zf] : table_)
-        if (x[p].z < zf) {
-          x[p].z = zf;
-          x[p].x = xp[p].x;
-          x[p].y = xp[p].y;
-        }
+      if (table_z)
+        for (size_t p = 0; p < n; ++p)
+          if (w[p] > 0 && x[p].z < table_z[p]) {
+            x[p].z = table_z[p];
+            x[p].x = xp[p].x;
+            x[p].y = xp[p].y;
+          }
       for (size_t i = 0; i < n; ++i) v[i] = w[i] == 0 ? Vec3{} : (x[i] - xp[i]) * inv_h;
 
       damp_sweep(&x->x, &v->x);
+      for (const StencilC& c : stencils_) {
+        if (!(c.fac > 0)) continue;
+        if (c.contact && !(stencil_value(c, x) < 0)) continue;
+        double rate = 0;
+        for (int i = 0; i < c.st->n; ++i) rate += dot(c.st->g[i], v[c.st->p[i]]);
+        const double j = -c.fac * rate;
+        for (int i = 0; i < c.st->n; ++i) {
+          const uint32_t p = c.st->p[i];
+          v[p] += c.st->g[i] * (j * w[p]);
+        }
+      }
       for (const Anchor& a : anchors_) {
         if (!(a.fac > 0)) continue;
         v[a.p] += (v[a.p] - a.target_v) * (-a.fac * a.w);
@@ -269,8 +308,25 @@ class Xpbd final : public Integrator {
   }
 
  private:
-  std::vector<Vec3> ext_;  // scratch: the terms' forces this step
-  std::vector<std::pair<uint32_t, double>> table_;  // scratch: particles on the table, contact height
+  // A force-term stencil as a compliant constraint (see advance).
+  struct StencilC {
+    const Stencil* st = nullptr;
+    bool contact = false;  // inequality (C >= 0) rather than equality
+    double gw2 = 0;        // sum_i w_i |g_i|^2
+    double at = 0;         // tilde alpha = 1 / (k h^2); 0: no position constraint
+    double fac = 0;        // dashpot: c h / (1 + c h gw2); 0: none
+  };
+  // The linearised constraint value at x: phi + sum_i g_i . (x_i - x0_i), in the stencil's order.
+  double stencil_value(const StencilC& c, const Vec3* x) const {
+    double C = c.st->phi;
+    for (int i = 0; i < c.st->n; ++i) {
+      const uint32_t p = c.st->p[i];
+      C += dot(c.st->g[i], x[p] - x0_[p]);
+    }
+    return C;
+  }
+  std::vector<StencilC> stencils_;  // scratch: this step's stencils (pointers into the step's terms)
+  std::vector<Vec3> x0_;            // scratch: positions at the step's start
   struct Anchor {
     uint32_t p = 0;
     double w = 0;

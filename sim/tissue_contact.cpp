@@ -74,9 +74,11 @@ void TissueContact::terms(const Scene& sc, const State& s, const std::vector<dou
   const double* im = s.inv_mass.data();
   // Table.
   if (sc.table.present) {
+    out.table_z.resize(n);
+    for (uint32_t i = 0; i < n; ++i) out.table_z[i] = sc.table.height + radius[i] + cs.margin;
     for (uint32_t i = 0; i < n; ++i) {
       if (!(im[i] > 0)) continue;
-      const double depth = (sc.table.height + radius[i] + cs.margin) - s.x[i].z;
+      const double depth = out.table_z[i] - s.x[i].z;
       if (!(depth > 0)) continue;
       TableTerm t;
       t.p = i;
