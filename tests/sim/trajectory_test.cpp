@@ -392,8 +392,11 @@ TEST(Trajectory, ExpertRunsThroughTheDefaultScene) {
   EXPECT_GE(lc, 5);
   EXPECT_LE(lc, 10);
   // The cut runs near the antimesenteric borders (A: j = 15, B: j = 5): the cut link (jc, jc + 1)
-  // within one particle of the border particle (the soft default limbs lie collapsed on the table,
-  // the forks lift the wall near them, and the plane through the forks crosses the rising wall).
+  // within one particle of the border particle (the forks lie in the sagging lumens just above the
+  // border particles, and the plane through the forks crosses the walls that face each other).
+  // The must-show of issue 12: at least 9 layers in both limbs.
+  EXPECT_GE(fire["layers_anvil"].get<int>(), 9);
+  EXPECT_GE(fire["layers_cartridge"].get<int>(), 9);
   const int ja = fire["jc_a"], jb = fire["jc_b"];
   EXPECT_GE(ja, 15 - 2);
   EXPECT_LE(ja, 15 + 1);
