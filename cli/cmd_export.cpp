@@ -40,8 +40,10 @@ int run(const ExportOptions& o) {
   if (o.grid) {
     sim::TriMesh& g = meshes.back();
     g.vertices = w->state().x;
+    // The lattice as the paper draws it: the alive ring-1 stretch links (in-layer, cross-layer,
+    // seam); the quads' shear diagonals (sim/shear.hpp) would hide it.
     for (const sim::Link& lk : w->state().links)
-      if (lk.alive && lk.ring == 1) edges.push_back({lk.a, lk.b});
+      if (lk.alive && lk.ring == 1 && lk.kind != sim::LinkKind::Shear) edges.push_back({lk.a, lk.b});
     named.push_back({"particle_grid", &g, &edges});
   }
   sim::save_mesh(o.out, named, 1e3);  // millimetres
@@ -56,7 +58,7 @@ cli::Registrar reg({"export", "write the skinned meshes of a session at a time (
                       app.add_option("--time", o->time, "time in seconds (default: the end of the session)")
                           ->check(cli::time_seconds());
                       app.add_option("--out", o->out, "output file, .obj or .ply")->required();
-                      app.add_flag("--grid", o->grid, "also write the particle grid (ring-1 links) as lines");
+                      app.add_flag("--grid", o->grid, "also write the particle grid (ring-1 stretch links; shear diagonals left out) as lines");
                       return [o] { return run(*o); };
                     }});
 

@@ -390,7 +390,7 @@ TEST(ExportCli, GridIsOneLinePerAliveStretchLink) {
     // The alive ring-1 links of the replayed state, in creation order (the order written).
     std::vector<const sim::Link*> links;
     for (const sim::Link& lk : w->state().links)
-      if (lk.alive && lk.ring == 1) links.push_back(&lk);
+      if (lk.alive && lk.ring == 1 && lk.kind != sim::LinkKind::Shear) links.push_back(&lk);
     std::printf("[ numbers ] step %" PRId64 ": %zu line elements in OBJ, %zu in PLY; expected %" PRId64
                 " (alive ring-1 links in the state: %zu)\n",
                 step, g.lines.size(), p.groups.at("").lines.size(), expected, links.size());
