@@ -5,8 +5,9 @@
 #    they cannot be installed it prints why and exits 77 (ctest SKIP_RETURN_CODE).
 # 2. Builds the peer (sim/, record/, staplesim-peer-verify, staplesim-peer-record) for aarch64 with
 #    cmake/toolchain-aarch64.cmake, -O2 like the main build, and checks -ffp-contract=off reached it.
-# 3. x86-64 -> aarch64: the main build records the shipped expert session; under qemu-aarch64 the
-#    peer verifies (a) the first 10 s and (b) an excerpt (`staplesim excerpt`) from before the fire
+# 3. x86-64 -> aarch64: the main build records the shipped expert session up to 0.5 s after its
+#    fire (48 s; the withdrawal adds nothing to check); under qemu-aarch64 the peer verifies (a) the
+#    first 4 s (grasp approach and settling: the tissue model makes a step ~8x the old cost) and (b) an excerpt (`staplesim excerpt`) from before the fire
 #    to after the join, times read from the session's events table (not hard-coded: the trajectory
 #    and the physics change). Both must be bit for bit without --force, with the architecture noted.
 # 4. aarch64 -> x86-64: the peer records the first seconds of the same session under qemu; the main
@@ -15,7 +16,7 @@
 #    detects qemu-user itself (record::emulation(): the host's /proc/cpuinfo shows through). (a)
 #    and (b) pass --jobs 1 anyway, so a qemu that hides the host does not make them crawl.
 # Wall time: printed at the end (about 3 min on 2 idle cores, most of it emulated stepping); the
-# 10 s check runs in the background while the others run.
+# 4 s check runs in the background while the others run.
 set -euo pipefail
 main_build=$(cd "$1" && pwd)
 src=$(cd "$(dirname "$0")/../.." && pwd)
@@ -54,7 +55,7 @@ scene="$src/sessions/side_to_side.json"
 traj="$src/sessions/expert.trajectory.json"
 
 # --- x86-64 -> aarch64 -----------------------------------------------------------------------
-"$st" record --scene "$scene" --input "$traj" --out "$db" >/dev/null
+"$st" record --scene "$scene" --input "$traj" --seconds 48.5 --out "$db" >/dev/null
 meta() { sqlite3 "$1" "SELECT value FROM meta WHERE key = '$2'"; }
 steps=$(meta "$db" steps)
 dt=$(meta "$db" dt)
@@ -72,8 +73,8 @@ check_verified() {  # LOG WHAT: bit for bit, architecture noted, no refusal
   say "$2: $(grep '^bit-for-bit: ' "$1")"
 }
 
-# (a) the first 10 s, in the background (one emulated thread): the other checks use the second core.
-"${qemu[@]}" "$peer/staplesim-peer-verify" --jobs 1 --seconds 10 "$db" >"$work/verify_10s.log" 2>&1 &
+# (a) the first 4 s, in the background (one emulated thread): the other checks use the second core.
+"${qemu[@]}" "$peer/staplesim-peer-verify" --jobs 1 --seconds 4 "$db" >"$work/verify_10s.log" 2>&1 &
 pid_a=$!
 trap 'kill "$pid_a" 2>/dev/null || true' EXIT
 
@@ -130,9 +131,9 @@ say "aarch64 recording, 2 s: $(grep '^bit-for-bit: ' "$work/replay_aarch64.log")
 
 set +e; wait "$pid_a"; code=$?; set -e
 trap - EXIT
-[ "$code" -eq 0 ] || { cat "$work/verify_10s.log"; fail "first 10 s: the aarch64 verifier exited $code"; }
-check_verified "$work/verify_10s.log" "x86-64 recording, first 10 s"
-n10=$(python3 -c "print(min($steps, round(10 / $dt)))")
+[ "$code" -eq 0 ] || { cat "$work/verify_10s.log"; fail "first 4 s: the aarch64 verifier exited $code"; }
+check_verified "$work/verify_10s.log" "x86-64 recording, first 4 s"
+n10=$(python3 -c "print(min($steps, round(4 / $dt)))")
 grep -q "^bit-for-bit: $n10 steps (from step 0)" "$work/verify_10s.log" ||
-  { cat "$work/verify_10s.log"; fail "first 10 s: not the $n10 steps of the first 10 s"; }
+  { cat "$work/verify_10s.log"; fail "first 4 s: not the $n10 steps of the first 4 s"; }
 say "passed in $(( $(date +%s) - t_start )) s"
