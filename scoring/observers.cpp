@@ -63,7 +63,11 @@ void StrainObserver::after_step(const sim::World& w, const sim::InputFrame&, con
   const sim::State& s = w.state();
   int64_t over = 0;
   for (const sim::Link& l : s.links) {
-    if (!l.alive || l.ring != 1 || l.kind == sim::LinkKind::Seam || !(l.rest > 0)) continue;
+    // The wall's stretch links (in-layer, cross-layer); seam links and the quads' shear diagonals
+    // (sim/shear.hpp: they strain with the same stretch and would count it twice) are left out.
+    if (!l.alive || l.ring != 1 || l.kind == sim::LinkKind::Seam || l.kind == sim::LinkKind::Shear ||
+        !(l.rest > 0))
+      continue;
     const double e = (sim::norm(s.x[l.a] - s.x[l.b]) - l.rest) / l.rest;
     if (e > limit_) ++over;
     if (e > max_strain) {
