@@ -113,16 +113,15 @@ class ImplicitEuler final : public Integrator {
     if (s.warm_dv.size() != n) s.warm_dv.assign(n, Vec3{});
     diag_.resize(n);
     b_.resize(dim);
-    main_diag_.resize(dim);
-    inv_diag_.resize(dim);
+    pre_.resize(n);
+    z_.resize(dim);
     x_.resize(dim);
     r_.resize(dim);
     p_.resize(dim);
     q_.resize(dim);
     coupled_.resize(s.links.size());
 
-    // Particles: D_i = M (free) or I (pinned); rhs dt m g (free) or 0 (pinned); main_diag_ collects
-    // the coupled links' share of the diagonal.
+    // Particles: D_i = M (free) or I (pinned); rhs dt m g (free) or 0 (pinned).
     const Vec3 g = sc.gravity;
     for (size_t i = 0; i < n; ++i) {
       const bool freep = s.inv_mass[i] > 0;
@@ -133,9 +132,6 @@ class ImplicitEuler final : public Integrator {
       b_[3 * i] = bi.x;
       b_[3 * i + 1] = bi.y;
       b_[3 * i + 2] = bi.z;
-      main_diag_[3 * i] = 0;
-      main_diag_[3 * i + 1] = 0;
-      main_diag_[3 * i + 2] = 0;
     }
 
     // Links: force and Jacobian together (file comment). First the links that act, with |d|^2;
@@ -182,8 +178,6 @@ class ImplicitEuler final : public Integrator {
       const bool fa = im[a] > 0;
       __m128d baxy = _mm_loadu_pd(&b_[3 * a]);
       double baz = b_[3 * a + 2];
-      __m128d daxy = _mm_loadu_pd(&main_diag_[3 * a]);
-      double daz = main_diag_[3 * a + 2];
       const __m128d xaxy = _mm_loadu_pd(&X[a].x), vaxy = _mm_loadu_pd(&V[a].x);
       const double xaz = X[a].z, vaz = V[a].z;
       auto hi = [](__m128d v) { return _mm_cvtsd_f64(_mm_unpackhi_pd(v, v)); };
@@ -232,12 +226,6 @@ class ImplicitEuler final : public Integrator {
           c.zz = bzz;
           c.a = a;
           c.b = l.b;
-          const __m128d dxy = _mm_shuffle_pd(c0, c1, 2);  // (xx, yy)
-          daxy = _mm_add_pd(daxy, dxy);
-          daz += bzz;
-          double* db = &main_diag_[3 * l.b];
-          _mm_storeu_pd(db, _mm_add_pd(_mm_loadu_pd(db), dxy));
-          db[2] += bzz;
         } else {  // one end pinned: B on the free end's diagonal block
           Sym3& D = diag_[fa ? a : l.b];
           D.xx += _mm_cvtsd_f64(c0); D.yy += byy; D.zz += bzz;
@@ -246,15 +234,12 @@ class ImplicitEuler final : public Integrator {
       } while (m < ns && links[sel_[m]].a == a);
       _mm_storeu_pd(&b_[3 * a], baxy);
       b_[3 * a + 2] = baz;
-      _mm_storeu_pd(&main_diag_[3 * a], daxy);
-      main_diag_[3 * a + 2] = daz;
     }
 #else
     while (m < ns) {
       const uint32_t a = links[sel_[m]].a;
       const bool fa = im[a] > 0;
       double bax = b_[3 * a], bay = b_[3 * a + 1], baz = b_[3 * a + 2];
-      double dax = main_diag_[3 * a], day = main_diag_[3 * a + 1], daz = main_diag_[3 * a + 2];
       do {
         const Link& l = links[sel_[m]];
         const double len = len_[m], inv_len = inv_len_[m];
@@ -280,9 +265,6 @@ class ImplicitEuler final : public Integrator {
         }
         if (fa && fb) {
           coupled_[nc++] = CoupledLink{bxx, bxy, bxy, byy, bxz, byz, bzz, a, l.b};
-          dax += bxx; day += byy; daz += bzz;
-          double* db = &main_diag_[3 * l.b];
-          db[0] += bxx; db[1] += byy; db[2] += bzz;
         } else {  // one end pinned: B on the free end's diagonal block
           Sym3& D = diag_[fa ? a : l.b];
           D.xx += bxx; D.yy += byy; D.zz += bzz;
@@ -290,7 +272,6 @@ class ImplicitEuler final : public Integrator {
         }
       } while (m < ns && links[sel_[m]].a == a);
       b_[3 * a] = bax; b_[3 * a + 1] = bay; b_[3 * a + 2] = baz;
-      main_diag_[3 * a] = dax; main_diag_[3 * a + 1] = day; main_diag_[3 * a + 2] = daz;
     }
 #endif
     nc_ = nc;
@@ -314,7 +295,8 @@ class ImplicitEuler final : public Integrator {
     // Force terms (sim/force_terms.hpp): table penalties on the diagonal blocks; stencils as rank-1
     // blocks w g g^T, w = dt^2 k + dt c, with rhs -g (dt k phi + w g.v0) (K = -k g g^T, D = -c g g^T).
     // Entries of pinned particles are left out (their rows stay the identity).
-    ns_ = 0;
+    hinge_.clear();
+    general_.clear();
     if (terms) {
       for (const TableTerm& t : terms->table) {
         const uint32_t p = t.p;
@@ -326,51 +308,106 @@ class ImplicitEuler final : public Integrator {
         b_[3 * p + 1] += dt * (-t.ct * V[p].y);
         b_[3 * p + 2] += dt * (t.k * t.depth - t.c * V[p].z) - dt2 * t.k * V[p].z;
       }
-      stencil_.resize(terms->stencils.size());
+      // Rows for the product: a hinge's two midpoint pairs share one gradient (sim/bending.hpp), so
+      // it keeps 4 gradients for 6 particles; other stencils keep one per particle. The product
+      // uses the gradients unmasked (p is exactly 0 on pinned particles, and their rows of y are
+      // reset to the identity's afterwards); the right-hand side and the preconditioner leave
+      // pinned particles out.
       for (size_t k = 0; k < terms->stencils.size(); ++k) {
         const Stencil& st = terms->stencils[k];
         const bool tissue = k < terms->bending;  // hinges are tissue dashpots; contacts are not
         const double c = tissue ? damping_of(st.k, st.c) : st.c;
-        StencilRow& row = stencil_[ns_];
-        row.n = st.n;
-        row.w = dt2 * st.k + dt * c;
+        const double w = dt2 * st.k + dt * c;
         double rate = 0;
         bool any = false;
         for (int i = 0; i < st.n; ++i) {
-          const uint32_t p = st.p[i];
-          row.p[i] = p;
-          const bool fr = im[p] > 0;
-          any = any || fr;
-          rate += dot(st.g[i], V[p]);
-          row.g[3 * i] = fr ? st.g[i].x : 0.0;
-          row.g[3 * i + 1] = fr ? st.g[i].y : 0.0;
-          row.g[3 * i + 2] = fr ? st.g[i].z : 0.0;
+          any = any || im[st.p[i]] > 0;
+          rate += dot(st.g[i], V[st.p[i]]);
         }
         if (!any) continue;
-        const double coef = -(dt * st.k * st.phi + row.w * rate);
+        const double coef = -(dt * st.k * st.phi + w * rate);
         for (int i = 0; i < st.n; ++i) {
-          const uint32_t p = row.p[i];
-          for (int c3 = 0; c3 < 3; ++c3) {
-            b_[3 * p + c3] += row.g[3 * i + c3] * coef;
-            main_diag_[3 * p + c3] += row.w * (row.g[3 * i + c3] * row.g[3 * i + c3]);
-          }
+          const uint32_t p = st.p[i];
+          if (!(im[p] > 0)) continue;
+          b_[3 * p] += st.g[i].x * coef;
+          b_[3 * p + 1] += st.g[i].y * coef;
+          b_[3 * p + 2] += st.g[i].z * coef;
         }
-        ++ns_;
+        auto same = [](const Vec3& u, const Vec3& v) { return u.x == v.x && u.y == v.y && u.z == v.z; };
+        if (st.n == 6 && same(st.g[2], st.g[3]) && same(st.g[4], st.g[5])) {
+          HingeRow row;
+          for (int i = 0; i < 6; ++i) row.p[i] = st.p[i];
+          const Vec3* gs[4] = {&st.g[0], &st.g[1], &st.g[2], &st.g[4]};
+          for (int j = 0; j < 4; ++j) {
+            row.g[3 * j] = gs[j]->x;
+            row.g[3 * j + 1] = gs[j]->y;
+            row.g[3 * j + 2] = gs[j]->z;
+          }
+          row.w = w;
+          hinge_.push_back(row);
+        } else {
+          StencilRow row;
+          row.n = st.n;
+          row.w = w;
+          for (int i = 0; i < st.n; ++i) {
+            row.p[i] = st.p[i];
+            row.g[3 * i] = st.g[i].x;
+            row.g[3 * i + 1] = st.g[i].y;
+            row.g[3 * i + 2] = st.g[i].z;
+          }
+          general_.push_back(row);
+        }
       }
     }
+    pinned_.clear();
+    for (uint32_t i = 0; i < n; ++i)
+      if (!(im[i] > 0)) pinned_.push_back(i);
 
-    // Jacobi preconditioner (as Eigen's DiagonalPreconditioner: 1 where the diagonal is 0), and
-    // max |b| for the scaling below.
+    // Block-Jacobi preconditioner: the inverse of each particle's 3 x 3 diagonal block of A
+    // (D_i, the coupled links' B at both ends, the stencils' w g_i g_i^T of free particles), in a
+    // fixed order (particles, links, stencils); max |b| for the scaling below.
     double bmax = 0;
     dblock_.resize(n);
     for (size_t i = 0; i < n; ++i) {
       const Sym3& di = diag_[i];
       dblock_[i] = DiagBlock{di.xx, di.xy, di.xy, di.yy, di.xz, di.yz, di.zz};
-      const double dg[3] = {di.xx, di.yy, di.zz};
-      for (int c = 0; c < 3; ++c) {
-        const double a = dg[c] + main_diag_[3 * i + c];
-        inv_diag_[3 * i + c] = a != 0 ? 1.0 / a : 1.0;
-        bmax = std::max(bmax, std::fabs(b_[3 * i + c]));
+      pre_[i] = di;
+      for (int c = 0; c < 3; ++c) bmax = std::max(bmax, std::fabs(b_[3 * i + c]));
+    }
+    auto add_block = [](Sym3& P, const CoupledLink& l) {
+      P.xx += l.xx; P.yy += l.yy; P.zz += l.zz;
+      P.xy += l.xy; P.xz += l.xz; P.yz += l.yz;
+    };
+    for (size_t k = 0; k < nc_; ++k) {
+      add_block(pre_[coupled_[k].a], coupled_[k]);
+      add_block(pre_[coupled_[k].b], coupled_[k]);
+    }
+    auto add_outer = [&](uint32_t p, double w, const double* gi) {
+      if (!(im[p] > 0)) return;
+      Sym3& P = pre_[p];
+      const double wx = w * gi[0], wy = w * gi[1], wz = w * gi[2];
+      P.xx += wx * gi[0]; P.yy += wy * gi[1]; P.zz += wz * gi[2];
+      P.xy += wx * gi[1]; P.xz += wx * gi[2]; P.yz += wy * gi[2];
+    };
+    for (const HingeRow& h : hinge_) {
+      static constexpr int kG[6] = {0, 1, 2, 2, 3, 3};
+      for (int i = 0; i < 6; ++i) add_outer(h.p[i], h.w, h.g + 3 * kG[i]);
+    }
+    for (const StencilRow& r : general_)
+      for (int i = 0; i < r.n; ++i) add_outer(r.p[i], r.w, r.g + 3 * i);
+    for (size_t i = 0; i < n; ++i) {
+      // Inverse by the adjugate (SPD block: det > 0); a singular or non-finite block falls back to
+      // the inverse of its diagonal (1 where it is 0).
+      const Sym3 P = pre_[i];
+      const double cxx = P.yy * P.zz - P.yz * P.yz, cxy = P.xz * P.yz - P.xy * P.zz, cxz = P.xy * P.yz - P.xz * P.yy;
+      const double cyy = P.xx * P.zz - P.xz * P.xz, cyz = P.xy * P.xz - P.xx * P.yz, czz = P.xx * P.yy - P.xy * P.xy;
+      const double det = (P.xx * cxx + P.xy * cxy) + P.xz * cxz;
+      Sym3& Q = pre_[i];
+      if (det > 0 && std::isfinite(det)) {
+        const double id = 1.0 / det;
+        Q = Sym3{cxx * id, cyy * id, czz * id, cxy * id, cxz * id, cyz * id};
+      } else {
+        Q = Sym3{P.xx != 0 ? 1.0 / P.xx : 1.0, P.yy != 0 ? 1.0 / P.yy : 1.0, P.zz != 0 ? 1.0 / P.zz : 1.0, 0, 0, 0};
       }
     }
 
@@ -434,14 +471,19 @@ class ImplicitEuler final : public Integrator {
     double w;
     int n;
   };
+  // A hinge: particles p[0..5], gradients g0, g1 of p0, p1, g2 of p2 and p3, g3 of p4 and p5.
+  struct alignas(64) HingeRow {
+    uint32_t p[6];
+    double g[12];
+    double w;
+  };
 
   // y = A p; returns p.Ap when Quad (sum of the block quadratic forms, file comment). With Update,
-  // first p = M^-1 r + beta p (CG's direction update, fused into the particle pass).
+  // first p = z + beta p, z = M^-1 r (CG's direction update, fused into the particle pass).
   // Links come in runs of equal a (sim/grid.cpp: each particle's links are consecutive): y_a is kept
   // in registers over a run, in the same order of additions as one link at a time.
   template <bool Quad, bool Update>
-  double product(size_t n, double* p, double* y, const double* r = nullptr, double beta = 0) const {
-    const double* md = inv_diag_.data();
+  double product(size_t n, double* p, double* y, const double* z = nullptr, double beta = 0) const {
     const DiagBlock* D = dblock_.data();
     double qd[4] = {0, 0, 0, 0};  // lane k mod 4 of the particles' quadratic forms
     for (size_t k = 0; k < n; ++k) {
@@ -452,8 +494,8 @@ class ImplicitEuler final : public Integrator {
       __m128d pxy = _mm_loadu_pd(pk);
       double pz = pk[2];
       if (Update) {
-        pxy = _mm_add_pd(_mm_mul_pd(_mm_loadu_pd(md + 3 * k), _mm_loadu_pd(r + 3 * k)), _mm_mul_pd(_mm_set1_pd(beta), pxy));
-        pz = md[3 * k + 2] * r[3 * k + 2] + beta * pz;
+        pxy = _mm_add_pd(_mm_loadu_pd(z + 3 * k), _mm_mul_pd(_mm_set1_pd(beta), pxy));
+        pz = z[3 * k + 2] + beta * pz;
         _mm_storeu_pd(pk, pxy);
         pk[2] = pz;
       }
@@ -470,9 +512,9 @@ class ImplicitEuler final : public Integrator {
       }
 #else
       if (Update) {
-        pk[0] = md[3 * k] * r[3 * k] + beta * pk[0];
-        pk[1] = md[3 * k + 1] * r[3 * k + 1] + beta * pk[1];
-        pk[2] = md[3 * k + 2] * r[3 * k + 2] + beta * pk[2];
+        pk[0] = z[3 * k] + beta * pk[0];
+        pk[1] = z[3 * k + 1] + beta * pk[1];
+        pk[2] = z[3 * k + 2] + beta * pk[2];
       }
       const double px = pk[0], py = pk[1], pz = pk[2];
       const double yx = (d.xx * px + d.xy * py) + d.xz * pz;
@@ -543,13 +585,68 @@ class ImplicitEuler final : public Integrator {
 #endif
       if (Quad) ql[run++ & 3] += qrun;
     }
-    // Force-term stencils, in their order: sp = sum_i ((gx px + gy py) + gz pz), y_i += g_i (w sp).
-    double qs = 0;
-    for (size_t t = 0; t < ns_; ++t) {
-      const StencilRow& st = stencil_[t];
+    // Hinge stencils, in their order: sp = (g0.p0 + g1.p1) + (g2.(p2 + p3) + g3.(p4 + p5)),
+    // y_i += g_i (w sp). Each dot product is (gx px + gy py) + gz pz; (x, y) go through one SSE2
+    // register, lane by lane the operations of the scalar code.
+    double qs[2] = {0, 0};  // hinges, other stencils
+    for (const HingeRow& h : hinge_) {
+      const double* p0 = p + 3 * h.p[0];
+      const double* p1 = p + 3 * h.p[1];
+      const double* p2 = p + 3 * h.p[2];
+      const double* p3 = p + 3 * h.p[3];
+      const double* p4 = p + 3 * h.p[4];
+      const double* p5 = p + 3 * h.p[5];
+      const double* g = h.g;
+#if defined(__SSE2__) && !defined(STAPLESIM_SCALAR)
+      auto dot2 = [](const double* gg, __m128d v, double vz) {
+        const __m128d w = _mm_mul_pd(_mm_loadu_pd(gg), v);
+        return (_mm_cvtsd_f64(w) + _mm_cvtsd_f64(_mm_unpackhi_pd(w, w))) + gg[2] * vz;
+      };
+      const double d0 = dot2(g, _mm_loadu_pd(p0), p0[2]);
+      const double d1 = dot2(g + 3, _mm_loadu_pd(p1), p1[2]);
+      const double d2 = dot2(g + 6, _mm_add_pd(_mm_loadu_pd(p2), _mm_loadu_pd(p3)), p2[2] + p3[2]);
+      const double d3 = dot2(g + 9, _mm_add_pd(_mm_loadu_pd(p4), _mm_loadu_pd(p5)), p4[2] + p5[2]);
+      const double sp = (d0 + d1) + (d2 + d3);
+      const double ws = h.w * sp;
+      const __m128d wsv = _mm_set1_pd(ws);
+      auto add = [&](const uint32_t i, __m128d sxy, double sz) {
+        double* yi = y + 3 * i;
+        _mm_storeu_pd(yi, _mm_add_pd(_mm_loadu_pd(yi), sxy));
+        yi[2] += sz;
+      };
+      const __m128d s0 = _mm_mul_pd(_mm_loadu_pd(g), wsv), s1 = _mm_mul_pd(_mm_loadu_pd(g + 3), wsv);
+      const __m128d s2 = _mm_mul_pd(_mm_loadu_pd(g + 6), wsv), s3 = _mm_mul_pd(_mm_loadu_pd(g + 9), wsv);
+      const double z0 = g[2] * ws, z1 = g[5] * ws, z2 = g[8] * ws, z3 = g[11] * ws;
+      add(h.p[0], s0, z0);
+      add(h.p[1], s1, z1);
+      add(h.p[2], s2, z2);
+      add(h.p[3], s2, z2);
+      add(h.p[4], s3, z3);
+      add(h.p[5], s3, z3);
+#else
+      auto dot3 = [](const double* gg, double vx, double vy, double vz) { return (gg[0] * vx + gg[1] * vy) + gg[2] * vz; };
+      const double d0 = dot3(g, p0[0], p0[1], p0[2]);
+      const double d1 = dot3(g + 3, p1[0], p1[1], p1[2]);
+      const double d2 = dot3(g + 6, p2[0] + p3[0], p2[1] + p3[1], p2[2] + p3[2]);
+      const double d3 = dot3(g + 9, p4[0] + p5[0], p4[1] + p5[1], p4[2] + p5[2]);
+      const double sp = (d0 + d1) + (d2 + d3);
+      const double ws = h.w * sp;
+      double sv[12];
+      for (int j = 0; j < 12; ++j) sv[j] = g[j] * ws;
+      static constexpr int kG[6] = {0, 1, 2, 2, 3, 3};
+      for (int i = 0; i < 6; ++i) {
+        double* yi = y + 3 * h.p[i];
+        yi[0] += sv[3 * kG[i]];
+        yi[1] += sv[3 * kG[i] + 1];
+        yi[2] += sv[3 * kG[i] + 2];
+      }
+#endif
+      if (Quad) qs[0] += ws * sp;
+    }
+    // Other stencils (contacts), in their order: sp = sum_i ((gx px + gy py) + gz pz).
+    for (const StencilRow& st : general_) {
       double sp = 0;
 #if defined(__SSE2__) && !defined(STAPLESIM_SCALAR)
-      // (x, y) in one register: lane by lane the operations of the scalar code below.
       for (int i = 0; i < st.n; ++i) {
         const double* pi = p + 3 * st.p[i];
         const __m128d w = _mm_mul_pd(_mm_loadu_pd(st.g + 3 * i), _mm_loadu_pd(pi));
@@ -575,44 +672,55 @@ class ImplicitEuler final : public Integrator {
         yi[2] += st.g[3 * i + 2] * ws;
       }
 #endif
-      if (Quad) qs += ws * sp;
+      if (Quad) qs[1] += ws * sp;
     }
-    return (((qd[0] + qd[1]) + (qd[2] + qd[3])) + ((ql[0] + ql[1]) + (ql[2] + ql[3]))) + qs;
+    // Pinned rows are the identity (their p is 0, so the stencils added nothing to p.Ap).
+    for (const uint32_t i : pinned_) {
+      y[3 * i] = p[3 * i];
+      y[3 * i + 1] = p[3 * i + 1];
+      y[3 * i + 2] = p[3 * i + 2];
+    }
+    return (((qd[0] + qd[1]) + (qd[2] + qd[3])) + ((ql[0] + ql[1]) + (ql[2] + ql[3]))) + (qs[0] + qs[1]);
   }
 
-  // Preconditioned CG on A x = b from the guess in x_ (Eigen's conjugate_gradient, fused).
+  // z_k = P_k r_k (P_k the inverse block of particle k); returns r_k.z_k, adds |r_k|^2 to *r2.
+  double precondition(size_t k, const double* r, double* z, double* r2) const {
+    const Sym3& P = pre_[k];
+    const double rx = r[3 * k], ry = r[3 * k + 1], rz = r[3 * k + 2];
+    const double zx = (P.xx * rx + P.xy * ry) + P.xz * rz;
+    const double zy = (P.xy * rx + P.yy * ry) + P.yz * rz;
+    const double zz = (P.xz * rx + P.yz * ry) + P.zz * rz;
+    z[3 * k] = zx;
+    z[3 * k + 1] = zy;
+    z[3 * k + 2] = zz;
+    *r2 += (rx * rx + ry * ry) + rz * rz;
+    return (rx * zx + ry * zy) + rz * zz;
+  }
+
+  // Preconditioned CG on A x = b from the guess in x_ (Eigen's conjugate_gradient, fused; the
+  // preconditioner is block Jacobi). Reductions run per particle, particle k into accumulator
+  // k mod 4 (Sum4), in plain scalar code shared by both builds.
   void solve(size_t n, int* iterations, double* residual) {
-    const size_t dim = 3 * n;
     double* x = x_.data();
     double* r = r_.data();
+    double* z = z_.data();
     double* p = p_.data();
     double* q = q_.data();
     const double* b = b_.data();
-    const double* md = inv_diag_.data();
 
-    // r = b - A x, |b|^2, |r|^2, p = M^-1 r, r.p.
+    // r = b - A x, |b|^2, |r|^2, p = z = P r, r.z.
     product<false, false>(n, x, q);
-    Sum4 bb, rr, rz;
-    auto init = [&](size_t k, double& b2, double& r2a, double& rza) {
-      const double rk = b[k] - q[k];
-      const double zk = md[k] * rk;
-      r[k] = rk;
-      p[k] = zk;
-      b2 += b[k] * b[k];
-      r2a += rk * rk;
-      rza += rk * zk;
-    };
-    size_t k0 = 0;
-    for (; k0 + 4 <= dim; k0 += 4) {
-      init(k0, bb.s0, rr.s0, rz.s0);
-      init(k0 + 1, bb.s1, rr.s1, rz.s1);
-      init(k0 + 2, bb.s2, rr.s2, rz.s2);
-      init(k0 + 3, bb.s3, rr.s3, rz.s3);
+    double bb[4] = {0, 0, 0, 0}, rr[4] = {0, 0, 0, 0}, rz[4] = {0, 0, 0, 0};
+    for (size_t k = 0; k < n; ++k) {
+      for (int c = 0; c < 3; ++c) {
+        const size_t j = 3 * k + c;
+        r[j] = b[j] - q[j];
+        bb[k & 3] += b[j] * b[j];
+      }
+      rz[k & 3] += precondition(k, r, p, &rr[k & 3]);
     }
-    if (k0 < dim) init(k0, bb.s0, rr.s0, rz.s0);
-    if (k0 + 1 < dim) init(k0 + 1, bb.s1, rr.s1, rz.s1);
-    if (k0 + 2 < dim) init(k0 + 2, bb.s2, rr.s2, rz.s2);
-    const double rhs2 = bb.total();
+    auto total = [](const double* a) { return (a[0] + a[1]) + (a[2] + a[3]); };
+    const double rhs2 = total(bb);
     if (rhs2 == 0) {
       std::fill(x_.begin(), x_.end(), 0.0);
       *iterations = 0;
@@ -621,62 +729,26 @@ class ImplicitEuler final : public Integrator {
       return;
     }
     const double threshold = std::max(tol_ * tol_ * std::max(rhs2, floor2_), DBL_MIN);
-    double r2 = rr.total();
-    double abs_new = rz.total();
+    double r2 = total(rr);
+    double abs_new = total(rz);
     int i = 0;
     if (!(r2 < threshold)) {
       double beta = 0;
       while (i < max_it_) {
-        const double alpha = abs_new / (i == 0 ? product<true, false>(n, p, q) : product<true, true>(n, p, q, r, beta));
-        Sum4 r2s, rzs;
-        size_t k = 0;
-        auto upd = [&](size_t j, double& a2, double& az) {
-          x[j] += alpha * p[j];
-          const double rj = r[j] - alpha * q[j];
-          r[j] = rj;
-          a2 += rj * rj;
-          az += rj * (md[j] * rj);
-        };
-#if defined(__SSE2__) && !defined(STAPLESIM_SCALAR)
-        {  // lanes (0, 1) and (2, 3) in two registers: the same operations per lane as upd()
-          const __m128d al = _mm_set1_pd(alpha);
-          __m128d a01 = _mm_setzero_pd(), a23 = _mm_setzero_pd(), z01 = _mm_setzero_pd(), z23 = _mm_setzero_pd();
-          for (; k + 4 <= dim; k += 4) {
-            _mm_storeu_pd(x + k, _mm_add_pd(_mm_loadu_pd(x + k), _mm_mul_pd(al, _mm_loadu_pd(p + k))));
-            _mm_storeu_pd(x + k + 2, _mm_add_pd(_mm_loadu_pd(x + k + 2), _mm_mul_pd(al, _mm_loadu_pd(p + k + 2))));
-            const __m128d r01 = _mm_sub_pd(_mm_loadu_pd(r + k), _mm_mul_pd(al, _mm_loadu_pd(q + k)));
-            const __m128d r23 = _mm_sub_pd(_mm_loadu_pd(r + k + 2), _mm_mul_pd(al, _mm_loadu_pd(q + k + 2)));
-            _mm_storeu_pd(r + k, r01);
-            _mm_storeu_pd(r + k + 2, r23);
-            a01 = _mm_add_pd(a01, _mm_mul_pd(r01, r01));
-            a23 = _mm_add_pd(a23, _mm_mul_pd(r23, r23));
-            z01 = _mm_add_pd(z01, _mm_mul_pd(r01, _mm_mul_pd(_mm_loadu_pd(md + k), r01)));
-            z23 = _mm_add_pd(z23, _mm_mul_pd(r23, _mm_mul_pd(_mm_loadu_pd(md + k + 2), r23)));
+        const double alpha = abs_new / (i == 0 ? product<true, false>(n, p, q) : product<true, true>(n, p, q, z, beta));
+        double r2s[4] = {0, 0, 0, 0}, rzs[4] = {0, 0, 0, 0};
+        for (size_t k = 0; k < n; ++k) {
+          for (int c = 0; c < 3; ++c) {
+            const size_t j = 3 * k + c;
+            x[j] += alpha * p[j];
+            r[j] -= alpha * q[j];
           }
-          r2s.s0 = _mm_cvtsd_f64(a01);
-          r2s.s1 = _mm_cvtsd_f64(_mm_unpackhi_pd(a01, a01));
-          r2s.s2 = _mm_cvtsd_f64(a23);
-          r2s.s3 = _mm_cvtsd_f64(_mm_unpackhi_pd(a23, a23));
-          rzs.s0 = _mm_cvtsd_f64(z01);
-          rzs.s1 = _mm_cvtsd_f64(_mm_unpackhi_pd(z01, z01));
-          rzs.s2 = _mm_cvtsd_f64(z23);
-          rzs.s3 = _mm_cvtsd_f64(_mm_unpackhi_pd(z23, z23));
+          rzs[k & 3] += precondition(k, r, z, &r2s[k & 3]);
         }
-#else
-        for (; k + 4 <= dim; k += 4) {
-          upd(k, r2s.s0, rzs.s0);
-          upd(k + 1, r2s.s1, rzs.s1);
-          upd(k + 2, r2s.s2, rzs.s2);
-          upd(k + 3, r2s.s3, rzs.s3);
-        }
-#endif
-        if (k < dim) upd(k, r2s.s0, rzs.s0);
-        if (k + 1 < dim) upd(k + 1, r2s.s1, rzs.s1);
-        if (k + 2 < dim) upd(k + 2, r2s.s2, rzs.s2);
-        r2 = r2s.total();
+        r2 = total(r2s);
         if (r2 < threshold) break;
         const double abs_old = abs_new;
-        abs_new = rzs.total();
+        abs_new = total(rzs);
         beta = abs_new / abs_old;
         ++i;
       }
@@ -695,13 +767,15 @@ class ImplicitEuler final : public Integrator {
   std::vector<uint32_t> sel_;         // links that act this step
   std::vector<double> len_, inv_len_;  // their |d| (first |d|^2) and 1 / |d|
   size_t nc_ = 0;
-  std::vector<StencilRow> stencil_;  // force-term stencils that act this step
-  size_t ns_ = 0;
+  std::vector<HingeRow> hinge_;       // hinge stencils that act this step
+  std::vector<StencilRow> general_;  // other force-term stencils that act this step
+  std::vector<uint32_t> pinned_;     // pinned particles (identity rows)
+  std::vector<Sym3> pre_;            // block-Jacobi preconditioner: inverse diagonal blocks
   bool compensate_ = false;
   double dt_ = 0;
   bool capped_ = false;
   double floor2_ = 0;  // (gravity impulse)^2 in the solve's scaling
-  std::vector<double> b_, main_diag_, inv_diag_, x_, r_, p_, q_;
+  std::vector<double> b_, x_, r_, z_, p_, q_;
 };
 
 }  // namespace

@@ -100,7 +100,10 @@ void TissueContact::terms(const Scene& sc, const State& s, const std::vector<dou
     return;
   }
 
-  // Bin the particles.
+  // Grid over the particles' bounding box; the quads, inflated by r_c, are binned into the cells
+  // their bounding box overlaps (counting sort in quad order, so each cell lists its quads in
+  // index order); each particle then tests the quads of its own cell only (one cell per particle:
+  // every pair once).
   Vec3 lo = s.x[0], hi = s.x[0];
   for (const Vec3& p : s.x)
     for (int k = 0; k < 3; ++k) {
@@ -124,20 +127,47 @@ void TissueContact::terms(const Scene& sc, const State& s, const std::vector<dou
     long long c = static_cast<long long>((v - lo[k]) * inv_h);
     return std::clamp<long long>(c, 0, d[k] - 1);
   };
+
+  // Alive quads: inflated bounding box, bounding sphere (centre: corner average, radius + r_c),
+  // and their cell ranges.
+  qbox_.clear();
+  for (uint32_t qi = 0; qi < s.quads.size(); ++qi) {
+    const Quad& q = s.quads[qi];
+    if (!q.alive()) continue;
+    const Vec3 &c0 = s.x[q.p[0]], &c1 = s.x[q.p[1]], &c2 = s.x[q.p[2]], &c3 = s.x[q.p[3]];
+    QuadBox b;
+    b.quad = qi;
+    b.lo = c0;
+    b.hi = c0;
+    for (const Vec3* c : {&c1, &c2, &c3})
+      for (int k = 0; k < 3; ++k) {
+        b.lo[k] = std::min(b.lo[k], (*c)[k]);
+        b.hi[k] = std::max(b.hi[k], (*c)[k]);
+      }
+    for (int k = 0; k < 3; ++k) {
+      b.lo[k] -= rc_max;
+      b.hi[k] += rc_max;
+    }
+    b.c = ((c0 + c1) + (c2 + c3)) * 0.25;
+    const double qr = std::sqrt(std::max(std::max(norm2(c0 - b.c), norm2(c1 - b.c)), std::max(norm2(c2 - b.c), norm2(c3 - b.c)))) + rc_max;
+    b.r2 = qr * qr;
+    for (int k = 0; k < 3; ++k) {
+      b.c0[k] = static_cast<int32_t>(cell_coord(b.lo[k], k));
+      b.c1[k] = static_cast<int32_t>(cell_coord(b.hi[k], k));
+    }
+    qbox_.push_back(b);
+  }
   cell_start_.assign(cells + 1, 0);
-  cell_of_.resize(n);
-  for (uint32_t i = 0; i < n; ++i) {
-    const size_t c = static_cast<size_t>(cell_coord(s.x[i].x, 0) + d[0] * (cell_coord(s.x[i].y, 1) + d[1] * cell_coord(s.x[i].z, 2)));
-    cell_of_[i] = static_cast<uint32_t>(c);
-    ++cell_start_[c + 1];
-  }
+  auto each_cell = [&](const QuadBox& b, auto&& fn) {
+    for (long long cz = b.c0[2]; cz <= b.c1[2]; ++cz)
+      for (long long cy = b.c0[1]; cy <= b.c1[1]; ++cy)
+        for (long long cx = b.c0[0]; cx <= b.c1[0]; ++cx) fn(static_cast<size_t>(cx + d[0] * (cy + d[1] * cz)));
+  };
+  for (const QuadBox& b : qbox_) each_cell(b, [&](size_t c) { ++cell_start_[c + 1]; });
   for (size_t c = 0; c < cells; ++c) cell_start_[c + 1] += cell_start_[c];
-  cell_items_.resize(n);
-  {
-    std::vector<uint32_t>& fill = cell_of_;  // reuse: cell index -> next free slot below
-    std::vector<uint32_t> next(cell_start_.begin(), cell_start_.end() - 1);
-    for (uint32_t i = 0; i < n; ++i) cell_items_[next[fill[i]]++] = i;
-  }
+  cell_items_.resize(cell_start_[cells]);
+  cell_of_.assign(cell_start_.begin(), cell_start_.end() - 1);  // next free slot per cell
+  for (uint32_t k = 0; k < qbox_.size(); ++k) each_cell(qbox_[k], [&](size_t c) { cell_items_[cell_of_[c]++] = k; });
 
   auto excluded = [&](uint32_t p, const Quad& q) {
     const uint32_t* b = nb_.data() + nb_start_[p];
@@ -148,70 +178,45 @@ void TissueContact::terms(const Scene& sc, const State& s, const std::vector<dou
   };
 
   double min_phi = 0;
-  for (uint32_t qi = 0; qi < s.quads.size(); ++qi) {
-    const Quad& q = s.quads[qi];
-    if (!q.alive()) continue;
-    const Vec3 &c0 = s.x[q.p[0]], &c1 = s.x[q.p[1]], &c2 = s.x[q.p[2]], &c3 = s.x[q.p[3]];
-    if (!(im[q.p[0]] > 0) && !(im[q.p[1]] > 0) && !(im[q.p[2]] > 0) && !(im[q.p[3]] > 0)) {
-      // a quad of pinned particles still pushes free particles
+  for (uint32_t p = 0; p < n; ++p) {
+    const Vec3& xp = s.x[p];
+    const size_t c = static_cast<size_t>(cell_coord(xp.x, 0) + d[0] * (cell_coord(xp.y, 1) + d[1] * cell_coord(xp.z, 2)));
+    for (uint32_t k = cell_start_[c]; k < cell_start_[c + 1]; ++k) {
+      const QuadBox& b = qbox_[cell_items_[k]];
+      if (xp.x < b.lo.x || xp.x > b.hi.x || xp.y < b.lo.y || xp.y > b.hi.y || xp.z < b.lo.z || xp.z > b.hi.z) continue;
+      if (norm2(xp - b.c) > b.r2) continue;
+      const Quad& q = s.quads[b.quad];
+      if (!cs.self && limb[p] == q.limb) continue;
+      if (excluded(p, q)) continue;
+      const Vec3 &c0 = s.x[q.p[0]], &c1 = s.x[q.p[1]], &c2 = s.x[q.p[2]], &c3 = s.x[q.p[3]];
+      ++st.candidates;
+      const double rc = (cs.thickness >= 0 ? cs.thickness : radius[p]) + cs.margin;
+      double wa[3], wb[3];
+      const double da = closest_on_triangle(xp, c0, c1, c2, wa);
+      const double db = closest_on_triangle(xp, c0, c2, c3, wb);
+      const bool first = da <= db;
+      const double d2 = first ? da : db;
+      if (!(d2 < rc * rc) || !(d2 > 0)) continue;
+      const double* w = first ? wa : wb;
+      const uint32_t t1 = first ? q.p[1] : q.p[2], t2 = first ? q.p[2] : q.p[3];
+      const Vec3 cp = first ? (c0 * w[0] + c1 * w[1]) + c2 * w[2] : (c0 * w[0] + c2 * w[1]) + c3 * w[2];
+      const double dist = std::sqrt(d2);
+      const Vec3 nrm = (xp - cp) / dist;
+      if (!(im[p] > 0) && !(im[q.p[0]] > 0) && !(im[t1] > 0) && !(im[t2] > 0)) continue;
+      Stencil sten;
+      sten.n = 4;
+      sten.p = {p, q.p[0], t1, t2, 0, 0};
+      sten.g[0] = nrm;
+      sten.g[1] = nrm * -w[0];
+      sten.g[2] = nrm * -w[1];
+      sten.g[3] = nrm * -w[2];
+      sten.phi = dist - rc;
+      sten.k = cs.stiffness;
+      sten.c = cs.damping;
+      out.stencils.push_back(sten);
+      ++st.tissue;
+      min_phi = std::min(min_phi, sten.phi);
     }
-    Vec3 qlo = c0, qhi = c0;
-    for (const Vec3* c : {&c1, &c2, &c3})
-      for (int k = 0; k < 3; ++k) {
-        qlo[k] = std::min(qlo[k], (*c)[k]);
-        qhi[k] = std::max(qhi[k], (*c)[k]);
-      }
-    for (int k = 0; k < 3; ++k) {
-      qlo[k] -= rc_max;
-      qhi[k] += rc_max;
-    }
-    // Bounding sphere of the quad (centre: corner average), inflated by r_c.
-    const Vec3 qc = ((c0 + c1) + (c2 + c3)) * 0.25;
-    const double qr = std::sqrt(std::max(std::max(norm2(c0 - qc), norm2(c1 - qc)), std::max(norm2(c2 - qc), norm2(c3 - qc)))) + rc_max;
-    const double qr2 = qr * qr;
-    const long long x0 = cell_coord(qlo.x, 0), x1 = cell_coord(qhi.x, 0);
-    const long long y0 = cell_coord(qlo.y, 1), y1 = cell_coord(qhi.y, 1);
-    const long long z0 = cell_coord(qlo.z, 2), z1 = cell_coord(qhi.z, 2);
-    for (long long cz = z0; cz <= z1; ++cz)
-      for (long long cy = y0; cy <= y1; ++cy)
-        for (long long cx = x0; cx <= x1; ++cx) {
-          const size_t c = static_cast<size_t>(cx + d[0] * (cy + d[1] * cz));
-          for (uint32_t k = cell_start_[c]; k < cell_start_[c + 1]; ++k) {
-            const uint32_t p = cell_items_[k];
-            const Vec3& xp = s.x[p];
-            if (xp.x < qlo.x || xp.x > qhi.x || xp.y < qlo.y || xp.y > qhi.y || xp.z < qlo.z || xp.z > qhi.z) continue;
-            if (norm2(xp - qc) > qr2) continue;
-            if (!cs.self && limb[p] == q.limb) continue;
-            if (excluded(p, q)) continue;
-            ++st.candidates;
-            const double rc = (cs.thickness >= 0 ? cs.thickness : radius[p]) + cs.margin;
-            double wa[3], wb[3];
-            const double da = closest_on_triangle(xp, c0, c1, c2, wa);
-            const double db = closest_on_triangle(xp, c0, c2, c3, wb);
-            const bool first = da <= db;
-            const double d2 = first ? da : db;
-            if (!(d2 < rc * rc) || !(d2 > 0)) continue;
-            const double* w = first ? wa : wb;
-            const uint32_t t1 = first ? q.p[1] : q.p[2], t2 = first ? q.p[2] : q.p[3];
-            const Vec3 cp = first ? (c0 * w[0] + c1 * w[1]) + c2 * w[2] : (c0 * w[0] + c2 * w[1]) + c3 * w[2];
-            const double dist = std::sqrt(d2);
-            const Vec3 nrm = (xp - cp) / dist;
-            if (!(im[p] > 0) && !(im[q.p[0]] > 0) && !(im[t1] > 0) && !(im[t2] > 0)) continue;
-            Stencil sten;
-            sten.n = 4;
-            sten.p = {p, q.p[0], t1, t2, 0, 0};
-            sten.g[0] = nrm;
-            sten.g[1] = nrm * -w[0];
-            sten.g[2] = nrm * -w[1];
-            sten.g[3] = nrm * -w[2];
-            sten.phi = dist - rc;
-            sten.k = cs.stiffness;
-            sten.c = cs.damping;
-            out.stencils.push_back(sten);
-            ++st.tissue;
-            min_phi = std::min(min_phi, sten.phi);
-          }
-        }
   }
   st.min_phi = min_phi;
   if (stats) *stats = st;

@@ -10,11 +10,14 @@
 // integrator as forces (sim/force_terms.hpp): implicitly with their Jacobian in the implicit solve.
 // The table is part of the same model: a penalty on every free particle below height + its radius
 // + margin, with regularised Coulomb friction.
-// Broadphase: a uniform grid (cell side = half the longest rest ring-1 link + 2 (r_c + margin),
-// doubled while the grid would exceed 8 cells per particle), particles binned by
-// counting sort in particle order; quads in index order visit the cells their inflated bounding box
-// overlaps (z, y, x order) and test those cells' particles in index order. So the contact list is
-// ordered by (quad, cell, particle): a pure function of the state, no hashing, no pointer order.
+// Broadphase: a uniform grid over the particles (cell side = half the longest rest ring-1 link
+// + 2 (r_c + margin), doubled while the grid would exceed 8 cells per particle); the quads'
+// inflated bounding boxes are binned by counting sort in quad order into the cells they overlap;
+// each particle, in index order, tests the quads of its own cell in index order (bounding box,
+// bounding sphere, neighbourhood, then the two triangles). So the contact list is ordered by
+// (particle, quad): a pure function of the state, no hashing, no pointer order. (Binning the quads
+// and querying one cell per particle tests ~5x fewer pairs than the reverse, which visited every
+// cell of each quad's box.)
 // The neighbour lists (from the alive ring-1 links) are cached per topology version.
 #pragma once
 #include <cstdint>
@@ -45,6 +48,14 @@ class TissueContact {
   size_t nb_links_ = 0, nb_n_ = 0;
   std::vector<uint32_t> nb_start_, nb_;
   double rest_max_ = 0;  // longest rest length of an alive ring-1 link
+  // Broadphase scratch: alive quads' inflated boxes, and per grid cell the quads overlapping it.
+  struct QuadBox {
+    Vec3 lo, hi, c;  // inflated bounding box, bounding-sphere centre
+    double r2 = 0;   // squared bounding-sphere radius (inflated)
+    uint32_t quad = 0;
+    int32_t c0[3] = {0, 0, 0}, c1[3] = {0, 0, 0};  // cell range
+  };
+  std::vector<QuadBox> qbox_;
   std::vector<uint32_t> cell_start_, cell_items_, cell_of_;
 };
 
