@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "bench/bench.hpp"
+#include "bench/scenarios.hpp"
 #include "cli/data_dir.hpp"
 #include "sim/world.hpp"
 
@@ -15,21 +16,35 @@ struct Row {
   std::string integrator;
   double us_per_step;
   int particles;
+  double contact_us = 0;  // of which tissue contact (broadphase and terms), same block
+  double cg = 0;          // CG iterations per step (implicit), same block
 };
 
-double time_steps(const std::shared_ptr<const sim::Scene>& sc, int warm, int steps) {
+struct Timing {
+  double us = -1, contact_us = 0, cg = 0;
+};
+
+// Steady state: `warm` steps first (the limbs settle on the table in ~2 s), then the best of three
+// blocks (the machine is shared; the minimum is the least disturbed estimate), with that block's
+// contact time and CG iterations.
+Timing time_steps(const std::shared_ptr<const sim::Scene>& sc, int warm, int steps) {
   sim::World w(sc);
   const sim::InputFrame none;
   for (int i = 0; i < warm; ++i) w.step(none);
-  if (w.stopped()) return -1;
-  // Best of three blocks: the machine is shared; the minimum is the least disturbed estimate.
-  double best = 1e30;
+  Timing best;
+  if (w.stopped()) return best;
   for (int rep = 0; rep < 3; ++rep) {
+    double contact = 0;
+    long cg = 0;
     const auto t0 = std::chrono::steady_clock::now();
-    for (int i = 0; i < steps; ++i) w.step(none);
-    if (w.stopped()) return -1;  // an unstable world does no work: report it, do not time it
+    for (int i = 0; i < steps; ++i) {
+      const sim::StepResult r = w.step(none);
+      contact += r.contact_us;
+      cg += r.integrator.iterations;
+    }
+    if (w.stopped()) return Timing{};  // an unstable world does no work: report it, do not time it
     const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count() / steps;
-    best = std::min(best, us);
+    if (best.us < 0 || us < best.us) best = Timing{us, contact / steps, static_cast<double>(cg) / steps};
   }
   return best;
 }
@@ -38,7 +53,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   const sim::Scene base = sim::load_scene(cli::data_dir() + "/side_to_side.json");
   const sim::IntegratorKind kinds[3] = {sim::IntegratorKind::SymplecticEuler, sim::IntegratorKind::ImplicitEuler,
                                         sim::IntegratorKind::Xpbd};
-  const int steps = opt.quick ? 100 : 1000, warm = opt.quick ? 20 : 200;
+  const int steps = opt.quick ? 300 : 1000, warm = 2000;
   std::vector<Row> rows;
   const std::vector<std::pair<int, int>> sizes =
       opt.quick ? std::vector<std::pair<int, int>>{{20, 20}}
@@ -55,9 +70,10 @@ int run(const bench::Options& opt, nlohmann::json& j) {
         l.antimesenteric = l.antimesenteric * C / 20;
       }
       auto p = std::make_shared<const sim::Scene>(std::move(sc));
-      rows.push_back({L, C, sim::integrator_name(k), time_steps(p, warm, steps), 2 * L * C});
-      std::fprintf(stderr, "  %2d x %2d  %-16s %8.1f us/step\n", L, C, rows.back().integrator.c_str(),
-                   rows.back().us_per_step);
+      const Timing t = time_steps(p, warm, steps);
+      rows.push_back({L, C, sim::integrator_name(k), t.us, 2 * L * C, t.contact_us, t.cg});
+      std::fprintf(stderr, "  %2d x %2d  %-16s %8.1f us/step (contact %.1f us, CG %.1f)\n", L, C,
+                   rows.back().integrator.c_str(), rows.back().us_per_step, t.contact_us, t.cg);
     }
   }
   const double dt_us = base.dt * 1e6;
@@ -66,7 +82,9 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   md << "Machine: " << j["machine"]["cpu"].get<std::string>() << ", one core used; " << j["machine"]["compiler"].get<std::string>()
      << " " << j["machine"]["flags"].get<std::string>() << "; " << j["machine"]["date"].get<std::string>() << "\n\n";
   md << "Time per step (dt = " << dt_us << " us) of the default scene's physics with two limbs of L x C particles, "
-        "K = 2, tools idle, limbs settling on the table; best of three blocks of " << steps << " steps. "
+        "K = 2, tools idle, at steady state (after " << warm << " steps at rest on the table); best of three blocks of "
+     << steps << " steps; the tissue-contact share of the step (broadphase and terms) and the CG iterations per "
+        "step of implicit Euler in that block in the last table. "
         "Real-time factor = dt / time per step (target for the default 20 x 20 scene: >= 4 with every integrator).\n\n";
   md << "| L x C per limb | particles | symplectic Euler us | x RT | implicit Euler us | x RT | XPBD us | x RT |\n";
   md << "|---|---|---|---|---|---|---|---|\n";
@@ -84,9 +102,14 @@ int run(const bench::Options& opt, nlohmann::json& j) {
     md << line;
     std::printf("%s", line.c_str());
   }
+  md << "\n| L x C per limb | integrator | us per step | of which contact us | CG iterations per step |\n|---|---|---|---|---|\n";
+  for (const Row& r : rows)
+    md << "| " << r.L << " x " << r.C << " | " << r.integrator << " | " << bench::fmt("%.1f", r.us_per_step) << " | "
+       << bench::fmt("%.1f", r.contact_us) << " | " << (r.cg > 0 ? bench::fmt("%.1f", r.cg) : std::string("-")) << " |\n";
   for (const Row& r : rows)
     arr.push_back({{"layers", r.L}, {"per_layer", r.C}, {"particles", r.particles}, {"integrator", r.integrator},
-                   {"stable", r.us_per_step >= 0}, {"us_per_step", r.us_per_step},
+                   {"stable", r.us_per_step >= 0}, {"us_per_step", r.us_per_step}, {"contact_us", r.contact_us},
+                   {"cg_iterations", r.cg},
                    {"realtime_factor", r.us_per_step > 0 ? dt_us / r.us_per_step : 0.0}});
   j["rows"] = arr;
   if (!opt.results_md.empty()) bench::write_results_section(opt.results_md, "step: time per step", md.str());

@@ -75,22 +75,25 @@ bool hinge_psi(const std::vector<Vec3>& x, const Hinge& h, double* psi, std::arr
   const Vec3 N1 = cross(x1 - x3, x1 - x4), N2 = cross(x2 - x4, x2 - x3);
   const double a1 = norm2(N1), a2 = norm2(N2);
   if (!(le2 > 0) || !(a1 > 0) || !(a2 > 0)) return false;
+  // Reciprocals once, then products: 5 divisions instead of ~19 (the long-latency part).
   const double le = std::sqrt(le2);
   const double r1 = std::sqrt(a1), r2 = std::sqrt(a2);
-  const Vec3 n1 = N1 / r1, n2 = N2 / r2;
+  const double ile = 1.0 / le, ir1 = 1.0 / r1, ir2 = 1.0 / r2;
+  const Vec3 n1 = N1 * ir1, n2 = N2 * ir2;
   const double c = dot(n1, n2);
-  const double sn = dot(cross(n1, n2), E) / le;
+  const double sn = dot(cross(n1, n2), E) * ile;
   if (!(1.0 + c > kFoldLimit)) return false;
-  *psi = 2.0 * sn / (1.0 + c);
+  const double ic = 1.0 / (1.0 + c);
+  *psi = 2.0 * sn * ic;
   if (g) {
     // dtheta/dx (Bridson et al. 2003), times dpsi/dtheta = 2 / (1 + cos theta); the sign makes it
     // the gradient of theta = atan2(sn, c) as defined here (tests/sim/bending_test.cpp checks it
     // against finite differences).
-    const double s = -2.0 / (1.0 + c);
-    const Vec3 w1 = N1 / a1, w2 = N2 / a2;
+    const double s = -2.0 * ic;
+    const Vec3 w1 = N1 * (ir1 * ir1), w2 = N2 * (ir2 * ir2);
     const Vec3 u1 = w1 * le, u2 = w2 * le;
-    const Vec3 u3 = w1 * (dot(x1 - x4, E) / le) + w2 * (dot(x2 - x4, E) / le);
-    const Vec3 u4 = w1 * (-dot(x1 - x3, E) / le) - w2 * (dot(x2 - x3, E) / le);
+    const Vec3 u3 = w1 * (dot(x1 - x4, E) * ile) + w2 * (dot(x2 - x4, E) * ile);
+    const Vec3 u4 = w1 * (-dot(x1 - x3, E) * ile) - w2 * (dot(x2 - x3, E) * ile);
     (*g)[0] = u3 * s;
     (*g)[1] = u4 * s;
     (*g)[2] = u1 * (0.5 * s);

@@ -15,7 +15,7 @@ namespace sim {
 
 struct IntegratorStats {
   int iterations = 0;     // CG iterations (implicit) or constraint sweeps (XPBD)
-  double residual = 0;    // relative CG residual reached (implicit)
+  double residual = 0;    // CG residual reached relative to max(|b|, |dt M g|), the stop rule's scale (implicit)
   bool capped = false;    // CG stopped at its iteration cap without reaching the tolerance
 };
 

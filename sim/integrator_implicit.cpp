@@ -754,7 +754,9 @@ class ImplicitEuler final : public Integrator {
       }
     }
     *iterations = i;
-    *residual = std::sqrt(r2 / rhs2);
+    // Relative to the stop rule's reference max(|b|, |dt M g|): below tol whenever CG stopped by
+    // the rule (not at the cap).
+    *residual = std::sqrt(r2 / std::max(rhs2, floor2_));
     capped_ = i >= max_it_ && !(r2 < threshold);
   }
 

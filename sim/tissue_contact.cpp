@@ -66,40 +66,9 @@ void TissueContact::neighbours(const State& s) {
   for (size_t i = 0; i < n; ++i) std::sort(nb_.begin() + nb_start_[i], nb_.begin() + nb_start_[i + 1]);
 }
 
-void TissueContact::terms(const Scene& sc, const State& s, const std::vector<double>& radius,
-                          const std::vector<uint16_t>& limb, ForceTerms& out, ContactStats* stats) {
-  ContactStats st;
-  const ContactSpec& cs = sc.contact;
+void TissueContact::build_pairs(const State& s, const std::vector<uint16_t>& limb, double infl, bool self) {
   const size_t n = s.x.size();
-  const double* im = s.inv_mass.data();
-  // Table.
-  if (sc.table.present) {
-    for (uint32_t i = 0; i < n; ++i) {
-      if (!(im[i] > 0)) continue;
-      const double depth = (sc.table.height + radius[i] + cs.margin) - s.x[i].z;
-      if (!(depth > 0)) continue;
-      TableTerm t;
-      t.p = i;
-      t.depth = depth;
-      t.k = cs.table_stiffness;
-      t.c = cs.table_damping;
-      t.ct = sc.table.friction * (cs.table_stiffness * depth) / cs.slip_speed;
-      out.table.push_back(t);
-    }
-    st.table = static_cast<int>(out.table.size());
-  }
-  if (n == 0 || !(cs.stiffness > 0 || cs.damping > 0)) {
-    if (stats) *stats = st;
-    return;
-  }
-  neighbours(s);
-  double rc_max = 0;
-  for (uint32_t i = 0; i < n; ++i) rc_max = std::max(rc_max, (cs.thickness >= 0 ? cs.thickness : radius[i]) + cs.margin);
-  if (!(rc_max > 0)) {
-    if (stats) *stats = st;
-    return;
-  }
-
+  pairs_.clear();
   // Grid over the particles' bounding box; the quads, inflated by r_c, are binned into the cells
   // their bounding box overlaps (counting sort in quad order, so each cell lists its quads in
   // index order); each particle then tests the quads of its own cell only (one cell per particle:
@@ -110,7 +79,7 @@ void TissueContact::terms(const Scene& sc, const State& s, const std::vector<dou
       lo[k] = std::min(lo[k], p[k]);
       hi[k] = std::max(hi[k], p[k]);
     }
-  double h = 0.5 * rest_max_ + 2 * rc_max;
+  double h = 0.5 * rest_max_ + 2 * infl;
   auto dims = [&](double cell, long long d[3]) {
     for (int k = 0; k < 3; ++k) d[k] = static_cast<long long>((hi[k] - lo[k]) / cell) + 1;
   };
@@ -145,11 +114,11 @@ void TissueContact::terms(const Scene& sc, const State& s, const std::vector<dou
         b.hi[k] = std::max(b.hi[k], (*c)[k]);
       }
     for (int k = 0; k < 3; ++k) {
-      b.lo[k] -= rc_max;
-      b.hi[k] += rc_max;
+      b.lo[k] -= infl;
+      b.hi[k] += infl;
     }
     b.c = ((c0 + c1) + (c2 + c3)) * 0.25;
-    const double qr = std::sqrt(std::max(std::max(norm2(c0 - b.c), norm2(c1 - b.c)), std::max(norm2(c2 - b.c), norm2(c3 - b.c)))) + rc_max;
+    const double qr = std::sqrt(std::max(std::max(norm2(c0 - b.c), norm2(c1 - b.c)), std::max(norm2(c2 - b.c), norm2(c3 - b.c)))) + infl;
     b.r2 = qr * qr;
     for (int k = 0; k < 3; ++k) {
       b.c0[k] = static_cast<int32_t>(cell_coord(b.lo[k], k));
@@ -177,7 +146,6 @@ void TissueContact::terms(const Scene& sc, const State& s, const std::vector<dou
     return false;
   };
 
-  double min_phi = 0;
   for (uint32_t p = 0; p < n; ++p) {
     const Vec3& xp = s.x[p];
     const size_t c = static_cast<size_t>(cell_coord(xp.x, 0) + d[0] * (cell_coord(xp.y, 1) + d[1] * cell_coord(xp.z, 2)));
@@ -186,8 +154,75 @@ void TissueContact::terms(const Scene& sc, const State& s, const std::vector<dou
       if (xp.x < b.lo.x || xp.x > b.hi.x || xp.y < b.lo.y || xp.y > b.hi.y || xp.z < b.lo.z || xp.z > b.hi.z) continue;
       if (norm2(xp - b.c) > b.r2) continue;
       const Quad& q = s.quads[b.quad];
-      if (!cs.self && limb[p] == q.limb) continue;
+      if (!self && limb[p] == q.limb) continue;
       if (excluded(p, q)) continue;
+      pairs_.push_back({p, b.quad});
+    }
+  }
+}
+
+void TissueContact::terms(const Scene& sc, const State& s, const std::vector<double>& radius,
+                          const std::vector<uint16_t>& limb, ForceTerms& out, ContactStats* stats) {
+  ContactStats st;
+  const ContactSpec& cs = sc.contact;
+  const size_t n = s.x.size();
+  const double* im = s.inv_mass.data();
+  // Table.
+  if (sc.table.present) {
+    for (uint32_t i = 0; i < n; ++i) {
+      if (!(im[i] > 0)) continue;
+      const double depth = (sc.table.height + radius[i] + cs.margin) - s.x[i].z;
+      if (!(depth > 0)) continue;
+      TableTerm t;
+      t.p = i;
+      t.depth = depth;
+      t.k = cs.table_stiffness;
+      t.c = cs.table_damping;
+      t.ct = sc.table.friction * (cs.table_stiffness * depth) / cs.slip_speed;
+      out.table.push_back(t);
+    }
+    st.table = static_cast<int>(out.table.size());
+  }
+  if (n == 0 || !(cs.stiffness > 0 || cs.damping > 0)) {
+    if (stats) *stats = st;
+    return;
+  }
+  neighbours(s);
+  double rc_max = 0;
+  for (uint32_t i = 0; i < n; ++i) rc_max = std::max(rc_max, (cs.thickness >= 0 ? cs.thickness : radius[i]) + cs.margin);
+  if (!(rc_max > 0)) {
+    if (stats) *stats = st;
+    return;
+  }
+
+  // Candidate pairs (Verlet list): every (particle, quad) pair that passes the broadphase inflated
+  // by r_c + skin, rebuilt when the topology changed or any particle moved more than 0.4 skin since
+  // the last build. A pair within r_c now was within r_c + 2 (0.4 skin) < r_c + skin of the quad at
+  // the build (the quad's points move no more than its corners), so the list holds every pair the
+  // narrow phase can accept, in (particle, quad) order: the contacts do not depend on when the list
+  // was built (a fresh TissueContact, e.g. after a checkpoint restore, gives the same bits).
+  const double skin = rc_max;
+  bool rebuild = !(list_n_ == n && list_version_ == s.topology_version && list_quads_ == s.quads.size() &&
+                   list_rc_ == rc_max && list_self_ == cs.self);
+  if (!rebuild) {
+    const double lim = (0.4 * skin) * (0.4 * skin);
+    for (uint32_t i = 0; i < n && !rebuild; ++i) rebuild = !(norm2(s.x[i] - x_ref_[i]) <= lim);
+  }
+  if (rebuild) {
+    build_pairs(s, limb, rc_max + skin, cs.self);
+    x_ref_ = s.x;
+    list_n_ = n;
+    list_version_ = s.topology_version;
+    list_quads_ = s.quads.size();
+    list_rc_ = rc_max;
+    list_self_ = cs.self;
+  }
+
+  double min_phi = 0;
+  for (const auto& [p, qi] : pairs_) {
+    const Vec3& xp = s.x[p];
+    const Quad& q = s.quads[qi];
+    {
       const Vec3 &c0 = s.x[q.p[0]], &c1 = s.x[q.p[1]], &c2 = s.x[q.p[2]], &c3 = s.x[q.p[3]];
       ++st.candidates;
       const double rc = (cs.thickness >= 0 ? cs.thickness : radius[p]) + cs.margin;

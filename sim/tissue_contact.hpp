@@ -15,12 +15,13 @@
 // inflated bounding boxes are binned by counting sort in quad order into the cells they overlap;
 // each particle, in index order, tests the quads of its own cell in index order (bounding box,
 // bounding sphere, neighbourhood, then the two triangles). So the contact list is ordered by
-// (particle, quad): a pure function of the state, no hashing, no pointer order. (Binning the quads
-// and querying one cell per particle tests ~5x fewer pairs than the reverse, which visited every
-// cell of each quad's box.)
+// (particle, quad): a pure function of the state, no hashing, no pointer order. The broadphase runs
+// with an extra skin and its pairs are kept (a Verlet list) until a particle has moved 0.4 skin
+// (tissue_contact.cpp says why that cannot change a contact); at rest it runs rarely.
 // The neighbour lists (from the alive ring-1 links) are cached per topology version.
 #pragma once
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "sim/force_terms.hpp"
@@ -44,6 +45,8 @@ class TissueContact {
 
  private:
   void neighbours(const State& s);
+  // Rebuilds pairs_: (particle, quad) pairs passing the broadphase with quads inflated by `infl`.
+  void build_pairs(const State& s, const std::vector<uint16_t>& limb, double infl, bool self);
   uint64_t nb_version_ = ~uint64_t{0};
   size_t nb_links_ = 0, nb_n_ = 0;
   std::vector<uint32_t> nb_start_, nb_;
@@ -57,6 +60,14 @@ class TissueContact {
   };
   std::vector<QuadBox> qbox_;
   std::vector<uint32_t> cell_start_, cell_items_, cell_of_;
+  // Verlet list (tissue_contact.cpp): candidate pairs in (particle, quad) order, the positions and
+  // topology they were built at. A cache only: the contacts never depend on it.
+  std::vector<std::pair<uint32_t, uint32_t>> pairs_;
+  std::vector<Vec3> x_ref_;
+  size_t list_n_ = ~size_t{0}, list_quads_ = 0;
+  uint64_t list_version_ = 0;
+  double list_rc_ = 0;
+  bool list_self_ = false;
 };
 
 // Closest point of triangle (a, b, c) to p (Ericson, Real-Time Collision Detection 5.1.5):
