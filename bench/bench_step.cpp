@@ -105,7 +105,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   md << "\n| L x C per limb | integrator | us per step | of which contact us | CG iterations per step |\n|---|---|---|---|---|\n";
   for (const Row& r : rows)
     md << "| " << r.L << " x " << r.C << " | " << r.integrator << " | " << bench::fmt("%.1f", r.us_per_step) << " | "
-       << bench::fmt("%.1f", r.contact_us) << " | " << (r.cg > 0 ? bench::fmt("%.1f", r.cg) : std::string("-")) << " |\n";
+       << bench::fmt("%.1f", r.contact_us) << " | " << (r.integrator == "implicit_euler" ? bench::fmt("%.1f", r.cg) : std::string("-")) << " |\n";
   for (const Row& r : rows)
     arr.push_back({{"layers", r.L}, {"per_layer", r.C}, {"particles", r.particles}, {"integrator", r.integrator},
                    {"stable", r.us_per_step >= 0}, {"us_per_step", r.us_per_step}, {"contact_us", r.contact_us},
