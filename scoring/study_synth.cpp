@@ -74,6 +74,8 @@ int ensure_key(Track& tr, int64_t t) {
 struct Trajectory {
   std::vector<Track> tracks;
   std::vector<std::string> applied;
+  SynthErrors errors;
+  std::vector<std::pair<int64_t, int64_t>> pauses;  // [start, end] on the final timeline, us
 
   int64_t end() const {
     int64_t e = 0;
@@ -217,40 +219,71 @@ void model_compress(Trajectory& tj, double s, uint64_t seed) {
   const int64_t new_len = std::max<int64_t>(std::min<int64_t>(gap, 100000), std::llround(static_cast<double>(gap) * factor));
   if (new_len >= gap) return;
   tj.compress(t_lock, t_fire, new_len);
+  tj.errors.hold_cut_s = secs(gap - new_len);
   tj.applied.push_back("fire soon after lock: lock-to-fire hold " + fmt(secs(gap)) + " s -> " + fmt(secs(new_len)) + " s");
 }
 
-// 2 and 3. Shallow / unequal insertion and roll, on each fork's deepest keyframes.
+bool is_fork(const Track& tr) { return tr.kind != sim::ToolKind::Forceps; }
+
+// Rotation by `rad` about the unit axis u.
+Quat axis_angle(const Vec3& u, double rad) {
+  double sn = 0, cs = 1;
+  sim::det::sincos(rad * 0.5, &sn, &cs);
+  return {cs, sn * u[0], sn * u[1], sn * u[2]};
+}
+
+// 2 and 3. Shallow / unequal insertion and the stapler's roll, on each fork's deepest keyframes.
 void model_insertion(Trajectory& tj, double s, uint64_t seed) {
   sim::CounterRng rs(seed, kShallow), rr(seed, kRoll);
-  for (Track& tr : tj.tracks) {
-    if (tr.kind == sim::ToolKind::Forceps) continue;
+  const double roll_p = rr.uniform(), roll_u = rr.uniform(5.0, 20.0), roll_dir = rr.uniform();
+  const bool roll_on = roll_p < std::min(1.0, 0.8 * s);
+  const double roll_size = roll_on ? s * roll_u : 0.0;
+  const double roll_deg = roll_dir < 0.5 ? -roll_size : roll_size;
+  const std::vector<Track> plan = tj.tracks;  // the partner fork's unmodified keys: the roll's pivot
+  bool rolled = false;
+  for (size_t ti = 0; ti < tj.tracks.size(); ++ti) {
+    Track& tr = tj.tracks[ti];
+    if (!is_fork(tr)) continue;
+    int partner = -1;
+    for (size_t k = 0; k < plan.size() && partner < 0; ++k)
+      if (k != ti && is_fork(plan[k])) partner = static_cast<int>(k);
     double deepest = -1e300;
     for (const Key& k : tr.keys) deepest = std::max(deepest, sim::dot(k.pos, axis_x(k.q)));
     const double loss = s * rs.uniform(0.0, 10.0);
-    const double roll_deg = s * rr.uniform(-15.0, 15.0);
-    double sn = 0, cs = 1;
-    sim::det::sincos(sim::det::deg2rad(roll_deg) * 0.5, &sn, &cs);
-    const Quat roll{cs, sn, 0, 0};
     int n = 0;
     for (Key& k : tr.keys) {
       const Vec3 ax = axis_x(k.q);
       if (sim::dot(k.pos, ax) < deepest - 1.0) continue;
-      k.pos = k.pos - loss * ax;
-      k.q = sim::qnormalized(k.q * roll);
+      // The stapler's axis: midway between the forks, along their mean axis.
+      Vec3 pivot = k.pos, u = ax;
+      if (partner >= 0) {
+        const Key o = interp(plan[static_cast<size_t>(partner)], k.t_us);
+        const Vec3 m = ax + axis_x(o.q);
+        if (sim::norm(m) > 1e-9) u = (1.0 / sim::norm(m)) * m;
+        pivot = 0.5 * (k.pos + o.pos);
+      }
+      const Quat r = axis_angle(u, sim::det::deg2rad(roll_deg));
+      k.pos = pivot + sim::rotate(r, k.pos - pivot) - loss * ax;
+      k.q = sim::qnormalized(r * k.q);
       ++n;
     }
-    if (n > 0)
-      tj.applied.push_back(tr.name + ": insertion " + fmt(loss) + " mm shallower, rolled " + fmt(roll_deg) +
-                           " deg about its axis (" + std::to_string(n) + " keyframes)");
+    if (n > 0) {
+      rolled = true;
+      tj.errors.insertion_loss_mm += loss;
+      tj.applied.push_back(tr.name + ": insertion " + fmt(loss) + " mm shallower (" + std::to_string(n) + " keyframes)");
+    }
+  }
+  if (rolled && roll_on) {
+    tj.errors.roll_deg = roll_size;
+    tj.applied.push_back("stapler rolled " + fmt(roll_deg) + " deg about its axis, off the antimesenteric borders");
   }
 }
 
-// 4. Regrasping.
+// 5. Regrasping.
 void model_regrasp(Trajectory& tj, double s, uint64_t seed) {
   sim::CounterRng rng(seed, kRegrasp);
   for (size_t ti = 0; ti < tj.tracks.size(); ++ti) {
-    if (tj.tracks[ti].kind != sim::ToolKind::Forceps) continue;
+    if (is_fork(tj.tracks[ti])) continue;
     std::vector<int64_t> closes;
     const auto& ks = tj.tracks[ti].keys;
     for (size_t i = 1; i < ks.size(); ++i)
@@ -271,12 +304,13 @@ void model_regrasp(Trajectory& tj, double s, uint64_t seed) {
       k.t_us = D * 8 / 10; k.pos = at.pos; inner.push_back(k);
       k.t_us = D; k.jaw = at.jaw; inner.push_back(k);
       tj.insert_time(T, D, static_cast<int>(ti), inner);
+      ++tj.errors.regrasps;
       tj.applied.push_back(tj.tracks[ti].name + ": regrasp at " + fmt(secs(T)) + " s (" + fmt(dur_s) + " s)");
     }
   }
 }
 
-// 5. Corrective (overshoot) and extra (wandering) movements.
+// 4. Corrective (overshoot) and extra (wandering) movements.
 void model_movements(Trajectory& tj, double s, uint64_t seed) {
   sim::CounterRng ro(seed, kOvershoot), rw(seed, kWander);
   struct Plan { int64_t T; int tool; int kind; Vec3 v; int64_t D; };  // kind 0 overshoot, 1 wander
@@ -317,11 +351,13 @@ void model_movements(Trajectory& tj, double s, uint64_t seed) {
       tj.insert_time(pl.T, pl.D, pl.tool, inner);
       const int i = ensure_key(tr, pl.T);
       tr.keys[static_cast<size_t>(i)].pos = at.pos + pl.v;  // arrives overshot at T
+      tj.errors.overshoot_mm += sim::norm(pl.v);
       tj.applied.push_back(tr.name + ": overshoot " + fmt(sim::norm(pl.v)) + " mm at " + fmt(secs(pl.T)) + " s, corrected");
     } else {
       k.t_us = pl.D / 2; k.pos = at.pos + pl.v; inner.push_back(k);
       k.t_us = pl.D; k.pos = at.pos; inner.push_back(k);
       tj.insert_time(pl.T, pl.D, pl.tool, inner);
+      tj.errors.wander_mm += sim::norm(pl.v);
       tj.applied.push_back(tr.name + ": extra movement " + fmt(sim::norm(pl.v)) + " mm at " + fmt(secs(pl.T)) + " s");
     }
   }
@@ -330,26 +366,36 @@ void model_movements(Trajectory& tj, double s, uint64_t seed) {
 // 6. Hesitation and idle pauses.
 void model_pauses(Trajectory& tj, double s, uint64_t seed) {
   sim::CounterRng rng(seed, kPause);
+  constexpr int kTries = 16;
   const int n = static_cast<int>(std::floor(4.0 * s * rng.uniform(0.5, 1.0) + 0.5));
   std::vector<std::pair<int64_t, int64_t>> pauses;
   const int64_t end = tj.end();
   for (int i = 0; i < n; ++i) {
     const double dur = s * rng.uniform(1.0, 4.0);
     int64_t T = -1;
-    for (int tries = 0; tries < 16; ++tries) {  // a time when no button is held
+    for (int tries = 0; tries < kTries; ++tries) {  // the first time when no button is held
       const int64_t c = std::llround(static_cast<double>(end) * rng.uniform(0.05, 0.95));
-      if (tj.buttons_at(c) == 0) { T = c; break; }
+      if (T < 0 && tj.buttons_at(c) == 0) T = c;
     }
     if (T >= 0 && dur > 0.001) pauses.push_back({T, std::llround(dur * 1e6)});
   }
   std::stable_sort(pauses.begin(), pauses.end(), [](auto& a, auto& b) { return a.first > b.first; });
   for (const auto& [T, D] : pauses) {
     tj.insert_time(T, D);
+    tj.errors.pause_s += secs(D);
     tj.applied.push_back("pause " + fmt(secs(D)) + " s at " + fmt(secs(T)) + " s");
   }
+  // On the final timeline a pause starts later by every pause inserted before it.
+  for (const auto& [T, D] : pauses) {
+    int64_t shift = 0;
+    for (const auto& [T2, D2] : pauses)
+      if (T2 < T) shift += D2;
+    tj.pauses.push_back({T + shift, T + shift + D});
+  }
+  std::sort(tj.pauses.begin(), tj.pauses.end());
 }
 
-// 7. Tremor (last: on the final timeline).
+// 7. Tremor (last: on the final timeline), on the segments where the tool moves.
 void model_tremor(Trajectory& tj, double s, uint64_t seed) {
   sim::CounterRng rng(seed, kTremor);
   const double amp = 0.4 * s;
@@ -371,16 +417,16 @@ void model_tremor(Trajectory& tj, double s, uint64_t seed) {
                       0.3 * sim::det::sin(kTwoPi * f[a][1] * ts + ph[a][1]));
       return o;
     };
-    std::vector<Key> out;
     const std::vector<Key>& ks = tr.keys;
+    // Segment i (keys i, i + 1) moves when its end positions differ; a key trembles only inside a
+    // movement (both its segments move), so a hold starts and ends exactly on the plan's pose.
+    auto moves = [&](size_t i) { return i + 1 < ks.size() && sim::norm(ks[i + 1].pos - ks[i].pos) > 1e-9; };
+    std::vector<Key> out;
     for (size_t i = 0; i < ks.size(); ++i) {
-      const bool rest_here = parked(tr, ks[i].pos);
       Key k = ks[i];
-      if (!rest_here) k.pos += offset(k.t_us);
+      if (i > 0 && moves(i - 1) && moves(i)) k.pos += offset(k.t_us);
       out.push_back(k);
-      if (i + 1 == ks.size()) break;
-      // Dense tremor keyframes inside the segment unless the tool is parked over all of it.
-      if (rest_here && parked(tr, ks[i + 1].pos) && sim::norm(ks[i + 1].pos - ks[i].pos) < 1e-9) continue;
+      if (!moves(i)) continue;
       for (int64_t t = (ks[i].t_us / 25000 + 1) * 25000; t < ks[i + 1].t_us; t += 25000) {
         Key m = interp(tr, t);
         m.pos += offset(t);
@@ -389,7 +435,8 @@ void model_tremor(Trajectory& tj, double s, uint64_t seed) {
     }
     tr.keys = out;
   }
-  tj.applied.push_back("tremor " + fmt(amp, 3) + " mm (8-10 Hz and 4-6 Hz)");
+  tj.errors.tremor_mm = amp;
+  tj.applied.push_back("tremor " + fmt(amp, 3) + " mm (8-10 Hz and 4-6 Hz) while moving");
 }
 
 double round_to(double v, double unit) { return std::nearbyint(v / unit) * unit; }
@@ -464,14 +511,16 @@ SynthResult synthesize_trajectory(const std::string& expert_text, const std::str
   // Order: geometry and timing of the plan first, then what inserts time, tremor on the final timeline.
   model_compress(tj, s, o.seed);
   model_insertion(tj, s, o.seed);
+  model_movements(tj, s, o.seed);  // on the plan's own moves, before regrasps add keyframes
   model_regrasp(tj, s, o.seed);
-  model_movements(tj, s, o.seed);
   model_pauses(tj, s, o.seed);
   model_tremor(tj, s, o.seed);
   SynthResult r;
   r.json = to_json(tj, scene, o, s);
   r.applied = tj.applied;
   r.duration_s = secs(tj.end());
+  r.errors = tj.errors;
+  for (const auto& [a, b] : tj.pauses) r.pauses_s.push_back({secs(a), secs(b)});
   return r;
 }
 

@@ -8,31 +8,44 @@
 // scene, cohort, seed and deficit give the same bytes on every machine.
 //
 // Error models, each scaled by the skill deficit s (novice 1.0, intermediate 0.5, expert 0.1 by
-// default; U(a, b) is a uniform draw). Every time change is a time warp applied to all tools at
-// once, so the tools stay in step with each other; a keyframe is inserted wherever the warp bends.
+// default; U(a, b) is a uniform draw). The rule: every model's size (a length, an angle, a time) is s
+// times a draw, or its probability is proportional to s, so for the same seed a smaller s never gives
+// a larger error of any kind, and for any seed the expected size of each error shrinks with s (see
+// the learning rule below). Draws are made in a fixed count per candidate, whatever is used, so s
+// changes only sizes, never which random number a decision gets.
+// Every time change is a time warp applied to all tools at once, so the tools stay in step with each
+// other; a keyframe is inserted wherever the warp bends.
 //  1. firing soon after lock: the hold between the stapler locking (cartridge lever closed,
 //     jaw -> 0) and the fire press is shortened by the factor 1 - s U(0.5, 0.85) (>= 0.1 s left);
 //  2. shallow or unequal insertion: each fork's keyframes at its deepest insertion (within 1 mm of
 //     the deepest along its own +x axis) are drawn back by s U(0, 10) mm, independently per fork;
-//  3. roll off the antimesenteric border: the same keyframes rolled about the fork's axis by
-//     s U(-15, 15) degrees (nlerp brings the roll in over the insertion);
-//  4. regrasping: a forceps grasp (jaw closing from > 0.5 to < 0.2) is, with probability min(1, 0.9 s),
-//     released, moved by (U(-3, 3), U(-3, 3), U(0, 2)) mm, brought back and closed again: a pause of
-//     U(1.2, 2.0) s for the others;
-//  5. extra and corrective movements: a move of a tool of more than 5 mm overshoots its target, with
+//  3. roll off the antimesenteric border: with probability min(1, 0.8 s) the stapler (both forks,
+//     one instrument) rolled about its long axis by s U(5, 20) degrees in a random direction (on the
+//     shipped scene a roll of 5 degrees already moves the cut by 1-5 links): the same keyframes of each fork turn
+//     about the line midway between the two forks (along their mean axis, through the midpoint of
+//     the two forks at that time) and each fork's orientation rolls with them, so the cutting plane
+//     through the fork centres leaves the antimesenteric borders (the forks enter unrolled; the
+//     roll comes in over the insertion). A lone fork rolls about its own axis;
+//  4. extra and corrective movements: a move of a tool of more than 5 mm overshoots its target, with
 //     probability 0.6 s, by s U(2, 6) mm along the move and comes back over U(0.3, 0.7) s; a tool
 //     parked at its start or end pose for at least 1.5 s wanders, with probability 0.7 s, s U(5, 15) mm
 //     away and back over U(0.8, 1.6) s;
+//  5. regrasping: a forceps grasp (jaw closing from > 0.5 to < 0.2) is, with probability min(1, 0.9 s),
+//     released, moved by (U(-3, 3), U(-3, 3), U(0, 2)) mm, brought back and closed again: a pause of
+//     U(1.2, 2.0) s for the others;
 //  6. hesitation and idle pauses: floor(4 s U(0.5, 1) + 0.5) pauses of s U(1, 4) s each at random
 //     times (never while a button is held) during which every tool holds still;
-//  7. tremor: on every tool that is not parked, keyframes every 25 ms offset by a two-sine tremor per
-//     axis, 0.4 s mm amplitude (0.7 at U(8, 10) Hz plus 0.3 at U(4, 6) Hz, random phases).
+//  7. tremor: an action tremor, on the segments where a tool moves (its keyframe positions differ):
+//     keyframes every 25 ms offset by a two-sine tremor per axis, 0.4 s mm amplitude (0.7 at
+//     U(8, 10) Hz plus 0.3 at U(4, 6) Hz, random phases); a tool held still (the plan's holds, the
+//     compression, a pause, a tool parked) does not tremble, so hesitation shows as idle time.
 // Positions are clamped to the scene's device workspace (0.5 mm inside) and rounded to 1e-4 mm,
 // orientations to 1e-7, jaws to 1e-4.
 #pragma once
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "sim/scene.hpp"
@@ -53,10 +66,24 @@ struct SynthOptions {
   double deficit = -1;  // skill deficit s >= 0; < 0: the cohort's default
 };
 
+// The size of what each error model did (sums over its instances), for tests and people.
+struct SynthErrors {
+  double hold_cut_s = 0;          // 1. lock-to-fire hold removed
+  double insertion_loss_mm = 0;   // 2. both forks' shallow insertion
+  double roll_deg = 0;            // 3. |stapler roll|
+  double overshoot_mm = 0;        // 4. corrective movements
+  double wander_mm = 0;           // 4. extra movements
+  int regrasps = 0;               // 5.
+  double pause_s = 0;             // 6. all pauses
+  double tremor_mm = 0;           // 7. amplitude
+};
+
 struct SynthResult {
   std::string json;                 // the trajectory file text (schemas/trajectory.schema.json)
   std::vector<std::string> applied;  // one line per error model instance applied, for people
   double duration_s = 0;            // last keyframe time
+  SynthErrors errors;
+  std::vector<std::pair<double, double>> pauses_s;  // model 6's pauses on the output timeline [start, end]
 };
 
 // `expert_text` is a keyframe trajectory ("tools") for `scene` (read from `expert_file`, named in
@@ -69,7 +96,11 @@ bool trajectory_is_synthetic(const std::string& path);
 
 // The documented learning rule of synth-study: participant p's deficit on attempt a (1-based) is
 // cohort_deficit(c) * f_p * r_c^(a - 1), with f_p = 0.8 + 0.4 U (per participant, from the study
-// seed) and r_c = 0.7 for novices and intermediates, 0.95 for experts (already proficient).
+// seed) and r_c = 0.7 for novices and intermediates, 0.95 for experts (already proficient). Every
+// error model above scales with the deficit, so each headline metric (task time, compression time,
+// antimesenteric error, depth mismatch, path lengths, idle time, leak-risk index) improves over
+// attempts in expectation; each session has its own seed (synth_session_seed), so single sessions
+// scatter about that trend as real attempts do.
 double learning_deficit(SynthCohort c, uint64_t study_seed, int participant, int attempt);
 // Seed of one synthetic session, from the study seed and the session's coordinates.
 uint64_t synth_session_seed(uint64_t study_seed, SynthCohort c, int participant, int attempt);

@@ -2,6 +2,8 @@
 // output is a valid trajectory for the scene and is labelled synthetic (also in a recorded session).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 #include <nlohmann/json.hpp>
@@ -10,6 +12,7 @@
 #include "record/session_reader.hpp"
 #include "scoring/study_synth.hpp"
 #include "sim/input_source.hpp"
+#include "sim/vec3.hpp"
 
 using clitest::kSrc;
 
@@ -105,4 +108,127 @@ TEST(StudySynth, RecordedSessionIsLabelledSynthetic) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(record::SessionReader(db).meta().at("synthetic"), "1");
   EXPECT_EQ(clitest::run("synth --cohort wizard --seed 1 --out " + t).code, 1);
+}
+
+namespace {
+// Position of a tool at time t from a trajectory's keyframes (linear, as the player interpolates).
+sim::Vec3 position_at(const nlohmann::json& keys, double t) {
+  auto pos = [&](size_t i) {
+    const auto& p = keys[i]["position_mm"];
+    return sim::Vec3{p[0].get<double>(), p[1].get<double>(), p[2].get<double>()};
+  };
+  if (t <= keys.front()["t_s"].get<double>()) return pos(0);
+  for (size_t i = 1; i < keys.size(); ++i) {
+    const double t1 = keys[i]["t_s"].get<double>();
+    if (t1 < t) continue;
+    const double t0 = keys[i - 1]["t_s"].get<double>();
+    const double u = (t - t0) / (t1 - t0);
+    return pos(i - 1) + u * (pos(i) - pos(i - 1));
+  }
+  return pos(keys.size() - 1);
+}
+}  // namespace
+
+// Same seed, same trajectory, also through the learning rule of synth-study.
+TEST(StudySynth, SameSessionSeedSameTrajectory) {
+  using scoring::SynthCohort;
+  const uint64_t seed = scoring::synth_session_seed(7, SynthCohort::Novice, 3, 2);
+  const double s = scoring::learning_deficit(SynthCohort::Novice, 7, 3, 2);
+  const auto a = scoring::synthesize_trajectory(expert(), "expert", scene(), {SynthCohort::Novice, seed, s});
+  const auto b = scoring::synthesize_trajectory(expert(), "expert", scene(), {SynthCohort::Novice, seed, s});
+  EXPECT_EQ(a.json, b.json);
+  EXPECT_EQ(a.applied, b.applied);
+  EXPECT_NE(seed, scoring::synth_session_seed(7, SynthCohort::Novice, 3, 3));
+}
+
+// The documented rule: with the same draws (seed), a smaller deficit never gives a larger error of
+// any kind; over seeds, the mean size of every error model shrinks from attempt to attempt of the
+// learning rule (deficit x 0.7 per attempt for novices).
+TEST(StudySynth, ErrorMagnitudesShrinkWithTheDeficit) {
+  using scoring::SynthCohort;
+  const double deficits[] = {1.1, 0.77, 0.539};  // a novice's three attempts (f_p = 1.1)
+  scoring::SynthErrors mean[3];
+  constexpr int kSeeds = 12;
+  for (uint64_t seed = 1; seed <= kSeeds; ++seed) {
+    scoring::SynthErrors e[3];
+    for (int a = 0; a < 3; ++a)
+      e[a] = scoring::synthesize_trajectory(expert(), "expert", scene(), {SynthCohort::Novice, seed, deficits[a]}).errors;
+    for (int a = 1; a < 3; ++a) {
+      SCOPED_TRACE("seed " + std::to_string(seed) + " attempt " + std::to_string(a + 1));
+      EXPECT_LE(e[a].hold_cut_s, e[a - 1].hold_cut_s);
+      EXPECT_LE(e[a].insertion_loss_mm, e[a - 1].insertion_loss_mm);
+      EXPECT_LE(e[a].roll_deg, e[a - 1].roll_deg);
+      EXPECT_LE(e[a].overshoot_mm, e[a - 1].overshoot_mm);
+      EXPECT_LE(e[a].wander_mm, e[a - 1].wander_mm);
+      EXPECT_LE(e[a].regrasps, e[a - 1].regrasps);
+      EXPECT_LE(e[a].pause_s, e[a - 1].pause_s);
+      EXPECT_NEAR(e[a].tremor_mm, 0.4 * deficits[a], 1e-12);
+    }
+    for (int a = 0; a < 3; ++a) {
+      mean[a].hold_cut_s += e[a].hold_cut_s / kSeeds;
+      mean[a].insertion_loss_mm += e[a].insertion_loss_mm / kSeeds;
+      mean[a].roll_deg += e[a].roll_deg / kSeeds;
+      mean[a].overshoot_mm += e[a].overshoot_mm / kSeeds;
+      mean[a].wander_mm += e[a].wander_mm / kSeeds;
+      mean[a].regrasps += e[a].regrasps;
+      mean[a].pause_s += e[a].pause_s / kSeeds;
+    }
+  }
+  // Every model acts on a novice's first attempt and strictly less on the last (in the mean).
+  EXPECT_GT(mean[0].hold_cut_s, mean[2].hold_cut_s + 2.0);  // s U(0.5, 0.85) x 15 s: ~8.7 s -> ~4.3 s
+  EXPECT_GT(mean[0].insertion_loss_mm, mean[2].insertion_loss_mm + 2.0);  // 2 x s x 5 mm
+  EXPECT_GT(mean[0].roll_deg, 1.5 * mean[2].roll_deg);  // probability and size both scale
+  EXPECT_GT(mean[0].overshoot_mm, 1.5 * mean[2].overshoot_mm);
+  EXPECT_GT(mean[0].wander_mm, 1.5 * mean[2].wander_mm);
+  EXPECT_GT(mean[0].regrasps, mean[2].regrasps);
+  EXPECT_GT(mean[0].pause_s, 2.0 * mean[2].pause_s);  // count and length both scale
+  EXPECT_GT(mean[2].roll_deg, 0);
+}
+
+// Tremor is an action tremor: during a pause (and any hold of the plan) every tool is exactly still,
+// so hesitation shows as idle time; while a tool moves, it trembles.
+TEST(StudySynth, NoTremorDuringPauses) {
+  using scoring::SynthCohort;
+  int pauses = 0;
+  for (uint64_t seed = 1; seed <= 4; ++seed) {
+    const auto r = scoring::synthesize_trajectory(expert(), "expert", scene(), {SynthCohort::Novice, seed, 1.0});
+    const auto j = nlohmann::json::parse(r.json);
+    EXPECT_EQ(r.pauses_s.size(), static_cast<size_t>(std::count_if(r.applied.begin(), r.applied.end(), [](const std::string& a) {
+                return a.rfind("pause ", 0) == 0;
+              })));
+    for (const auto& [a, b] : r.pauses_s) {
+      ++pauses;
+      ASSERT_GT(b, a);
+      for (const auto& [name, tool] : j["tools"].items()) {
+        const sim::Vec3 p0 = position_at(tool["keyframes"], a);
+        for (double t = a; t <= b; t += 0.005)
+          ASSERT_LT(sim::norm(position_at(tool["keyframes"], t) - p0), 1e-9) << name << " moves at " << t << " s in the pause " << a << "-" << b;
+      }
+    }
+    // The cartridge holds still over the compression (lock to fire) too, and trembles on its way in.
+    const auto& cart = j["tools"]["cartridge"]["keyframes"];
+    double lock = -1, fire = -1;
+    for (size_t i = 1; i < cart.size(); ++i) {
+      if (lock < 0 && cart[i].value("jaw", 1.0) == 0.0 && cart[i - 1].value("jaw", 1.0) > 0) lock = cart[i]["t_s"].get<double>();
+      if (lock >= 0 && fire < 0 && cart[i].value("buttons", 0) != 0) fire = cart[i]["t_s"].get<double>();
+    }
+    ASSERT_GT(fire, lock);
+    ASSERT_GT(lock, 0);
+    // The compression interval (the fire press itself and the lock are its ends), minus any pause.
+    const sim::Vec3 c0 = position_at(cart, lock);
+    for (double t = lock; t <= fire; t += 0.01) EXPECT_LT(sim::norm(position_at(cart, t) - c0), 1e-9) << t;
+    // The forceps' first move ((-60, 0, 80) to (-40, 17, 30) mm over 1.0-2.5 s, before any time
+    // warp) leaves the straight line only by the tremor (0.4 mm per axis at this deficit).
+    const auto& fc = j["tools"]["forceps"]["keyframes"];
+    const sim::Vec3 l0{-60, 0, 80}, l1{-40, 17, 30};
+    const sim::Vec3 dir = (1.0 / sim::norm(l1 - l0)) * (l1 - l0);
+    double off_line = 0;
+    for (double t = 1.05; t < 2.45; t += 0.01) {
+      const sim::Vec3 d = position_at(fc, t) - l0;
+      off_line = std::max(off_line, sim::norm(d - sim::dot(d, dir) * dir));
+    }
+    EXPECT_GT(off_line, 0.1);
+    EXPECT_LT(off_line, 0.4 * std::sqrt(3.0) + 1e-6);
+  }
+  EXPECT_GE(pauses, 4);
 }
