@@ -2,7 +2,7 @@
 # Scale-out recipe for `staplesim study` with GNU parallel (Debian package `parallel`): every
 # session is scored by its own process into a score file (with its questionnaire answers), then the
 # score files are merged into the study. The result is byte for byte the study that
-# `staplesim study SESSIONS --out DIR` computes on one machine (tests/study/scale_out_test.cpp).
+# `staplesim study SESSIONS --out DIR` computes on one machine (tests/study/study_cli_test.cpp).
 #
 #   scripts/study_parallel.sh SESSIONS_DIR OUT_DIR [extra `staplesim study` options for the merge]
 #

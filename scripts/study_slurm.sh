@@ -2,7 +2,8 @@
 # Slurm job array that scores a study's sessions on a cluster, one array task per chunk of
 # sessions, into score files on a shared file system; a dependent job merges them with
 # `staplesim study --from-scores` (the same bytes as one machine's `staplesim study`, see
-# scripts/study_parallel.sh and tests/study/scale_out_test.cpp). Documented, not run in CI.
+# scripts/study_parallel.sh and tests/study/study_cli_test.cpp, which runs its
+# array tasks one by one as Slurm would, without a cluster).
 #
 # Submit (N = number of chunks; CHUNK sessions per task):
 #   find /shared/study/sessions -name '*.db' | LC_ALL=C sort > /shared/study/sessions.txt

@@ -1,9 +1,9 @@
 // staplesim study end to end on a small synthetic study (3 cohorts x 2 participants x 2 attempts,
 // sessions cut to 0.5 s): the outputs do not depend on the thread count; scoring session by
 // session into score files and merging them (--from-scores; GNU parallel via
-// scripts/study_parallel.sh where installed) gives the same bytes as the local study; a
-// participant whose cohort is removed is reported as excluded; report.html renders in headless
-// chromium (skipped with a message where chromium is missing).
+// scripts/study_parallel.sh where installed; the Slurm array script task by task) gives the same
+// bytes as the local study; a participant whose cohort is removed is reported as excluded;
+// report.html renders in headless chromium (skipped with a message where chromium is missing).
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
@@ -97,6 +97,30 @@ TEST(StudyCli, GnuParallelRecipeEqualsTheLocalStudy) {
             0)
       << clitest::slurp(root() + "/parallel.log");
   expect_same_tree(local_study(), out + "/study");
+}
+
+// The Slurm job array (scripts/study_slurm.sh) run task by task as Slurm runs it (its environment:
+// SLURM_ARRAY_TASK_ID, LIST, OUT, CHUNK), without a cluster: the chunks cover every session once and
+// the merge equals the local study byte for byte. The last chunk is short (12 sessions, 5 a task).
+TEST(StudyCli, SlurmArrayRecipeEqualsTheLocalStudy) {
+  const std::string dir = root() + "/slurm", list = dir + "/sessions.txt", scores = dir + "/scores";
+  fs::create_directories(dir);
+  ASSERT_EQ(clitest::sh("find " + sessions() + " -name '*.db' | LC_ALL=C sort > " + list), 0);
+  const int chunk = 5, tasks = (12 + chunk - 1) / chunk;
+  for (int t = 0; t <= tasks; ++t) {  // one task more than needed: it must find no sessions and succeed
+    const std::string log = dir + "/task" + std::to_string(t) + ".log";
+    ASSERT_EQ(clitest::sh("SLURM_ARRAY_TASK_ID=" + std::to_string(t) + " LIST=" + list + " OUT=" + scores +
+                          " CHUNK=" + std::to_string(chunk) + " STAPLESIM=" + kBin + " bash " + kSrc +
+                          "/scripts/study_slurm.sh >" + log + " 2>&1"),
+              0)
+        << clitest::slurp(log);
+  }
+  size_t files = 0;
+  for (const auto& e : fs::directory_iterator(scores)) files += e.path().extension() == ".json" ? 1 : 0;
+  EXPECT_EQ(files, 12u);
+  const auto m = clitest::run("study --from-scores " + scores + " --out " + dir + "/study");
+  ASSERT_EQ(m.code, 0) << m.err;
+  expect_same_tree(local_study(), dir + "/study");
 }
 
 TEST(StudyCli, ParticipantWithoutCohortIsReportedExcluded) {
