@@ -367,11 +367,11 @@ void model_movements(Trajectory& tj, double s, uint64_t seed) {
 void model_pauses(Trajectory& tj, double s, uint64_t seed) {
   sim::CounterRng rng(seed, kPause);
   constexpr int kTries = 16;
-  const int n = static_cast<int>(std::floor(4.0 * s * rng.uniform(0.5, 1.0) + 0.5));
+  const int n = static_cast<int>(std::floor(6.0 * s * rng.uniform(0.5, 1.0) + 0.5));
   std::vector<std::pair<int64_t, int64_t>> pauses;
   const int64_t end = tj.end();
   for (int i = 0; i < n; ++i) {
-    const double dur = s * rng.uniform(1.0, 4.0);
+    const double dur = s * rng.uniform(2.0, 6.0);
     int64_t T = -1;
     for (int tries = 0; tries < kTries; ++tries) {  // the first time when no button is held
       const int64_t c = std::llround(static_cast<double>(end) * rng.uniform(0.05, 0.95));
@@ -395,7 +395,9 @@ void model_pauses(Trajectory& tj, double s, uint64_t seed) {
   std::sort(tj.pauses.begin(), tj.pauses.end());
 }
 
-// 7. Tremor (last: on the final timeline), on the segments where the tool moves.
+// 7. Tremor (last: on the final timeline), on the segments where the tool is carried.
+constexpr double kTremorMinSpeed_mm_s = 5.0;
+
 void model_tremor(Trajectory& tj, double s, uint64_t seed) {
   sim::CounterRng rng(seed, kTremor);
   const double amp = 0.4 * s;
@@ -418,9 +420,14 @@ void model_tremor(Trajectory& tj, double s, uint64_t seed) {
       return o;
     };
     const std::vector<Key>& ks = tr.keys;
-    // Segment i (keys i, i + 1) moves when its end positions differ; a key trembles only inside a
-    // movement (both its segments move), so a hold starts and ends exactly on the plan's pose.
-    auto moves = [&](size_t i) { return i + 1 < ks.size() && sim::norm(ks[i + 1].pos - ks[i].pos) > 1e-9; };
+    // Segment i (keys i, i + 1) is a movement when the tool is carried faster than kTremorMinSpeed;
+    // a key trembles only inside a movement (both its segments move), so a hold or a slow fine
+    // adjustment starts and ends exactly on the plan's pose.
+    auto moves = [&](size_t i) {
+      if (i + 1 >= ks.size()) return false;
+      const double dt_s = secs(ks[i + 1].t_us - ks[i].t_us);
+      return sim::norm(ks[i + 1].pos - ks[i].pos) > kTremorMinSpeed_mm_s * dt_s;
+    };
     std::vector<Key> out;
     for (size_t i = 0; i < ks.size(); ++i) {
       Key k = ks[i];
@@ -436,7 +443,7 @@ void model_tremor(Trajectory& tj, double s, uint64_t seed) {
     tr.keys = out;
   }
   tj.errors.tremor_mm = amp;
-  tj.applied.push_back("tremor " + fmt(amp, 3) + " mm (8-10 Hz and 4-6 Hz) while moving");
+  tj.applied.push_back("tremor " + fmt(amp, 3) + " mm (8-10 Hz and 4-6 Hz) while carried");
 }
 
 double round_to(double v, double unit) { return std::nearbyint(v / unit) * unit; }

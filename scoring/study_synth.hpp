@@ -33,12 +33,13 @@
 //  5. regrasping: a forceps grasp (jaw closing from > 0.5 to < 0.2) is, with probability min(1, 0.9 s),
 //     released, moved by (U(-3, 3), U(-3, 3), U(0, 2)) mm, brought back and closed again: a pause of
 //     U(1.2, 2.0) s for the others;
-//  6. hesitation and idle pauses: floor(4 s U(0.5, 1) + 0.5) pauses of s U(1, 4) s each at random
+//  6. hesitation and idle pauses: floor(6 s U(0.5, 1) + 0.5) pauses of s U(2, 6) s each at random
 //     times (never while a button is held) during which every tool holds still;
-//  7. tremor: an action tremor, on the segments where a tool moves (its keyframe positions differ):
-//     keyframes every 25 ms offset by a two-sine tremor per axis, 0.4 s mm amplitude (0.7 at
-//     U(8, 10) Hz plus 0.3 at U(4, 6) Hz, random phases); a tool held still (the plan's holds, the
-//     compression, a pause, a tool parked) does not tremble, so hesitation shows as idle time.
+//  7. tremor: an action tremor, on the segments where a tool is carried (faster than 5 mm/s between
+//     its keyframes): keyframes every 25 ms offset by a two-sine tremor per axis, 0.4 s mm amplitude
+//     (0.7 at U(8, 10) Hz plus 0.3 at U(4, 6) Hz, random phases); a tool held still or moved slowly
+//     (the plan's holds and fine adjustments, the compression, a pause, a tool parked) does not
+//     tremble, so stillness and hesitation show as idle time (scoring: tips below 5 mm/s).
 // Positions are clamped to the scene's device workspace (0.5 mm inside) and rounded to 1e-4 mm,
 // orientations to 1e-7, jaws to 1e-4.
 #pragma once
