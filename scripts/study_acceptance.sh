@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The synthetic-study acceptance check of issue 14 (not part of ctest: 72 full sessions of 60-75 s
-# simulated each take about 25 CPU-minutes to record): 3 cohorts x 8 participants x 3 attempts,
+# The synthetic-study acceptance check of issue 14 (not part of ctest: 72 full sessions of 60-95 s
+# simulated each took 17 CPU-minutes to record on the old tissue model, bench/RESULTS.md "study";
+# JOBS=2 nice -n 10 on a shared 2-core machine: 33 min): 3 cohorts x 8 participants x 3 attempts,
 # scored, analysed, then checked by tests/study/acceptance_test.cpp (expert and novice separate on
 # the headline metrics, novices improve over attempts, a participant whose cohort is removed is
 # reported as excluded).
