@@ -21,7 +21,9 @@
 //     the deepest along its own +x axis) are drawn back by s U(0, 10) mm, independently per fork;
 //  3. roll off the antimesenteric border: with probability min(1, 0.8 s) the stapler (both forks,
 //     one instrument) rolled about its long axis by s U(5, 20) degrees in a random direction (on the
-//     shipped scene a roll of 5 degrees already moves the cut by 1-5 links): the same keyframes of each fork turn
+//     old flat-limb tissue model a roll of 1.5-5 degrees moved the cut by 1-5 links; on the round
+//     limbs of issue 12 even 25 degrees leaves it within the half-link floor, bench/RESULTS.md
+//     "study": there the model must move the forks about their limbs' axes): the same keyframes of each fork turn
 //     about the line midway between the two forks (along their mean axis, through the midpoint of
 //     the two forks at that time) and each fork's orientation rolls with them, so the cutting plane
 //     through the fork centres leaves the antimesenteric borders (the forks enter unrolled; the
