@@ -9,6 +9,7 @@
 
 #include "bench/bench.hpp"
 #include "bench/scenarios.hpp"
+#include "bench/stepping.hpp"
 #include "bench/svg_plot.hpp"
 #include "sim/forces.hpp"
 
@@ -466,12 +467,11 @@ int run(const bench::Options& opt, nlohmann::json& j) {
       sc.integrator.kind = k.kind;
       if (k.substeps > 0) sc.integrator.substeps = k.substeps;
       sim::World w(std::make_shared<const sim::Scene>(sc));
-      const sim::InputFrame none;
-      for (int i = 0; i < 200; ++i) w.step(none);
+      bench::step_n(w, 200);
       double cpu = 1e30, wall = 1e30;
       for (int b = 0; b < blocks; ++b) {
         const double c0 = bench::thread_seconds(), w0 = bench::wall_seconds();
-        for (int i = 0; i < steps; ++i) w.step(none);
+        bench::step_n(w, steps);
         cpu = std::min(cpu, (bench::thread_seconds() - c0) * 1e6 / steps);
         wall = std::min(wall, (bench::wall_seconds() - w0) * 1e6 / steps);
       }

@@ -23,6 +23,7 @@
 #include <sstream>
 
 #include "bench/bench.hpp"
+#include "bench/stepping.hpp"
 #include "cli/data_dir.hpp"
 #include "record/excerpt.hpp"
 #include "record/recorder.hpp"
@@ -121,6 +122,26 @@ double median(std::vector<double> v) {
   return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
 }
 
+// The trajectory's frames (jittered if `noisy`), noting when the step's frame was asked for.
+class TimedInput : public sim::InputSource {
+ public:
+  TimedInput(sim::InputSource& src, bool noisy, double dt) : src_(src), noisy_(noisy), dt_(dt) {}
+  bool next(int64_t k, sim::InputFrame& out) override {
+    started = Clock::now();
+    const bool more = src_.next(k, out);
+    if (noisy_) jitter(out, k, dt_);
+    return more;
+  }
+  int64_t end_time_us() const override { return src_.end_time_us(); }
+  std::vector<sim::MalformedLine> take_malformed() override { return src_.take_malformed(); }
+  Clock::time_point started;
+
+ private:
+  sim::InputSource& src_;
+  bool noisy_;
+  double dt_;
+};
+
 // Steps the scene with the trajectory until it ends (or max_steps); records into `db` if not empty.
 RunTimes timed_run(const std::shared_ptr<const sim::Scene>& sc, const Input& in, int64_t max_steps,
                    const std::string& db, bool noisy = false) {
@@ -136,18 +157,13 @@ RunTimes timed_run(const std::shared_ptr<const sim::Scene>& sc, const Input& in,
     t.create_s = secs(a, Clock::now());
   }
   const int64_t interval = std::max<int64_t>(1, std::llround(1.0 / sc->dt));
-  sim::InputFrame f;
   double bs = 0, br = 0, bh = 0;
   uint64_t sink = 0;
   int bn = 0;
-  for (;;) {
-    if (max_steps >= 0 && w.step_count() >= max_steps) break;
-    f.samples.clear();
-    const auto a = Clock::now();
-    if (!src->next(w.step_count(), f) && max_steps < 0) break;
-    if (noisy) jitter(f, w.step_count(), sc->dt);
-    const sim::StepResult r = w.step(f);
-    const auto b = Clock::now();
+  // The step is timed from before the source gives its frame to after World::step.
+  TimedInput input(*src, noisy, sc->dt);
+  bench::CallbackObserver obs([&](const sim::World& w, const sim::InputFrame& f, const sim::StepResult& r) {
+    const Clock::time_point a = input.started, b = Clock::now();
     t.step_s += secs(a, b);
     bool checkpoint = false;
     // Alternate 100-step blocks: in "hash" blocks the state hash is timed alone right after the
@@ -190,11 +206,11 @@ RunTimes timed_run(const std::shared_ptr<const sim::Scene>& sc, const Input& in,
       bs = br = bh = 0;
       bn = 0;
     }
-    if (!r.stable) {
-      t.status = "failed:instability at step " + std::to_string(w.step_count() - 1);
-      break;
-    }
-  }
+    if (!r.stable) t.status = "failed:instability at step " + std::to_string(w.step_count() - 1);
+  });
+  sim::RunLimits lim;
+  lim.end_step = max_steps;
+  sim::run_steps(w, &input, {&obs}, lim);
   if (sink == 42) std::fprintf(stderr, " ");  // keeps the timed hash calls
   if (rec) {
     const auto a = Clock::now();

@@ -12,6 +12,7 @@
 
 #include "bench/bench.hpp"
 #include "bench/scenarios.hpp"
+#include "bench/stepping.hpp"
 #include "record/recorder.hpp"
 #include "record/session_reader.hpp"
 #include "sim/forces.hpp"
@@ -72,21 +73,20 @@ SweepRun run_world(const sim::Scene& scene, int64_t steps, bool track_energy = t
   sim::World w(std::make_shared<const sim::Scene>(scene));
   const double e0 = bench::total_energy(w.scene(), w.state()), es = energy_scale(w.scene(), w.state());
   SweepRun r;
-  const sim::InputFrame none;
-  for (int64_t i = 0; i < steps; ++i) {
-    const sim::StepResult st = w.step(none);
+  bench::step_n(w, steps, [&](const sim::World& w, const sim::InputFrame&, const sim::StepResult& st) {
+    const int64_t i = w.step_count() - 1;
     r.steps = i + 1;
     if (!st.stable) {
       r.stable = false;
       r.stop_step = i;
       r.reason = st.stability.reason;
-      break;
+      return;  // run_steps ends at an unstable step
     }
     if (track_energy) {
       r.energy_growth = std::max(r.energy_growth, (bench::total_energy(w.scene(), w.state()) - e0) / es);
       r.max_strain = std::max(r.max_strain, bench::max_strain(w.state()));
     }
-  }
+  });
   return r;
 }
 
@@ -168,6 +168,18 @@ struct Case {
   std::string extra_name;
 };
 
+// A case's frames as the input source of sim::run_steps (frames look at the world as it is).
+class CaseInput : public sim::InputSource {
+ public:
+  CaseInput(const Case& c, sim::World& w) : c_(c), w_(w) {}
+  bool next(int64_t k, sim::InputFrame& out) override { return c_.frame(w_, k, out); }
+  int64_t end_time_us() const override { return -1; }
+
+ private:
+  const Case& c_;
+  sim::World& w_;
+};
+
 CaseOutcome run_case(const Case& c, IntegratorKind kind, const std::string& session_path) {
   sim::Scene sc = bench::default_scene();
   sc.integrator.kind = kind;
@@ -184,20 +196,19 @@ CaseOutcome run_case(const Case& c, IntegratorKind kind, const std::string& sess
     ro.checkpoint_interval = 100;
     rec = std::make_unique<record::Recorder>(session_path, w, ro);
   }
-  for (int64_t k = 0;; ++k) {
-    sim::InputFrame f;
-    if (!c.frame(w, k, f)) break;
-    const sim::StepResult r = w.step(f);
+  CaseInput in(c, w);
+  bench::CallbackObserver obs([&](const sim::World& w, const sim::InputFrame& f, const sim::StepResult& r) {
     if (rec) rec->on_step(w, f, r, {});
     if (!r.stable) {
       o.stopped = true;
-      o.stop_step = k;
+      o.stop_step = w.step_count() - 1;
       o.reason = r.stability.reason;
-      break;
+      return;  // run_steps ends at an unstable step
     }
     o.max_strain = std::max(o.max_strain, bench::max_strain(w.state()));
     o.max_speed = std::max(o.max_speed, max_speed(w.state()));
-  }
+  });
+  sim::run_steps(w, &in, {&obs}, {});
   o.finite_end = state_finite(w.state());
   if (!o.stopped) {
     o.end_strain = bench::max_strain(w.state());
@@ -433,14 +444,12 @@ int run(const bench::Options& opt, nlohmann::json& j) {
     {
       sim::World wt(std::make_shared<const sim::Scene>(
           bench::with_integrator(sc, IntegratorKind::SymplecticEuler, 0.5 * measured)));
-      const sim::InputFrame none;
-      for (int64_t i = 1; i <= bisect_steps; ++i) {
-        if (!wt.step(none).stable) break;
-        if (i % 50 != 0) continue;
-        const bench::OmegaMax ot = bench::omega_max_sq(wt.state(), 0, lanczos);
+      bench::step_n(wt, bisect_steps, [&](const sim::World& w, const sim::InputFrame&, const sim::StepResult& r) {
+        if (!r.stable || w.step_count() % 50 != 0) return;
+        const bench::OmegaMax ot = bench::omega_max_sq(w.state(), 0, lanczos);
         const double lim = bench::explicit_limit(std::sqrt(ot.lanczos), ot.beta_eff);
         if (lim < traj) traj = lim, traj_omega = std::sqrt(ot.lanczos), traj_beta = ot.beta_eff;
-      }
+      });
     }
     md << bench::fmt("| %.3g | %.1f | %.1f [%.0e] | %.1f | %.4g | %.4g | %.4g | %.4g | %.4g | %.3f |\n", km, omega_p,
                      omega, om.lanczos_residual, omega_g, undamped * 1e3, damped * 1e3, gersh * 1e3, traj * 1e3,
@@ -575,8 +584,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
       c.setup(w0);
       const int at_start = inverted_quads(w0, 5);
       sim::World w1(std::make_shared<const sim::Scene>(bench::default_scene()));
-      const sim::InputFrame none;
-      for (int64_t k = 0; k < (opt.quick ? 1500 : 3000); ++k) w1.step(none);
+      bench::step_n(w1, opt.quick ? 1500 : 3000);
       md << bench::fmt(" Inverted quads in rows 0-4 of limb A (normal towards its layer's centroid; 100 quads): %d at "
                        "rest, %d after the mirroring, %d on an unmodified limb after the same time (the test's own "
                        "floor: a limb flattened on the table has quads whose normal points at the centroid)",

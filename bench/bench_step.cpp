@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "bench/bench.hpp"
+#include "bench/stepping.hpp"
 #include "cli/data_dir.hpp"
 #include "sim/world.hpp"
 
@@ -19,14 +20,13 @@ struct Row {
 
 double time_steps(const std::shared_ptr<const sim::Scene>& sc, int warm, int steps) {
   sim::World w(sc);
-  const sim::InputFrame none;
-  for (int i = 0; i < warm; ++i) w.step(none);
+  bench::step_n(w, warm);
   if (w.stopped()) return -1;
   // Best of three blocks: the machine is shared; the minimum is the least disturbed estimate.
   double best = 1e30;
   for (int rep = 0; rep < 3; ++rep) {
     const auto t0 = std::chrono::steady_clock::now();
-    for (int i = 0; i < steps; ++i) w.step(none);
+    bench::step_n(w, steps);
     if (w.stopped()) return -1;  // an unstable world does no work: report it, do not time it
     const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count() / steps;
     best = std::min(best, us);

@@ -24,6 +24,7 @@
 #include "record/session_writer.hpp"
 #include "record/writer_thread.hpp"
 #include "sim/input_source.hpp"
+#include "sim/step_loop.hpp"
 #include "sim/world.hpp"
 
 namespace record {
@@ -73,6 +74,20 @@ class Recorder {
   int64_t last_checkpoint_ = -1;
   bool finished_ = false;
   WriterThreadStats final_stats_;
+};
+
+// The recorder as an observer of sim::run_steps: every step to Recorder::on_step, with the
+// malformed lines `src` (may be null) saw since the last step.
+class RecordingObserver : public sim::StepObserver {
+ public:
+  RecordingObserver(Recorder& rec, sim::InputSource* src) : rec_(rec), src_(src) {}
+  void after_step(const sim::World& w, const sim::InputFrame& f, const sim::StepResult& r) override {
+    rec_.on_step(w, f, r, src_ ? src_->take_malformed() : std::vector<sim::MalformedLine>{});
+  }
+
+ private:
+  Recorder& rec_;
+  sim::InputSource* src_;
 };
 
 // A rejected sample as text for the rejected_samples table (what the world was given).

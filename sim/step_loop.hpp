@@ -4,6 +4,7 @@
 #pragma once
 #include <cstdint>
 #include <functional>
+#include <utility>
 #include <vector>
 
 #include "sim/input_source.hpp"
@@ -37,6 +38,39 @@ struct RunOutcome {
   bool source_ended = false;    // the source ran out (end_step = -1)
   bool stopped = false;         // limits.stop said so
   bool observer_done = false;   // an observer's done() said so
+};
+
+// Calls `fn` after every step; `stop_after` (optional) ends the run after the step it returns true
+// for. For benches and tests that watch a run with a lambda.
+using StepFn = std::function<void(const World&, const InputFrame&, const StepResult&)>;
+class CallbackObserver : public StepObserver {
+ public:
+  explicit CallbackObserver(StepFn fn, std::function<bool()> stop_after = {})
+      : fn_(std::move(fn)), stop_after_(std::move(stop_after)) {}
+  void after_step(const World& w, const InputFrame& f, const StepResult& r) override {
+    if (fn_) fn_(w, f, r);
+  }
+  bool done() const override { return stop_after_ && stop_after_(); }
+
+ private:
+  StepFn fn_;
+  std::function<bool()> stop_after_;
+};
+
+// Given frames as a source: frames[i] for the i-th step taken from it, then the source has ended.
+class FrameList : public InputSource {
+ public:
+  explicit FrameList(std::vector<InputFrame> frames) : frames_(std::move(frames)) {}
+  bool next(int64_t, InputFrame& out) override {
+    if (i_ >= frames_.size()) return false;
+    out = frames_[i_++];
+    return true;
+  }
+  int64_t end_time_us() const override { return -1; }
+
+ private:
+  std::vector<InputFrame> frames_;
+  size_t i_ = 0;
 };
 
 // Steps `world` with frames from `src` (may be null: empty frames), notifying `observers` in order.

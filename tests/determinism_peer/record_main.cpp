@@ -50,20 +50,18 @@ int main(int argc, char** argv) {
     ro.writer.overwrite = overwrite;
     record::Recorder rec(out, world, ro);
     const int64_t max_steps = seconds >= 0 ? static_cast<int64_t>(std::llround(seconds / scene->dt)) : -1;
-    sim::InputFrame frame;
-    int64_t events = 0;
-    bool stable = true;
-    while (max_steps < 0 || world.step_count() < max_steps) {
-      frame.samples.clear();
-      if (!src->next(world.step_count(), frame) && max_steps < 0) break;
-      const sim::StepResult r = world.step(frame);
-      events += static_cast<int64_t>(r.events.size());
-      rec.on_step(world, frame, r, src->take_malformed());
-      if (!r.stable) {
-        stable = false;
-        break;
+    // Counts the events; the recorder observes the same steps.
+    struct EventCount : sim::StepObserver {
+      int64_t n = 0;
+      void after_step(const sim::World&, const sim::InputFrame&, const sim::StepResult& r) override {
+        n += static_cast<int64_t>(r.events.size());
       }
-    }
+    } count;
+    record::RecordingObserver recording(rec, src.get());
+    sim::RunLimits lim;
+    lim.end_step = max_steps;
+    const bool stable = sim::run_steps(world, src.get(), {&recording, &count}, lim).stable;
+    const int64_t events = count.n;
     const std::string status =
         stable ? "completed" : "failed:instability at step " + std::to_string(world.step_count() - 1);
     rec.finish(world, status);

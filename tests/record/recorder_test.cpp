@@ -70,20 +70,22 @@ struct Observed {
 Observed run(sim::World& world, sim::InputSource& src, record::Recorder& rec, int64_t max_steps = -1) {
   Observed o;
   o.initial_hash = world.hash();
-  sim::InputFrame f;
-  for (int64_t k = 0; max_steps < 0 || k < max_steps; ++k) {
-    f.samples.clear();
-    if (!src.next(world.step_count(), f) && max_steps < 0) break;
-    const sim::StepResult r = world.step(f);
-    rec.on_step(world, f, r, src.take_malformed());
-    o.hashes.push_back(world.hash());
-    size_t acc = 0;
-    for (const auto& so : r.samples) acc += so.accepted;
-    o.accepted.push_back(acc);
-    o.rejected.push_back(r.samples.size() - acc);
-    o.events.insert(o.events.end(), r.events.begin(), r.events.end());
-    if (!r.stable) break;
-  }
+  struct Noting : sim::StepObserver {
+    Observed& o;
+    explicit Noting(Observed& o) : o(o) {}
+    void after_step(const sim::World& w, const sim::InputFrame&, const sim::StepResult& r) override {
+      o.hashes.push_back(w.hash());
+      size_t acc = 0;
+      for (const auto& so : r.samples) acc += so.accepted;
+      o.accepted.push_back(acc);
+      o.rejected.push_back(r.samples.size() - acc);
+      o.events.insert(o.events.end(), r.events.begin(), r.events.end());
+    }
+  } noting(o);
+  record::RecordingObserver recording(rec, &src);
+  sim::RunLimits lim;
+  if (max_steps >= 0) lim.end_step = world.step_count() + max_steps;
+  sim::run_steps(world, &src, {&recording, &noting}, lim);
   return o;
 }
 
@@ -371,11 +373,13 @@ TEST(Recorder, NeverCheckpointsANonFiniteState) {
   for (const auto& c : r.checkpoints()) steps.push_back(c.step);
   EXPECT_EQ(steps, (std::vector<int64_t>{0, 50}));  // not the blown-up state at 100
   EXPECT_EQ(r.status(), "failed:instability");
-  // A world that stopped consumes nothing: recording a step of it is refused, not misread.
+  // A world that stopped consumes nothing (sim::run_steps takes no step of it; World::step of it
+  // returns no sample outcome, tests/sim/world_test.cpp): recording such a step is refused, not misread.
+  EXPECT_EQ(sim::run_steps(world, src.get(), {}, {world.step_count() + 1, {}}).steps, 0);
   sim::InputFrame f;
   f.samples.push_back(sim::HapticSample{});
-  const sim::StepResult stopped = world.step(f);
-  EXPECT_FALSE(stopped.stable);
+  sim::StepResult stopped;
+  stopped.stable = false;
   record::Recorder again(fresh("blowup_again"), world, ro);
   EXPECT_THROW(again.on_step(world, f, stopped, {}), std::logic_error);
 }

@@ -51,13 +51,8 @@ TEST(RecorderWriterError, SurfacesOnTheSimulationThreadAndKeepsCommittedSteps) {
   int64_t failed_at = -1;
   {
     record::Recorder rec(db, world, ro);
-    sim::InputFrame f;
-    auto step = [&] {
-      f.samples.clear();
-      src->next(world.step_count(), f);
-      const sim::StepResult r = world.step(f);
-      rec.on_step(world, f, r, src->take_malformed());
-    };
+    record::RecordingObserver recording(rec, src.get());
+    auto step = [&] { sim::run_steps(world, src.get(), {&recording}, {world.step_count() + 1, {}}); };
     for (int k = 0; k < 300; ++k) step();
     // Wait for the writer thread to commit the three batches, then break the file for it.
     const auto t0 = std::chrono::steady_clock::now();

@@ -17,6 +17,7 @@
 #include "sim/error.hpp"
 #include "sim/input_source.hpp"
 #include "sim/tool_geometry.hpp"
+#include "sim/step_loop.hpp"
 #include "sim/world.hpp"
 
 namespace fs = std::filesystem;
@@ -285,7 +286,11 @@ TEST(Trajectory, OverflowingNumbersReachTheWorld) {
   ASSERT_EQ(f.samples.size(), 2u);
   EXPECT_TRUE(std::isinf(f.samples[1].jaw) && f.samples[1].jaw < 0);
   sim::World w(scene());
-  const sim::StepResult r = w.step(f);
+  sim::FrameList one({f});
+  sim::StepResult r;
+  sim::CallbackObserver keep([&](const sim::World&, const InputFrame&, const sim::StepResult& x) { r = x; });
+  ASSERT_EQ(sim::run_steps(w, &one, {&keep}, {}).steps, 1);
+  ASSERT_EQ(r.samples.size(), 2u);
   EXPECT_TRUE(r.samples[0].accepted);
   EXPECT_EQ(r.samples[1].reason, "non-finite number in jaw");
 }
@@ -359,12 +364,12 @@ TEST(Trajectory, ExpertRunsThroughTheDefaultScene) {
   json fire;
   int64_t lock_step = -1, fire_step = -1;
   double max_speed = 0;
-  for (int64_t k = 0;; ++k) {
-    InputFrame f;
-    if (!src->next(k, f)) break;
-    const sim::StepResult r = w.step(f);
-    ASSERT_TRUE(r.stable) << "step " << k << ": " << r.stability.reason;
-    for (const sim::SampleOutcome& o : r.samples) ASSERT_TRUE(o.accepted) << k << ": " << o.reason;
+  int64_t rejected = 0;
+  sim::CallbackObserver watch([&](const sim::World& w, const InputFrame&, const sim::StepResult& r) {
+    const int64_t k = w.step_count() - 1;
+    EXPECT_TRUE(r.stable) << "step " << k << ": " << r.stability.reason;
+    for (const sim::SampleOutcome& o : r.samples)
+      if (!o.accepted && ++rejected <= 5) ADD_FAILURE() << k << ": " << o.reason;
     for (const sim::Event& e : r.events) {
       ++kinds[e.kind];
       if (e.kind == "lock" && lock_step < 0) lock_step = e.step;
@@ -375,7 +380,10 @@ TEST(Trajectory, ExpertRunsThroughTheDefaultScene) {
       if (e.kind != "rejected-sample") std::printf("[expert] %8.3f s  %-12s %s\n", e.step * sc->dt, e.kind.c_str(), e.payload.c_str());
     }
     for (const Vec3& vel : w.state().v) max_speed = std::max(max_speed, norm(vel));
-  }
+  });
+  const sim::RunOutcome run = sim::run_steps(w, src.get(), {&watch}, {});
+  ASSERT_TRUE(run.stable && run.source_ended);
+  EXPECT_EQ(rejected, 0);
   std::printf("[expert] duration %.1f s, lock at step %lld, fire at step %lld, max particle speed %.1f mm/s\n",
               duration, static_cast<long long>(lock_step), static_cast<long long>(fire_step), max_speed * 1e3);
   EXPECT_EQ(kinds["grasp"], 1);
