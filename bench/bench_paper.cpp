@@ -174,7 +174,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   md << "\n### Tables 2 and 3: split and join times\n\n";
   md << "sim::split_and_join on the default scene's limbs (both limbs' particles and meshes, conforming seam and "
         "bending links on) resized to L x C, cut at limb A's link facing limb B; split and join timed separately "
-        "by the library (SplitStats / JoinStats::timing_us); median of "
+        "by the library (SplitJoinResult::split_us / join_us); median of "
      << reps
      << " runs, each on a fresh copy of the state. \"20\" split layers on a 20-layer grid cut L_c = 19 (the last "
         "cut layer needs a partially split quad after it). Ratio = paper / ours (speed-up).\n\n";
@@ -193,9 +193,9 @@ int run(const bench::Options& opt, nlohmann::json& j) {
       try {
         const sim::SplitJoinResult r = sim::split_and_join(s, w.limbs(), f);
         if (k == 0) continue;  // warm-up
-        split.push_back(r.split.timing_us * 1e-3);
-        join.push_back(r.join.timing_us * 1e-3);
-        total.push_back((r.split.timing_us + r.join.timing_us) * 1e-3);
+        split.push_back(r.split_us * 1e-3);
+        join.push_back(r.join_us * 1e-3);
+        total.push_back((r.split_us + r.join_us) * 1e-3);
       } catch (const std::exception& e) {
         error = e.what();
       }

@@ -24,7 +24,7 @@
 
 #include "bench/bench.hpp"
 #include "bench/stepping.hpp"
-#include "cli/data_dir.hpp"
+#include "common/data_dir.hpp"
 #include "record/excerpt.hpp"
 #include "record/recorder.hpp"
 #include "replay/session_replay.hpp"
@@ -63,7 +63,7 @@ struct Input {
 };
 
 Input input_trajectory() {
-  const std::string p = cli::data_dir() + "/expert.trajectory.json";
+  const std::string p = common::data_dir() + "/expert.trajectory.json";
   if (fs::exists(p)) {
     std::ifstream in(p);
     std::stringstream ss;
@@ -256,7 +256,7 @@ std::string fmt(const char* f, double a) {
 }
 
 int run(const bench::Options& opt, nlohmann::json& j) {
-  const std::string scene_path = cli::data_dir() + "/side_to_side.json";
+  const std::string scene_path = common::data_dir() + "/side_to_side.json";
   const auto sc = std::make_shared<const sim::Scene>(sim::load_scene(scene_path));
   const Input in = input_trajectory();
   const int64_t max_steps = opt.quick ? 5000 : -1;  // --quick: the first 5 simulated seconds

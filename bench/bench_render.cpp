@@ -10,7 +10,8 @@
 // shared: the best batch is the one least disturbed). "Pipelined" overlaps the PNG encoding and file
 // write of frame n with building and rendering frame n + 1 on a second thread, as cmd_render does.
 // Benchmark code: libm and wall clocks are fine here; nothing feeds a recorded state.
-#include <CLI/CLI.hpp>
+#include <spawn.h>
+#include <sys/wait.h>
 
 #include <algorithm>
 #include <cmath>
@@ -30,8 +31,7 @@
 #include "bench/bench.hpp"
 #include "bench/scenarios.hpp"
 #include "bench/stepping.hpp"
-#include "cli/command.hpp"
-#include "cli/data_dir.hpp"
+#include "common/data_dir.hpp"
 #include "record/recorder.hpp"
 #include "replay/png_write.hpp"
 #include "replay/render.hpp"
@@ -231,8 +231,8 @@ std::vector<Result> measure_all(const std::vector<Config>& cfgs, const sim::Worl
 // (the forceps moves towards limb A from 2 s on), recorded in-process as `staplesim record` does.
 void record_session(const std::string& db, double seconds) {
   for (const char* s : {"", "-wal", "-shm"}) fs::remove(db + s);
-  auto scene = std::make_shared<const sim::Scene>(sim::load_scene(cli::data_dir() + "/side_to_side.json"));
-  auto src = sim::open_trajectory(cli::data_dir() + "/expert.trajectory.json", *scene);
+  auto scene = std::make_shared<const sim::Scene>(sim::load_scene(common::data_dir() + "/side_to_side.json"));
+  auto src = sim::open_trajectory(common::data_dir() + "/expert.trajectory.json", *scene);
   sim::World world(scene);
   record::RecorderOptions ro;
   ro.participant = "bench-render";
@@ -283,18 +283,20 @@ ReplayCost replay_cost(const std::string& db, double fps, double t_from, int bat
   return rc;
 }
 
-// Runs a registered verb of this executable in-process, as `staplesim ARGS...` would.
+// Runs this executable (`staplesim ARGS...`) and waits for it; its exit code, -1 if it did not run.
+// (A process of its own: the benchmarks do not reach into the CLI's verbs, bench/ includes no cli/
+// header; the start of a process is a few ms of a render of seconds.)
 int run_verb(const std::vector<std::string>& args) {
-  for (const cli::Command& c : cli::registry()) {
-    if (c.name != args.front()) continue;
-    CLI::App app{"staplesim"};
-    CLI::App* sub = app.add_subcommand(c.name, c.help);
-    const std::function<int()> runner = c.setup(*sub);
-    std::vector<std::string> rev(args.rbegin(), args.rend());  // CLI11 takes them reversed
-    app.parse(rev);
-    return runner();
-  }
-  return -1;
+  std::vector<std::string> all{"staplesim"};
+  all.insert(all.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& a : all) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = -1;
+  if (posix_spawn(&pid, "/proc/self/exe", nullptr, nullptr, argv.data(), environ) != 0) return -1;
+  int status = 0;
+  if (waitpid(pid, &status, 0) != pid) return -1;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
 // `staplesim render DB --out DIR --fps 30 [--serial]` end to end (replay + frames). The two
@@ -337,7 +339,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
 
   // The world the frames show: the default scene, joined as the stapler does (9 cut layers, the
   // expert session's count), then 0.2 s of settling with no input.
-  auto scene = std::make_shared<const sim::Scene>(sim::load_scene(cli::data_dir() + "/side_to_side.json"));
+  auto scene = std::make_shared<const sim::Scene>(sim::load_scene(common::data_dir() + "/side_to_side.json"));
   sim::World w(scene);
   sim::split_and_join(w.mutable_state(), w.limbs(), bench::facing_fire(w.state(), w.limbs(), 9));
   bench::step_n(w, 200);

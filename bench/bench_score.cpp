@@ -11,8 +11,8 @@
 #include <sstream>
 
 #include "bench/bench.hpp"
-#include "cli/data_dir.hpp"
-#include "cli/run_loop.hpp"
+#include "common/data_dir.hpp"
+#include "sim/step_clock.hpp"
 #include "record/recorder.hpp"
 #include "record/session_reader.hpp"
 #include "scoring/metrics.hpp"
@@ -44,7 +44,7 @@ std::string load_average() {
 }
 
 int run(const bench::Options& opt, nlohmann::json& j) {
-  const std::string data = cli::data_dir();
+  const std::string data = common::data_dir();
   const std::string db = (fs::temp_directory_path() / ("staplesim_bench_score_" + std::to_string(getpid()) + ".db")).string();
   for (const char* x : {"", "-wal", "-shm"}) fs::remove(db + x);
   const std::string load = load_average();
@@ -54,11 +54,11 @@ int run(const bench::Options& opt, nlohmann::json& j) {
     sim::World world(scene);
     record::Recorder rec(db, world, {});
     const double seconds = opt.quick ? 5.0 : -1.0;
-    const cli::RunSummary sum = cli::run_world(world, src.get(), seconds,
-                                               [&](const sim::World& w, const sim::InputFrame& f, const sim::StepResult& r) {
-                                                 rec.on_step(w, f, r, src->take_malformed());
-                                               });
-    rec.finish(world, sum.stable ? "completed" : "failed:instability");
+    record::RecordingObserver obs(rec, src.get());
+    sim::RunLimits lim;
+    if (seconds >= 0) lim.end_step = sim::StepClock(scene->dt).step_at(seconds);
+    const sim::RunOutcome out = sim::run_steps(world, src.get(), {&obs}, lim);
+    rec.finish(world, out.stable ? "completed" : "failed:instability");
   }
   const scoring::ScoringConfig cfg = scoring::default_scoring_config(data);
   const int reps = opt.quick ? 1 : 3;

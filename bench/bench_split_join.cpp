@@ -14,7 +14,7 @@
 
 #include "bench/bench.hpp"
 #include "bench/scenarios.hpp"
-#include "cli/data_dir.hpp"
+#include "common/data_dir.hpp"
 #include "sim/split_join.hpp"
 #include "sim/world.hpp"
 
@@ -57,9 +57,9 @@ Row measure(const sim::Scene& base, int table, int L, int C, int layers_paper, d
       r.max_vertex_shift_mm = res.join.max_vertex_shift_mm;
       continue;
     }
-    split.push_back(res.split.timing_us);
-    join.push_back(res.join.timing_us);
-    total.push_back(res.split.timing_us + res.join.timing_us);
+    split.push_back(res.split_us);
+    join.push_back(res.join_us);
+    total.push_back(res.split_us + res.join_us);
   }
   r.split_us = median(split);
   r.join_us = median(join);
@@ -78,7 +78,7 @@ struct BentRow {
 };
 
 std::string bent_section(const bench::Options& opt, nlohmann::json& j, int reps) {
-  const sim::Scene base = sim::load_scene(cli::data_dir() + "/bent_limbs.json");
+  const sim::Scene base = sim::load_scene(common::data_dir() + "/bent_limbs.json");
   std::vector<BentRow> rows;
   for (sim::GridConstruction c : {sim::GridConstruction::MedialAxis, sim::GridConstruction::Straight}) {
     sim::Scene sc = base;
@@ -131,7 +131,7 @@ std::string bent_section(const bench::Options& opt, nlohmann::json& j, int reps)
 }
 
 int run(const bench::Options& opt, nlohmann::json& j) {
-  const sim::Scene base = sim::load_scene(cli::data_dir() + "/side_to_side.json");
+  const sim::Scene base = sim::load_scene(common::data_dir() + "/side_to_side.json");
   const int reps = opt.quick ? 5 : 51;
   std::vector<Row> rows;
   // Table 2: 10 split layers, increasing resolution; paper: split 73/75/78/80 ms, join 5 ms.

@@ -6,7 +6,7 @@
 
 #include "bench/bench.hpp"
 #include "bench/stepping.hpp"
-#include "cli/data_dir.hpp"
+#include "common/data_dir.hpp"
 #include "sim/world.hpp"
 
 namespace {
@@ -35,7 +35,7 @@ double time_steps(const std::shared_ptr<const sim::Scene>& sc, int warm, int ste
 }
 
 int run(const bench::Options& opt, nlohmann::json& j) {
-  const sim::Scene base = sim::load_scene(cli::data_dir() + "/side_to_side.json");
+  const sim::Scene base = sim::load_scene(common::data_dir() + "/side_to_side.json");
   const sim::IntegratorKind kinds[3] = {sim::IntegratorKind::SymplecticEuler, sim::IntegratorKind::ImplicitEuler,
                                         sim::IntegratorKind::Xpbd};
   const int steps = opt.quick ? 100 : 1000, warm = opt.quick ? 20 : 200;

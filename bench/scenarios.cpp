@@ -9,13 +9,13 @@
 
 #include <Eigen/Dense>
 
-#include "cli/data_dir.hpp"
+#include "common/data_dir.hpp"
 #include "sim/forces.hpp"
 #include "sim/stability.hpp"
 
 namespace bench {
 
-sim::Scene default_scene() { return sim::load_scene(cli::data_dir() + "/side_to_side.json"); }
+sim::Scene default_scene() { return sim::load_scene(common::data_dir() + "/side_to_side.json"); }
 
 sim::Scene single_limb(const sim::Scene& base, bool table) {
   sim::Scene sc = base;

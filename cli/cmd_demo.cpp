@@ -9,7 +9,7 @@
 #include <fstream>
 
 #include "cli/command.hpp"
-#include "cli/data_dir.hpp"
+#include "common/data_dir.hpp"
 #include "cli/progress.hpp"
 #include "cli/run_loop.hpp"
 #include "record/recorder.hpp"
@@ -19,6 +19,8 @@
 #include "scoring/report.hpp"
 #include "scoring/score.hpp"
 #include "scoring/step_observer.hpp"
+#include "sim/step_clock.hpp"
+#include "record/event_json.hpp"
 
 namespace fs = std::filesystem;
 
@@ -31,7 +33,7 @@ struct DemoOptions {
 };
 
 int run(const DemoOptions& o) {
-  const std::string data = cli::data_dir();
+  const std::string data = common::data_dir();
   const std::string scene_path = data + "/side_to_side.json", traj = data + "/expert.trajectory.json";
   fs::create_directories(o.out);
   const std::string db = (fs::path(o.out) / "expert.db").string();
@@ -68,7 +70,8 @@ int run(const DemoOptions& o) {
   std::printf("      %" PRId64 " steps (%.1f s simulated) in %.1f s wall (%.1fx real time), %" PRId64 " samples, %zu events\n",
               sum.steps, world.time(), sum.wall_seconds, world.time() / sum.wall_seconds, records, sum.events.size());
   for (const sim::Event& e : sum.events)
-    if (e.kind != "rejected-sample") std::printf("      %8.3f s  %-12s %s\n", e.step * scene->dt, e.kind.c_str(), e.payload.c_str());
+    if (!e.as<sim::RejectedSampleEvent>())
+      std::printf("      %8.3f s  %-12s %s\n", e.step * scene->dt, std::string(e.kind()).c_str(), record::event_payload(e).c_str());
   if (!sum.stable) {
     std::fprintf(stderr, "staplesim demo: the simulation went unstable at step %" PRId64 " (session kept in %s)\n",
                  sum.unstable_step, db.c_str());
@@ -98,7 +101,7 @@ int run(const DemoOptions& o) {
   const replay::Camera cam = replay::camera_for(*rp.scene(), "");
   auto w = rp.world_at(0);
   const int64_t last = rp.recorded_steps();
-  const int64_t every = std::max<int64_t>(1, static_cast<int64_t>(1.0 / (o.fps * scene->dt) + 0.5));
+  const int64_t every = sim::StepClock(scene->dt).steps_in(1.0 / o.fps, 1);
   replay::FrameGeometry geo;
   int n = 0;
   cli::Progress progress("  render", last / every + 1);

@@ -13,6 +13,7 @@
 
 #include "cli/command.hpp"
 #include "record/excerpt.hpp"
+#include "sim/step_clock.hpp"
 
 namespace {
 
@@ -45,8 +46,9 @@ int run(const ExcerptCliOptions& o) {
   // No conversion of a huge time to an integer step.
   if (o.from > cli::kMaxTimeS || o.to > cli::kMaxTimeS) return usage("times must be at most 1e7 s, outside the session");
   record::ExcerptOptions eo;
-  eo.from_step = std::llround(o.from / dt);
-  eo.to_step = std::llround(o.to / dt);
+  const sim::StepClock clock(dt);
+  eo.from_step = clock.step_at(o.from);
+  eo.to_step = clock.step_at(o.to);
   eo.overwrite = o.overwrite;
   record::ExcerptResult res;
   try {

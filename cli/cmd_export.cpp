@@ -9,6 +9,7 @@
 #include "cli/time_option.hpp"
 #include "replay/session_replay.hpp"
 #include "sim/mesh_io.hpp"
+#include "sim/step_clock.hpp"
 
 namespace {
 
@@ -27,7 +28,7 @@ int run(const ExportOptions& o) {
     std::fprintf(stderr, "staplesim export: --time %.3f s is after the end of the session (%.3f s)\n", t, end);
     return cli::kUsage;
   }
-  auto w = rp.world_at(static_cast<int64_t>(std::llround(t / dt)));
+  auto w = rp.world_at(sim::StepClock(dt).step_at(t));
   const sim::Scene& sc = w->scene();
   std::vector<sim::TriMesh> meshes(sc.limbs.size() + 1);
   std::vector<sim::NamedMesh> named;

@@ -13,7 +13,7 @@
 #include "cli/time_option.hpp"
 #include "cli/progress.hpp"
 #include "cli/run_loop.hpp"
-#include "cli/data_dir.hpp"
+#include "common/data_dir.hpp"
 #include "record/recorder.hpp"
 #include "scoring/score.hpp"
 #include "scoring/step_observer.hpp"
@@ -65,7 +65,7 @@ int run(const RecordOptions& o) {
   std::unique_ptr<scoring::LiveObservers> live;
   std::vector<scoring::StepObserver*> observers;
   if (!o.score.empty()) {
-    score_cfg = scoring::default_scoring_config(cli::data_dir());
+    score_cfg = scoring::default_scoring_config(common::data_dir());
     live = std::make_unique<scoring::LiveObservers>(*score_cfg);
     observers = live->observers();
   }

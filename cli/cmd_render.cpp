@@ -29,6 +29,7 @@
 #include "replay/png_write.hpp"
 #include "replay/scene_draw.hpp"
 #include "replay/session_replay.hpp"
+#include "sim/step_clock.hpp"
 
 namespace {
 
@@ -167,7 +168,8 @@ int run(const RenderOptions& o) {
   auto renderer = replay::Renderer::create(replay::parse_backend(o.backend), w, h, ropt);
   const int64_t nframes = static_cast<int64_t>(std::floor((t_end - from) * o.fps + 1e-9)) + 1;
   // The world at the first frame: restored from the checkpoint at or before it, then stepped.
-  const int64_t first_target = std::max(first, std::min<int64_t>(last, std::llround(from / dt)));
+  const sim::StepClock clock(dt);
+  const int64_t first_target = std::max(first, std::min<int64_t>(last, clock.step_at(from)));
   const std::optional<int64_t> checkpoint = rp.reader().checkpoint_at_or_before(first_target);
   std::unique_ptr<sim::World> world = rp.world_at(first_target);
   cli::Progress progress("render", nframes);
@@ -176,7 +178,7 @@ int run(const RenderOptions& o) {
   {
     FrameSink sink(o.out, ffmpeg, o.serial);
     for (int64_t f = 0; f < nframes; ++f) {
-      const int64_t target = std::max(first, std::min<int64_t>(last, std::llround((from + f / o.fps) / dt)));
+      const int64_t target = std::max(first, std::min<int64_t>(last, clock.step_at(from + f / o.fps)));
       rp.advance(*world, target);
       char text[128];
       std::snprintf(text, sizeof text, "t %.3f s  %s", world->time(), replay::phase_of(*world).c_str());

@@ -12,6 +12,7 @@
 #include "cli/time_option.hpp"
 #include "cli/progress.hpp"
 #include "replay/session_replay.hpp"
+#include "record/event_json.hpp"
 
 namespace {
 
@@ -111,7 +112,7 @@ int run_inspect(const InspectOptions& o) {
   const double dt = r.session_meta().dt;
   const sim::Events ev = r.events();
   std::map<std::string, int> kinds;
-  for (const auto& e : ev) ++kinds[e.kind];
+  for (const auto& e : ev) ++kinds[std::string(e.kind())];
   nlohmann::json j;
   j["session"] = o.db;
   j["format_version"] = r.format_version();
@@ -124,9 +125,9 @@ int run_inspect(const InspectOptions& o) {
   j["event_counts"] = kinds;
   nlohmann::json tl = nlohmann::json::array();
   for (const auto& e : ev)
-    if (e.kind != "rejected-sample")
-      tl.push_back({{"step", e.step}, {"t_s", e.step * dt}, {"kind", e.kind},
-                    {"payload", nlohmann::json::parse(e.payload, nullptr, false)}});
+    if (!e.as<sim::RejectedSampleEvent>())
+      tl.push_back({{"step", e.step}, {"t_s", e.step * dt}, {"kind", e.kind()},
+                    {"payload", nlohmann::json::parse(record::event_payload(e), nullptr, false)}});
   j["timeline"] = tl;
   if (o.json) {
     std::printf("%s\n", j.dump(2).c_str());
@@ -141,9 +142,9 @@ int run_inspect(const InspectOptions& o) {
   std::printf("timeline\n");
   int shown = 0;
   for (const auto& e : ev) {
-    if (e.kind == "rejected-sample") continue;
+    if (e.as<sim::RejectedSampleEvent>()) continue;
     if (shown++ >= o.max_events) { std::printf("  ...\n"); break; }
-    std::printf("  %9.3f s  %-14s %s\n", e.step * dt, e.kind.c_str(), e.payload.c_str());
+    std::printf("  %9.3f s  %-14s %s\n", e.step * dt, std::string(e.kind()).c_str(), record::event_payload(e).c_str());
   }
   if (kinds.count("rejected-sample")) std::printf("  (%d rejected-sample events)\n", kinds["rejected-sample"]);
   return cli::kOk;

@@ -6,7 +6,7 @@
 #include <fstream>
 
 #include "cli/command.hpp"
-#include "cli/data_dir.hpp"
+#include "common/data_dir.hpp"
 #include "scoring/report.hpp"
 #include "scoring/score.hpp"
 #include "sim/error.hpp"
@@ -20,7 +20,7 @@ struct ReportOptions {
 
 int run(const ReportOptions& o) {
   const scoring::ScoringConfig cfg =
-      o.config.empty() ? scoring::default_scoring_config(cli::data_dir()) : scoring::load_scoring_config(o.config);
+      o.config.empty() ? scoring::default_scoring_config(common::data_dir()) : scoring::load_scoring_config(o.config);
   const scoring::ScoreResult r = scoring::score_session(o.db, cfg, true);
   std::vector<scoring::ReportFrame> frames;
   if (!o.no_frames) {

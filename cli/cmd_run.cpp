@@ -11,6 +11,7 @@
 #include "cli/time_option.hpp"
 #include "cli/run_loop.hpp"
 #include "sim/world.hpp"
+#include "record/event_json.hpp"
 
 namespace {
 
@@ -44,9 +45,9 @@ int run(const RunOptions& o) {
   std::map<std::string, int> kinds;
   nlohmann::json evs = nlohmann::json::array();
   for (const sim::Event& e : sum.events) {
-    ++kinds[e.kind];
-    evs.push_back({{"step", e.step}, {"t_s", e.step * scene->dt}, {"kind", e.kind},
-                   {"payload", nlohmann::json::parse(e.payload)}});
+    ++kinds[std::string(e.kind())];
+    evs.push_back({{"step", e.step}, {"t_s", e.step * scene->dt}, {"kind", e.kind()},
+                   {"payload", nlohmann::json::parse(record::event_payload(e))}});
   }
   j["event_counts"] = kinds;
   j["events"] = evs;
@@ -64,8 +65,8 @@ int run(const RunOptions& o) {
     std::printf("samples      %d applied, %d rejected\n", sum.samples_applied, sum.samples_rejected);
     std::printf("events       %zu\n", sum.events.size());
     for (const sim::Event& e : sum.events)
-      if (e.kind != "rejected-sample" || sum.samples_rejected <= 20)
-        std::printf("  %9.3f s  %-16s %s\n", e.step * scene->dt, e.kind.c_str(), e.payload.c_str());
+      if (!e.as<sim::RejectedSampleEvent>() || sum.samples_rejected <= 20)
+        std::printf("  %9.3f s  %-16s %s\n", e.step * scene->dt, std::string(e.kind()).c_str(), record::event_payload(e).c_str());
   }
   if (!sum.stable) {
     std::fprintf(stderr, "staplesim: simulation stopped for instability at step %" PRId64 ": %s\n",

@@ -11,7 +11,7 @@
 #include <thread>
 
 #include "cli/command.hpp"
-#include "cli/data_dir.hpp"
+#include "common/data_dir.hpp"
 #include "scoring/reference.hpp"
 #include "scoring/score.hpp"
 #include "sim/error.hpp"
@@ -169,7 +169,7 @@ std::vector<std::string> reference_files(const std::string& p) {
 
 int run(const ScoreOptions& o) {
   const scoring::ScoringConfig cfg =
-      o.config.empty() ? scoring::default_scoring_config(cli::data_dir()) : scoring::load_scoring_config(o.config);
+      o.config.empty() ? scoring::default_scoring_config(common::data_dir()) : scoring::load_scoring_config(o.config);
   scoring::Reference ref;
   if (!o.reference.empty()) {
     if (!fs::exists(o.reference)) throw sim::InputError(o.reference, "", "no such reference file or directory");

@@ -8,7 +8,7 @@
 #include <fstream>
 
 #include "cli/command.hpp"
-#include "cli/data_dir.hpp"
+#include "common/data_dir.hpp"
 #include "scoring/study_analysis.hpp"
 #include "scoring/study_output.hpp"
 #include "scoring/study_questionnaire.hpp"
@@ -63,7 +63,7 @@ int run(const Options& o) {
 
   scoring::StudyScoringOptions so;
   so.config_path = o.config;
-  so.data_dir = cli::data_dir();
+  so.data_dir = common::data_dir();
   so.with_replay = o.replay;
   so.jobs = o.jobs;
   const std::vector<scoring::ScoredSession> scored = scoring::score_sessions(dbs, so);
@@ -103,7 +103,7 @@ int run(const Options& o) {
     opt.proficiency[pv.substr(0, eq)] = std::stod(pv.substr(eq + 1));
   }
   std::vector<std::string> ins_files = o.instruments;
-  const fs::path shipped = fs::path(cli::data_dir()) / "questionnaires";
+  const fs::path shipped = fs::path(common::data_dir()) / "questionnaires";
   if (fs::is_directory(shipped))
     for (const std::string& f : expand(shipped.string(), ".json")) ins_files.push_back(f);
   for (const std::string& f : ins_files) {

@@ -16,7 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/command.hpp"
-#include "cli/data_dir.hpp"
+#include "common/data_dir.hpp"
 #include "cli/run_loop.hpp"
 #include "record/recorder.hpp"
 #include "record/session_reader.hpp"
@@ -55,8 +55,8 @@ int run_synth(const SynthOpts& o) {
     std::fprintf(stderr, "staplesim synth: --cohort must be novice, intermediate or expert, not '%s'\n", o.cohort.c_str());
     return cli::kUsage;
   }
-  const std::string scene_path = o.scene.empty() ? cli::data_dir() + "/side_to_side.json" : o.scene;
-  const std::string expert = o.expert.empty() ? cli::data_dir() + "/expert.trajectory.json" : o.expert;
+  const std::string scene_path = o.scene.empty() ? common::data_dir() + "/side_to_side.json" : o.scene;
+  const std::string expert = o.expert.empty() ? common::data_dir() + "/expert.trajectory.json" : o.expert;
   const sim::Scene scene = sim::load_scene(scene_path);
   sim::open_trajectory(expert, scene);  // the expert file itself must be valid for the scene
   const scoring::SynthResult r = scoring::synthesize_trajectory(slurp(expert), expert, scene, {*c, o.seed, o.deficit});
@@ -113,10 +113,10 @@ int run_study(const StudyOpts& o) {
     }
     cohorts.push_back(*c);
   }
-  const std::string scene_path = o.scene.empty() ? cli::data_dir() + "/side_to_side.json" : o.scene;
-  const std::string expert = o.expert.empty() ? cli::data_dir() + "/expert.trajectory.json" : o.expert;
+  const std::string scene_path = o.scene.empty() ? common::data_dir() + "/side_to_side.json" : o.scene;
+  const std::string expert = o.expert.empty() ? common::data_dir() + "/expert.trajectory.json" : o.expert;
   const std::string instrument =
-      o.instrument.empty() ? cli::data_dir() + "/questionnaires/face_validity.v1.json" : o.instrument;
+      o.instrument.empty() ? common::data_dir() + "/questionnaires/face_validity.v1.json" : o.instrument;
   auto scene = std::make_shared<const sim::Scene>(sim::load_scene(scene_path));
   const std::string expert_text = slurp(expert);
   sim::open_trajectory(expert, *scene);

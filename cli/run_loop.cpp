@@ -5,6 +5,8 @@
 
 #include "sim/mesh_io.hpp"
 #include "sim/step_loop.hpp"
+#include "sim/step_clock.hpp"
+#include "record/event_json.hpp"
 
 namespace cli {
 
@@ -25,7 +27,7 @@ class SummaryObserver : public sim::StepObserver {
     if (!r.stable) {
       sum_.stable = false;
       sum_.unstable_step = world.step_count() - 1;
-      sum_.instability_payload = r.events.empty() ? std::string("{}") : r.events.back().payload;
+      sum_.instability_payload = r.events.empty() ? std::string("{}") : record::event_payload(r.events.back());
     }
   }
 
@@ -39,10 +41,10 @@ class SummaryObserver : public sim::StepObserver {
 RunSummary run_world(sim::World& world, sim::InputSource* src, double seconds, const StepObserver& obs,
                      const std::function<bool()>& stop, const std::vector<sim::StepObserver*>& observers) {
   RunSummary sum;
-  const double dt = world.scene().dt;
+  const sim::StepClock clock(world.scene().dt);
   sim::RunLimits lim;
-  if (seconds >= 0) lim.end_step = static_cast<int64_t>(std::llround(seconds / dt));
-  else if (!src) lim.end_step = static_cast<int64_t>(std::llround(1.0 / dt));
+  if (seconds >= 0) lim.end_step = clock.step_at(seconds);
+  else if (!src) lim.end_step = clock.step_at(1.0);
   lim.stop = stop;
   SummaryObserver so(sum, obs);
   const auto t0 = std::chrono::steady_clock::now();

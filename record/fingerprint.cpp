@@ -1,6 +1,10 @@
 #include "record/fingerprint.hpp"
 
+#include <sched.h>
+
+#include <algorithm>
 #include <cstdlib>
+#include <thread>
 #include <fstream>
 #if defined(__aarch64__) && defined(__linux__)
 #include <asm/hwcap.h>
@@ -59,6 +63,16 @@ std::string cpu_features() {
   out = "unknown";
 #endif
   return out;
+}
+
+int usable_cpus() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof set, &set) == 0) {
+    const int n = CPU_COUNT(&set);
+    if (n > 0) return n;
+  }
+  return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
 }
 
 std::string emulation() {

@@ -22,4 +22,9 @@ std::string cpu_features();
 // verifier then defaults to one worker (replay/session_replay.hpp, VerifyOptions::jobs).
 std::string emulation();
 
+// CPUs this process may run on: the size of its affinity mask (sched_getaffinity; a container or
+// `taskset` may allow fewer than the machine has), else std::thread::hardware_concurrency; >= 1.
+// The default worker count of verify (--jobs) and of the study scoring.
+int usable_cpus();
+
 }  // namespace record

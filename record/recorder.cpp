@@ -6,6 +6,7 @@
 
 #include "sim/budget.hpp"
 #include "sim/serialize.hpp"
+#include "sim/step_clock.hpp"
 
 namespace record {
 
@@ -42,7 +43,7 @@ bool state_finite(const sim::State& s) {
 
 int64_t interval_for(const sim::World& world, const RecorderOptions& o) {
   if (o.checkpoint_interval > 0) return o.checkpoint_interval;
-  return std::max<int64_t>(1, std::llround(1.0 / world.scene().dt));
+  return sim::StepClock(world.scene().dt).steps_in(1.0, 1);  // one simulated second
 }
 }  // namespace
 

@@ -1,5 +1,7 @@
 #include "record/session_reader.hpp"
 
+#include "record/event_json.hpp"
+
 #include <charconv>
 #include <cstdio>
 #include <cstring>
@@ -493,11 +495,8 @@ sim::Events SessionReader::events(int64_t from, int64_t to) const {
       "SELECT step, kind, payload FROM events WHERE step >= ?1 AND step < ?2 ORDER BY step, seq", "events");
   s.bind(1, from).bind(2, to);
   while (s.step()) {
-    sim::Event e;
-    e.step = r.get_int(s, 0, "events", "step", 0);
-    e.kind = s.text(1);
-    e.payload = s.text(2);
-    out.push_back(std::move(e));
+    const int64_t step = r.get_int(s, 0, "events", "step", 0);
+    out.push_back(event_from_row(step, s.text(1), s.text(2), r.path));
   }
   return out;
 }

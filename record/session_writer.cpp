@@ -1,5 +1,7 @@
 #include "record/session_writer.hpp"
 
+#include "record/event_json.hpp"
+
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -318,7 +320,7 @@ void SessionWriter::add_event(const sim::Event& e, int32_t seq) {
   Impl& w = *impl_;
   w.check_step(e.step, "event");
   w.begin();
-  w.ins_event.bind(1, e.step).bind(2, int64_t{seq}).bind_text(3, e.kind).bind_text(4, e.payload).run();
+  w.ins_event.bind(1, e.step).bind(2, int64_t{seq}).bind_text(3, std::string(e.kind())).bind_text(4, event_payload(e)).run();
 }
 
 void SessionWriter::add_hash(int64_t step, uint64_t hash) {

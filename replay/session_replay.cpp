@@ -16,6 +16,8 @@
 #include "sim/error.hpp"
 #include "sim/serialize.hpp"
 #include "sim/step_loop.hpp"
+#include "sim/step_clock.hpp"
+#include "record/event_json.hpp"
 
 namespace replay {
 
@@ -134,17 +136,13 @@ namespace {
 
 constexpr int64_t kProgressEvery = 1000;  // steps
 
-// Event payload without the wall-clock fields (split/join timings), which no replay reproduces.
-std::string comparable(const sim::Event& e) {
-  if (e.payload.find("timing_us") == std::string::npos) return e.kind + " " + e.payload;
-  nlohmann::json j = nlohmann::json::parse(e.payload, nullptr, false);
-  if (j.is_object()) j.erase("timing_us");
-  return e.kind + " " + j.dump();
-}
+// An event as compared and reported: its kind and canonical payload (no wall-clock field is in an
+// event; a recorded one was read back into the struct, its numbers rounded as the simulator's are).
+std::string comparable(const sim::Event& e) { return std::string(e.kind()) + " " + record::event_payload(e); }
 
 // Rejected samples are not fed again (they never change the state), so their events are not
 // regenerated: the rejected_samples table is their record.
-bool replayable(const sim::Event& e) { return e.kind != "rejected-sample"; }
+bool replayable(const sim::Event& e) { return !e.as<sim::RejectedSampleEvent>(); }
 
 std::string where(const record::SessionReader& rd, int64_t checkpoint) {
   return rd.path() + ":checkpoints@" + std::to_string(checkpoint);
@@ -398,7 +396,7 @@ VerifyReport verify(const std::string& path, const VerifyOptions& o) {
     rep.refused = true;
     return rep;
   }
-  const int64_t from_step = o.from_time_s >= 0 ? static_cast<int64_t>(o.from_time_s / rep.dt + 0.5) : o.from_step;
+  const int64_t from_step = o.from_time_s >= 0 ? sim::StepClock(rep.dt).step_at(o.from_time_s) : o.from_step;
   // The start state, checked against the file.
   std::unique_ptr<sim::World> w;
   const std::vector<record::CheckpointInfo> cps = rd.checkpoints();
@@ -448,9 +446,9 @@ VerifyReport verify(const std::string& path, const VerifyOptions& o) {
   sh.start_world = std::move(w);
   sh.total = std::max<int64_t>(end - rep.start_step, 0);
   rep.segments = static_cast<int64_t>(sh.segments.size());
-  const int hw = static_cast<int>(std::thread::hardware_concurrency());
-  // Under emulation (qemu-user) more workers make it crawl (emulated atomics): one by default.
-  int jobs = o.jobs > 0 ? o.jobs : record::emulation().empty() ? std::max(hw, 1) : 1;
+  // One worker per CPU this process may use; under emulation (qemu-user) more workers make it
+  // crawl (emulated atomics): one by default.
+  int jobs = o.jobs > 0 ? o.jobs : record::emulation().empty() ? record::usable_cpus() : 1;
   jobs = static_cast<int>(std::min<int64_t>(jobs, std::max<int64_t>(rep.segments, 1)));
   rep.jobs = jobs;
 

@@ -1,7 +1,6 @@
 // Stapler depth alignment at the fire, from the fire event and the scene.
 #include <algorithm>
 #include <cmath>
-#include <nlohmann/json.hpp>
 
 #include "scoring/metrics.hpp"
 
@@ -9,15 +8,17 @@ namespace scoring {
 
 namespace {
 
-std::optional<double> num(const nlohmann::json& p, const char* k) {
-  if (p.is_object() && p.contains(k) && p[k].is_number()) return p[k].get<double>();
-  return std::nullopt;
+// A field of the fire event, if there was a fire.
+template <class T>
+std::optional<double> num(const sim::FireEvent* p, T sim::FireEvent::*field) {
+  if (!p) return std::nullopt;
+  return static_cast<double>(p->*field);
 }
 
-const LimbInfo* limb_named(const SessionData& s, const nlohmann::json& p, const char* k) {
-  if (!p.contains(k) || !p[k].is_string()) return nullptr;
+const LimbInfo* limb_named(const SessionData& s, const sim::FireEvent* p, std::string sim::FireEvent::*field) {
+  if (!p) return nullptr;
   for (const LimbInfo& l : s.limbs)
-    if (l.name == p[k].get<std::string>()) return &l;
+    if (l.name == p->*field) return &l;
   return nullptr;
 }
 
@@ -34,28 +35,31 @@ double offset(int jc, int am, int C) {
 void alignment_metrics(const SessionData& s, std::vector<Metric>& out) {
   const sim::Event* fire = nullptr;
   for (const sim::Event& e : s.events)
-    if (e.kind == "fire") {
+    if (e.kind() == "fire") {
       fire = &e;
       break;
     }
-  nlohmann::json p = fire ? nlohmann::json::parse(fire->payload, nullptr, false) : nlohmann::json::object();
-  if (!p.is_object()) p = nlohmann::json::object();
+  const sim::FireEvent* p = fire ? fire->as<sim::FireEvent>() : nullptr;
+  // am/dj are unknown (-1) in files recorded before they were added: then from the scene and jc.
+  const sim::FireEvent* am = p && p->am_a >= 0 && p->am_b >= 0 ? p : nullptr;
   const std::optional<int64_t> at = fire ? std::optional<int64_t>(fire->step) : std::nullopt;
   const ToolTrack *anvil = nullptr, *cart = nullptr;
   for (const ToolTrack& t : s.tools) {
     if (t.kind == sim::ToolKind::StaplerAnvil && !anvil) anvil = &t;
     if (t.kind == sim::ToolKind::StaplerCartridge && !cart) cart = &t;
   }
-  const LimbInfo* la = limb_named(s, p, "limb_a");
-  const LimbInfo* lb = limb_named(s, p, "limb_b");
+  const LimbInfo* la = limb_named(s, p, &sim::FireEvent::limb_a);
+  const LimbInfo* lb = limb_named(s, p, &sim::FireEvent::limb_b);
   struct Fork {
     const ToolTrack* tool;
     const LimbInfo* limb;
     std::optional<double> depth, layers, jc, am, dj;
   };
-  Fork forks[2] = {{anvil, la, num(p, "depth_anvil_mm"), num(p, "layers_anvil"), num(p, "jc_a"), num(p, "am_a"), num(p, "dj_a")},
-                   {cart, lb, num(p, "depth_cartridge_mm"), num(p, "layers_cartridge"), num(p, "jc_b"), num(p, "am_b"),
-                    num(p, "dj_b")}};
+  using F = sim::FireEvent;
+  Fork forks[2] = {{anvil, la, num(p, &F::depth_anvil_mm), num(p, &F::layers_anvil), num(p, &F::jc_a), num(am, &F::am_a),
+                    num(am, &F::dj_a)},
+                   {cart, lb, num(p, &F::depth_cartridge_mm), num(p, &F::layers_cartridge), num(p, &F::jc_b),
+                    num(am, &F::am_b), num(am, &F::dj_b)}};
   std::optional<double> worst_deg, min_ratio;
   for (Fork& f : forks) {
     if (!f.tool) continue;
@@ -102,7 +106,7 @@ void alignment_metrics(const SessionData& s, std::vector<Metric>& out) {
              "the smaller of the two forks' insertion ratios");
   // Layers cut against the layers the forks could cut: a fully inserted fork covers
   // floor(length / spacing) + 1 layers; split and join cut at most L - 1.
-  const std::optional<double> cut = num(p, "layers_cut");
+  const std::optional<double> cut = num(p, &sim::FireEvent::layers_cut);
   std::optional<double> possible, cut_ratio, line;
   if (la && lb && anvil && cart) {
     auto cap = [](const LimbInfo& l, const ToolTrack& t) {
@@ -116,9 +120,9 @@ void alignment_metrics(const SessionData& s, std::vector<Metric>& out) {
   add_metric(out, "layers_possible", "alignment", "", possible, "layers", at, false,
              "layers fully inserted forks could cut: min(floor(fork length / spacing) + 1 per limb, L - 1)");
   add_metric(out, "layers_cut_ratio", "alignment", "", cut_ratio, "ratio", at, false, "layers_cut / layers_possible");
-  add_metric(out, "fork_angle_deg", "alignment", "", num(p, "angle_deg"), "deg", at, true,
+  add_metric(out, "fork_angle_deg", "alignment", "", num(p, &sim::FireEvent::angle_deg), "deg", at, true,
              "angle between the two fork axes at the fire");
-  const std::optional<double> heel = num(p, "heel_offset_mm");
+  const std::optional<double> heel = num(p, &sim::FireEvent::heel_offset_mm);
   add_metric(out, "heel_offset_mm", "alignment", "", heel ? std::optional<double>(std::fabs(*heel)) : std::nullopt, "mm", at,
              true, "|offset of the two fork heels along the mean fork axis| at the fire");
   add_metric(out, "staple_line_length_mm", "alignment", "", line, "mm", at, false,

@@ -20,18 +20,17 @@ std::optional<double> value_of(const std::vector<Metric>& m, const std::string& 
 double seam_problems(const SessionData& s, std::string* what) {
   double n = 0;
   for (const sim::Event& e : s.events) {
-    const nlohmann::json p = nlohmann::json::parse(e.payload, nullptr, false);
-    if (e.kind == "split-rejected") {
+    if (e.as<sim::SplitRejectedEvent>()) {
       ++n;
       *what += "split refused; ";
-    } else if (e.kind == "join" && p.is_object() && p.contains("seam_links_added") && p.contains("layers_cut")) {
-      if (p["seam_links_added"].get<int64_t>() != 2 * p["layers_cut"].get<int64_t>()) {
+    } else if (const auto* j = e.as<sim::JoinEvent>()) {
+      if (j->stats.seam_links_added != 2 * j->cut.layers_cut) {
         ++n;
-        *what += "seam links " + std::to_string(p["seam_links_added"].get<int64_t>()) + " != 2 L_c; ";
+        *what += "seam links " + std::to_string(j->stats.seam_links_added) + " != 2 L_c; ";
       }
-    } else if (e.kind == "split" && p.is_object() && p.contains("label_fallbacks") && p["label_fallbacks"].is_array()) {
+    } else if (const auto* sp = e.as<sim::SplitEvent>()) {
       int64_t f = 0;
-      for (const auto& x : p["label_fallbacks"]) f += x.get<int64_t>();
+      for (const int x : sp->stats.label_fallbacks) f += x;
       if (f > 0) {
         ++n;
         *what += std::to_string(f) + " split label fallbacks; ";
@@ -46,7 +45,7 @@ double seam_problems(const SessionData& s, std::string* what) {
 LeakRisk leak_risk(const SessionData& s, const std::vector<Metric>& m, bool with_replay, const ScoringConfig& cfg) {
   LeakRisk lr;
   bool fired = false;
-  for (const sim::Event& e : s.events) fired = fired || e.kind == "fire";
+  for (const sim::Event& e : s.events) fired = fired || e.as<sim::FireEvent>();
   double points = 0, weights = 0;
   for (const ComponentConfig& c : cfg.components) {
     LeakComponent k;

@@ -1,7 +1,6 @@
 // Motion per tool (at the tool tip) and handling counts.
 #include <algorithm>
 #include <cmath>
-#include <nlohmann/json.hpp>
 
 #include "scoring/metrics.hpp"
 
@@ -9,9 +8,13 @@ namespace scoring {
 
 namespace {
 
+// The tool an event names (grasp, release, insert, withdraw), else empty.
 std::string tool_of(const sim::Event& e) {
-  const nlohmann::json p = nlohmann::json::parse(e.payload, nullptr, false);
-  return p.is_object() && p.contains("tool") && p["tool"].is_string() ? p["tool"].get<std::string>() : std::string();
+  if (const auto* x = e.as<sim::GraspEvent>()) return x->tool;
+  if (const auto* x = e.as<sim::ReleaseEvent>()) return x->tool;
+  if (const auto* x = e.as<sim::InsertEvent>()) return x->tool;
+  if (const auto* x = e.as<sim::WithdrawEvent>()) return x->tool;
+  return std::string();
 }
 
 double path_mm(const ToolTrack& t, int64_t a, int64_t b) {
@@ -69,7 +72,7 @@ void motion_metrics(const SessionData& s, const std::vector<Kinematics>& kin, co
     // Economy of the approach: the tool's first motion to its first grasp (forceps) or insertion (fork).
     int64_t goal = -1;
     for (const sim::Event& e : s.events)
-      if ((e.kind == "grasp" || e.kind == "insert") && tool_of(e) == name) {
+      if ((e.kind() == "grasp" || e.kind() == "insert") && tool_of(e) == name) {
         goal = e.step;
         break;
       }
@@ -98,14 +101,14 @@ void motion_metrics(const SessionData& s, const std::vector<Kinematics>& kin, co
 void handling_metrics(const SessionData& s, std::vector<Metric>& out) {
   int64_t grasps = 0, fires = 0, refused = 0, unlocks_before = 0, fire_step = -1;
   for (const sim::Event& e : s.events)
-    if (e.kind == "fire" && fire_step < 0) fire_step = e.step;
+    if (e.kind() == "fire" && fire_step < 0) fire_step = e.step;
   std::map<std::string, int64_t> inserts;
   for (const sim::Event& e : s.events) {
-    if (e.kind == "grasp") ++grasps;
-    else if (e.kind == "fire") ++fires;
-    else if (e.kind == "fire-refused") ++refused;
-    else if (e.kind == "unlock" && (fire_step < 0 || e.step < fire_step)) ++unlocks_before;
-    else if (e.kind == "insert" && (fire_step < 0 || e.step < fire_step)) ++inserts[tool_of(e)];
+    if (e.kind() == "grasp") ++grasps;
+    else if (e.kind() == "fire") ++fires;
+    else if (e.kind() == "fire-refused") ++refused;
+    else if (e.kind() == "unlock" && (fire_step < 0 || e.step < fire_step)) ++unlocks_before;
+    else if (e.kind() == "insert" && (fire_step < 0 || e.step < fire_step)) ++inserts[tool_of(e)];
   }
   int64_t reinsert = 0;
   const std::optional<int64_t> none;

@@ -93,16 +93,15 @@ void strain_metrics(const StrainObserver& s, std::vector<Metric>& out) {
 
 void SeamObserver::after_step(const sim::World& w, const sim::InputFrame&, const sim::StepResult& r) {
   for (const sim::Event& e : r.events) {
-    if (e.kind == "fire" && fire_step < 0) {
+    if (const sim::FireEvent* p = e.as<sim::FireEvent>(); p && fire_step < 0) {
       fire_step = e.step;
-      const nlohmann::json p = nlohmann::json::parse(e.payload, nullptr, false);
       const sim::Scene& sc = w.scene();
       int ia = -1, ic = -1;
       for (int t = 0; t < static_cast<int>(sc.tools.size()); ++t) {
         if (sc.tools[t].kind == sim::ToolKind::StaplerAnvil && ia < 0) ia = t;
         if (sc.tools[t].kind == sim::ToolKind::StaplerCartridge && ic < 0) ic = t;
       }
-      if (ia < 0 || ic < 0 || !p.is_object() || !p.contains("layers_cut")) continue;
+      if (ia < 0 || ic < 0) continue;
       // The cutting plane of sim/tool_stapler.cpp: through the anvil centre, spanned by the mean fork
       // axis u and the lateral offset towards the cartridge centre.
       const sim::ToolState& A = w.state().tools[ia];
@@ -115,13 +114,12 @@ void SeamObserver::after_step(const sim::World& w, const sim::InputFrame&, const
       const sim::Vec3 nrm = sim::cross(u, lat);
       if (!(sim::norm(nrm) > 1e-12)) continue;
       const sim::Vec3 n = sim::normalized(nrm);
-      const int lc = p["layers_cut"].get<int>();
+      const int64_t lc = p->layers_cut;
       double sq = 0;
       int cnt = 0;
-      for (const char* key : {"limb_a", "limb_b"}) {
-        if (!p.contains(key) || !p[key].is_string()) continue;
+      for (const std::string* name : {&p->limb_a, &p->limb_b}) {
         for (size_t l = 0; l < sc.limbs.size(); ++l) {
-          if (sc.limbs[l].name != p[key].get<std::string>()) continue;
+          if (sc.limbs[l].name != *name) continue;
           const sim::LimbLayout& lay = w.limbs()[l];
           for (int i = 0; i < lc && i < lay.layers; ++i) {
             const double d = sim::dot(w.state().x[lay.particle(i, sc.limbs[l].antimesenteric)] - cA, n);
@@ -131,7 +129,7 @@ void SeamObserver::after_step(const sim::World& w, const sim::InputFrame&, const
         }
       }
       if (cnt > 0) am_plane_rms_mm = std::sqrt(sq / cnt) * 1e3;
-    } else if (e.kind == "withdraw" && fire_step >= 0) {
+    } else if (e.kind() == "withdraw" && fire_step >= 0) {
       withdrawn_after_fire = true;
       measure_seam(w);
       seam_step = e.step;

@@ -9,6 +9,7 @@
 #include "scoring/metrics.hpp"
 #include "scoring/replay_observe.hpp"
 #include "sim/error.hpp"
+#include "sim/step_clock.hpp"
 
 namespace scoring {
 
@@ -60,14 +61,12 @@ ScoreResult assemble(const std::string& db, const ScoringConfig& cfg, LiveObserv
   // Key events for the report's frames: each fork's first insertion, the lock, fire and join.
   std::map<std::string, bool> seen;
   for (const sim::Event& e : s.events) {
-    if (e.kind == "insert") {
-      const nlohmann::json p = nlohmann::json::parse(e.payload, nullptr, false);
-      const std::string tool = p.is_object() && p.contains("tool") ? p["tool"].get<std::string>() : "";
-      if (!seen["insert " + tool]) r.key_events.push_back({e.step, "insert " + tool});
-      seen["insert " + tool] = true;
-    } else if ((e.kind == "fire" || e.kind == "join") && !seen[e.kind]) {
-      r.key_events.push_back({e.step, e.kind});
-      seen[e.kind] = true;
+    if (const auto* ins = e.as<sim::InsertEvent>()) {
+      if (!seen["insert " + ins->tool]) r.key_events.push_back({e.step, "insert " + ins->tool});
+      seen["insert " + ins->tool] = true;
+    } else if ((e.as<sim::FireEvent>() || e.as<sim::JoinEvent>()) && !seen[std::string(e.kind())]) {
+      r.key_events.push_back({e.step, std::string(e.kind())});
+      seen[std::string(e.kind())] = true;
     }
   }
   if (tl.lock >= 0) r.key_events.push_back({tl.lock, "lock"});
@@ -75,7 +74,7 @@ ScoreResult assemble(const std::string& db, const ScoringConfig& cfg, LiveObserv
   std::sort(r.key_events.begin(), r.key_events.end());
   // Series for the plots.
   Series& se = r.series;
-  const int64_t every = std::max<int64_t>(1, static_cast<int64_t>(se.every_s / s.dt + 0.5));
+  const int64_t every = sim::StepClock(s.dt).steps_in(se.every_s, 1);
   for (const ToolTrack& t : s.tools) se.tools.push_back(t.name);
   se.speed_mm_s.assign(s.tools.size(), {});
   se.jaw.assign(s.tools.size(), {});

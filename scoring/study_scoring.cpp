@@ -4,6 +4,7 @@
 #include <exception>
 #include <thread>
 
+#include "record/fingerprint.hpp"
 #include "record/session_reader.hpp"
 #include "scoring/score.hpp"
 #include "scoring/study_input.hpp"
@@ -16,7 +17,7 @@ std::vector<ScoredSession> score_sessions(const std::vector<std::string>& dbs, c
   if (dbs.empty()) return out;
   const ScoringConfig cfg =
       o.config_path.empty() ? default_scoring_config(o.data_dir) : load_scoring_config(o.config_path);
-  int jobs = o.jobs > 0 ? o.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  int jobs = o.jobs > 0 ? o.jobs : record::usable_cpus();
   jobs = std::min<int>(jobs, static_cast<int>(dbs.size()));
   std::atomic<size_t> next{0};
   auto work = [&] {

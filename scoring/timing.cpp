@@ -1,6 +1,5 @@
 // Timing: task time, phase times from the events, idle time.
 #include <algorithm>
-#include <nlohmann/json.hpp>
 
 #include "scoring/metrics.hpp"
 
@@ -8,9 +7,13 @@ namespace scoring {
 
 namespace {
 
+// The tool an event names (grasp, release, insert, withdraw), else empty.
 std::string tool_of(const sim::Event& e) {
-  const nlohmann::json p = nlohmann::json::parse(e.payload, nullptr, false);
-  return p.is_object() && p.contains("tool") && p["tool"].is_string() ? p["tool"].get<std::string>() : std::string();
+  if (const auto* x = e.as<sim::GraspEvent>()) return x->tool;
+  if (const auto* x = e.as<sim::ReleaseEvent>()) return x->tool;
+  if (const auto* x = e.as<sim::InsertEvent>()) return x->tool;
+  if (const auto* x = e.as<sim::WithdrawEvent>()) return x->tool;
+  return std::string();
 }
 
 int first_of_kind(const SessionData& s, sim::ToolKind k) {
@@ -28,17 +31,15 @@ Timeline timing_metrics(const SessionData& s, const std::vector<Kinematics>& kin
   for (const Kinematics& k : kin)
     if (k.first_motion >= 0 && (tl.start < 0 || k.first_motion < tl.start)) tl.start = k.first_motion;
   for (const sim::Event& e : s.events)
-    if (e.kind == "fire" && tl.fire < 0) {
+    if (const auto* f = e.as<sim::FireEvent>(); f && tl.fire < 0) {
       tl.fire = e.step;
-      const nlohmann::json p = nlohmann::json::parse(e.payload, nullptr, false);
-      if (p.is_object() && p.contains("lock_step") && p["lock_step"].is_number_integer() && p["lock_step"].get<int64_t>() >= 0)
-        tl.lock = p["lock_step"].get<int64_t>();
+      if (f->lock_step >= 0) tl.lock = f->lock_step;
     }
   if (tl.fire >= 0 && tl.lock < 0)  // an older session: the last lock before the fire
     for (const sim::Event& e : s.events)
-      if (e.kind == "lock" && e.step <= tl.fire) tl.lock = e.step;
+      if (e.kind() == "lock" && e.step <= tl.fire) tl.lock = e.step;
   for (const sim::Event& e : s.events)
-    if (e.kind == "withdraw" && (tl.fire < 0 || e.step >= tl.fire)) tl.end = e.step;
+    if (e.kind() == "withdraw" && (tl.fire < 0 || e.step >= tl.fire)) tl.end = e.step;
   if (tl.end < 0 && tl.start >= 0) {  // never withdrawn: the last motion
     for (const Kinematics& k : kin)
       for (int64_t i = static_cast<int64_t>(k.speed_mm_s.size()) - 1; i > tl.end; --i)
@@ -63,10 +64,10 @@ Timeline timing_metrics(const SessionData& s, const std::vector<Kinematics>& kin
   int64_t g = -1, rel = -1;
   std::string gtool;
   for (const sim::Event& e : s.events) {
-    if (e.kind == "grasp" && g < 0) {
+    if (e.kind() == "grasp" && g < 0) {
       g = e.step;
       gtool = tool_of(e);
-    } else if (e.kind == "release" && g >= 0 && rel < 0 && tool_of(e) == gtool) {
+    } else if (e.kind() == "release" && g >= 0 && rel < 0 && tool_of(e) == gtool) {
       rel = e.step;
     }
   }
@@ -79,7 +80,7 @@ Timeline timing_metrics(const SessionData& s, const std::vector<Kinematics>& kin
     if (t < 0) continue;
     int64_t ins = -1;
     for (const sim::Event& e : s.events)
-      if (e.kind == "insert" && tool_of(e) == s.tools[t].name) {
+      if (e.kind() == "insert" && tool_of(e) == s.tools[t].name) {
         if (ins < 0) ins = e.step;
         if (tl.lock < 0 || e.step <= tl.lock) last_insert_before_lock = std::max(last_insert_before_lock, e.step);
       }
@@ -95,7 +96,7 @@ Timeline timing_metrics(const SessionData& s, const std::vector<Kinematics>& kin
   if (tl.fire >= 0 && tl.lock >= 0) tl.phases.push_back({"compression", tl.lock, tl.fire});
   int64_t unlock = -1;
   for (const sim::Event& e : s.events)
-    if (e.kind == "unlock" && tl.fire >= 0 && e.step > tl.fire && unlock < 0) unlock = e.step;
+    if (e.kind() == "unlock" && tl.fire >= 0 && e.step > tl.fire && unlock < 0) unlock = e.step;
   phase("fire_to_unlock", "opening", "", tl.fire, unlock, true, "fire to the first unlock after it");
   phase("unlock_to_withdraw", "withdrawal", "", unlock, unlock >= 0 ? tl.end : -1, true,
         "unlock after the fire to the last withdrawal of a fork");

@@ -84,40 +84,6 @@ struct SplitJoinOptions {
   bool seam_at_cut = false;
 };
 
-struct SplitStats {
-  int links_removed = 0;
-  std::vector<int> links_removed_by_ring;  // [r - 1]
-  int quads_removed = 0;
-  int quads_partially_split = 0;
-  std::array<int, 2> splitting_vertices{};   // path length per limb, the split end included
-  std::array<int, 2> vertices_duplicated{};
-  std::array<int, 2> triangles_below{};      // triangles that were given duplicates
-  std::array<int, 2> label_fallbacks{};      // fans labelled by v because the topological walk failed
-  std::array<bool, 2> open_start{};          // the path starts on the mesh boundary (open end)
-  std::array<bool, 2> reached_end{};         // the path reached the partially split quad's row
-  double timing_us = 0;                      // wall clock: not deterministic, never in the state
-};
-
-struct JoinStats {
-  int links_added = 0;
-  int seam_links_added = 0;     // ring 1
-  int bending_links_added = 0;  // ring >= 2
-  int quads_added = 0;
-  int cubes_added = 0;
-  std::array<int, 2> vertices_remapped{};      // rebound to seam quads or the cube, seam vertices included
-  std::array<int, 2> vertices_refit{};         // off-surface or ambiguous vertices bound again by bind_mesh
-  std::array<int, 2> vertices_clamped{};       // shear result clamped to its side of the seam
-  std::array<int, 2> vertices_inserted{};      // conforming seam
-  std::array<int, 2> triangles_added{};        // conforming seam
-  int seam_points_merged = 0;                  // parameters of the two limbs taken as one point
-  double max_shift_mm = 0;                     // largest move at firing of a remapped non-seam vertex
-  // Largest move at firing of any vertex the join rebinds: the moved ones above, the splitting
-  // vertices and their duplicates (from where they were cut) and the inserted seam vertices (from
-  // the point of the seam edge they were inserted into).
-  double max_vertex_shift_mm = 0;
-  double timing_us = 0;
-};
-
 struct SplitJoinResult {
   SplitStats split;
   JoinStats join;
@@ -127,6 +93,8 @@ struct SplitJoinResult {
   // Seam vertices of each limb along each seam, in order of increasing t, split end last:
   // seam[limb 0 = A, 1 = B][0 = top, 1 = bottom].
   std::array<std::array<std::vector<uint32_t>, 2>, 2> seam;
+  // Wall clock (us) of the split and of the join: not deterministic, never in the state or an event.
+  double split_us = 0, join_us = 0;
 };
 
 // Empty if the request can be carried out on this state, else why not (nothing is changed).
@@ -138,9 +106,8 @@ std::string check_fire_request(const State& s, const std::vector<LimbLayout>& li
 SplitJoinResult split_and_join(State& s, const std::vector<LimbLayout>& limbs, const FireRequest& f,
                                const SplitJoinOptions& opt = {});
 
-// The "split" and "join" events. Their payloads carry the counts and a "timing_us" field, the only
-// one that is not deterministic (replay comparisons drop it). layers_requested >= 0 is recorded
-// when the stapler asked for more layers than could be cut.
+// The "split" and "join" events (counts, the cut, the options; no timing). layers_requested >= 0 is
+// recorded when the stapler asked for more layers than could be cut.
 Events split_join_events(int64_t step, const FireRequest& f, const SplitJoinResult& r, const SplitJoinOptions& opt,
                          int layers_requested = -1);
 

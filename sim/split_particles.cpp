@@ -2,7 +2,6 @@
 // runs the whole operation (split_and_join) and reports it as events. See sim/split_join.hpp.
 #include <algorithm>
 #include <chrono>
-#include <nlohmann/json.hpp>
 #include <stdexcept>
 
 #include "sim/split_join.hpp"
@@ -255,58 +254,31 @@ SplitJoinResult split_and_join(State& s, const std::vector<LimbLayout>& limbs, c
   r.bottom_quads = se.quad[sj::kBottom];
   r.end_cube = se.end_cube;
   r.start_cube = se.start_cube;
-  r.split.timing_us = std::chrono::duration<double, std::micro>(t1 - t0).count();
-  r.join.timing_us = std::chrono::duration<double, std::micro>(t2 - t1).count();
+  r.split_us = std::chrono::duration<double, std::micro>(t1 - t0).count();
+  r.join_us = std::chrono::duration<double, std::micro>(t2 - t1).count();
   return r;
 }
 
 Events split_join_events(int64_t step, const FireRequest& f, const SplitJoinResult& r, const SplitJoinOptions& opt,
                          int layers_requested) {
-  auto pair = [](const std::array<int, 2>& a) { return nlohmann::json::array({a[0], a[1]}); };
-  nlohmann::json common;
-  common["layers_cut"] = f.layers_cut;
-  common["limb_a"] = f.limb_a;
-  common["limb_b"] = f.limb_b;
-  common["jc_a"] = f.jc_a;
-  common["jc_b"] = f.jc_b;
-  if (layers_requested >= 0) common["layers_requested"] = layers_requested;
-
-  nlohmann::json sp = common;
-  const SplitStats& a = r.split;
-  sp["links_removed"] = a.links_removed;
-  sp["links_removed_by_ring"] = a.links_removed_by_ring;
-  sp["quads_removed"] = a.quads_removed;
-  sp["quads_partially_split"] = a.quads_partially_split;
-  sp["splitting_vertices"] = pair(a.splitting_vertices);
-  sp["vertices_duplicated"] = pair(a.vertices_duplicated);
-  sp["triangles_below"] = pair(a.triangles_below);
-  sp["label_fallbacks"] = pair(a.label_fallbacks);
-  sp["open_start"] = nlohmann::json::array({a.open_start[0], a.open_start[1]});
-  sp["reached_end"] = nlohmann::json::array({a.reached_end[0], a.reached_end[1]});
-  sp["timing_us"] = a.timing_us;
-
-  nlohmann::json jp = common;
-  const JoinStats& b = r.join;
-  jp["links_added"] = b.links_added;
-  jp["seam_links_added"] = b.seam_links_added;
-  jp["bending_links_added"] = b.bending_links_added;
-  jp["quads_added"] = b.quads_added;
-  jp["cubes_added"] = b.cubes_added;
-  jp["vertices_remapped"] = pair(b.vertices_remapped);
-  jp["vertices_refit"] = pair(b.vertices_refit);
-  jp["vertices_clamped"] = pair(b.vertices_clamped);
-  jp["vertices_inserted"] = pair(b.vertices_inserted);
-  jp["triangles_added"] = pair(b.triangles_added);
-  jp["seam_points_merged"] = b.seam_points_merged;
-  jp["max_shift_mm"] = b.max_shift_mm;
-  jp["max_vertex_shift_mm"] = b.max_vertex_shift_mm;  // issue 17: every rebound vertex, seam included
-  jp["rebuild_bending"] = opt.rebuild_bending;
-  jp["conforming_seam"] = opt.conforming_seam;
-  jp["rest_length"] = opt.rest_length == SplitJoinOptions::RestLength::Current ? "current" : "removed_average";
-  jp["end_u"] = opt.end_u;
-  jp["seam_at_cut"] = opt.seam_at_cut;
-  jp["timing_us"] = b.timing_us;
-  return {{step, "split", sp.dump()}, {step, "join", jp.dump()}};
+  CutSpec cut;
+  cut.layers_cut = f.layers_cut;
+  cut.limb_a = f.limb_a;
+  cut.limb_b = f.limb_b;
+  cut.jc_a = f.jc_a;
+  cut.jc_b = f.jc_b;
+  cut.layers_requested = layers_requested >= 0 ? layers_requested : -1;
+  JoinEvent j;
+  j.cut = cut;
+  j.stats = r.join;
+  j.stats.max_shift_mm = event_round(r.join.max_shift_mm, kEventMmSteps);
+  j.stats.max_vertex_shift_mm = event_round(r.join.max_vertex_shift_mm, kEventMmSteps);  // issue 17
+  j.rebuild_bending = opt.rebuild_bending;
+  j.conforming_seam = opt.conforming_seam;
+  j.rest_length = opt.rest_length == SplitJoinOptions::RestLength::Current ? "current" : "removed_average";
+  j.end_u = event_round(opt.end_u, kEventLinkSteps);
+  j.seam_at_cut = opt.seam_at_cut;
+  return {{step, SplitEvent{cut, r.split}}, {step, std::move(j)}};
 }
 
 }  // namespace sim

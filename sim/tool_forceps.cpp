@@ -4,7 +4,6 @@
 // when jaw > kGraspOpenAbove, so a trembling hand near a threshold does not grasp and release on
 // alternate steps.
 #include <algorithm>
-#include <nlohmann/json.hpp>
 
 #include "sim/detmath.hpp"
 #include "sim/tool_geometry.hpp"
@@ -60,15 +59,13 @@ void update_forceps(const ToolContext& ctx, State& s, int tool, Events& ev) {
         ++per_limb[ctx.particle_limb[p]];
       }
       ts.flags |= kToolGrasping;
-      nlohmann::json pl;
-      pl["tool"] = spec.name;
-      pl["particles"] = got.size();
-      nlohmann::json limbs = nlohmann::json::object();
+      GraspEvent g;
+      g.tool = spec.name;
+      g.particles = static_cast<int64_t>(got.size());
       for (size_t l = 0; l < per_limb.size(); ++l)
-        if (per_limb[l]) limbs[ctx.scene.limbs[l].name] = per_limb[l];
-      pl["limbs"] = limbs;
-      pl["jaw"] = ts.jaw;
-      ev.push_back({s.step, "grasp", pl.dump()});
+        if (per_limb[l]) g.limbs[ctx.scene.limbs[l].name] = per_limb[l];
+      g.jaw = event_round(ts.jaw, kEventJawSteps);
+      ev.push_back({s.step, std::move(g)});
     }
   } else if (closed && ts.jaw > kGraspOpenAbove) {
     ts.flags &= ~static_cast<uint32_t>(kToolJawClosed);
@@ -76,11 +73,8 @@ void update_forceps(const ToolContext& ctx, State& s, int tool, Events& ev) {
       const size_t before = s.anchors.size();
       std::erase_if(s.anchors, [&](const AnchorSpring& a) { return a.tool == tool; });  // keeps order
       ts.flags &= ~static_cast<uint32_t>(kToolGrasping);
-      nlohmann::json pl;
-      pl["tool"] = spec.name;
-      pl["particles"] = before - s.anchors.size();
-      pl["jaw"] = ts.jaw;
-      ev.push_back({s.step, "release", pl.dump()});
+      ev.push_back({s.step, ReleaseEvent{spec.name, static_cast<int64_t>(before - s.anchors.size()),
+                                         event_round(ts.jaw, kEventJawSteps)}});
     }
   }
   size_t n = 0;

@@ -21,7 +21,6 @@
 //     flinging it from its start pose) and in steps without a sample.
 #include <cmath>
 #include <cstdio>
-#include <nlohmann/json.hpp>
 
 #include "sim/tool_geometry.hpp"
 #include "sim/tools.hpp"
@@ -97,13 +96,7 @@ std::vector<SampleOutcome> apply_input(const ToolContext& ctx, State& s, const I
     }
     if (!why.empty()) {
       out[k].reason = why;
-      nlohmann::json p;
-      p["tool"] = raw.tool;
-      p["device_time_us"] = raw.device_time_us;
-      p["reason"] = why;
-      p["index"] = k;  // position in the frame
-      // A tool name from outside may not be valid UTF-8: replace bad bytes rather than throw.
-      ev.push_back({s.step, "rejected-sample", p.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)});
+      ev.push_back({s.step, RejectedSampleEvent{raw.tool, raw.device_time_us, why, static_cast<int64_t>(k)}});
       continue;
     }
     out[k].accepted = true;

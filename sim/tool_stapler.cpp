@@ -29,7 +29,6 @@
 // in different limbs and L_c = min(layers_anvil, layers_cartridge) >= 1; otherwise "fire-refused".
 #include <algorithm>
 #include <cmath>
-#include <nlohmann/json.hpp>
 
 #include "sim/detmath.hpp"
 #include "sim/tool_geometry.hpp"
@@ -203,18 +202,11 @@ void update_fork_insertion(const ToolContext& ctx, State& s, int tool, Events& e
   const bool now = r.inside && (was || r.depth >= kInsertEnter);
   const std::string& name = ctx.scene.tools[tool].name;
   if (now && !was) {
-    nlohmann::json p;
-    p["tool"] = name;
-    p["limb"] = ctx.scene.limbs[r.limb].name;
-    p["intended_limb"] = ctx.scene.tools[tool].limb;
-    p["depth_mm"] = mm(r.depth);
-    ev.push_back({s.step, "insert", p.dump()});
+    ev.push_back({s.step, InsertEvent{name, ctx.scene.limbs[r.limb].name, ctx.scene.tools[tool].limb,
+                                      event_round(mm(r.depth), kEventMmSteps)}});
   } else if (was && !now) {
-    nlohmann::json p;
-    p["tool"] = name;
     const int l = static_cast<int>(ts.extra[kExtraLimb]);
-    p["limb"] = l >= 0 ? ctx.scene.limbs[l].name : std::string();
-    ev.push_back({s.step, "withdraw", p.dump()});
+    ev.push_back({s.step, WithdrawEvent{name, l >= 0 ? ctx.scene.limbs[l].name : std::string()}});
   }
   set_flag(ts, kToolInserted, now);
   ts.extra[kExtraLimb] = now ? r.limb : -1;
@@ -315,22 +307,21 @@ bool update_stapler(const ToolContext& ctx, State& s, Events& ev, FireRequest* f
   else if (!(std::fabs(heel_offset) < h_max)) why = "heels not aligned";
   else if (!(lateral < l_max)) why = "forks too far apart";
   else if (!(B.jaw < j_max)) why = "stapler opened";
-  nlohmann::json geo;
-  geo["angle_deg"] = angle;
-  geo["heel_offset_mm"] = mm(heel_offset);
-  geo["lateral_mm"] = mm(lateral);
-  geo["jaw"] = B.jaw;
+  StaplerPose geo;
+  geo.angle_deg = event_round(angle, kEventDegSteps);
+  geo.heel_offset_mm = event_round(mm(heel_offset), kEventMmSteps);
+  geo.lateral_mm = event_round(mm(lateral), kEventMmSteps);
+  geo.jaw = event_round(B.jaw, kEventJawSteps);
   if (!locked && why.empty()) {
     set_flag(A, kToolLocked, true);
     set_flag(B, kToolLocked, true);
     A.extra[kExtraLockStep] = static_cast<double>(s.step);
     B.extra[kExtraLockStep] = static_cast<double>(s.step);
-    ev.push_back({s.step, "lock", geo.dump()});
+    ev.push_back({s.step, LockEvent{geo}});
   } else if (locked && !why.empty()) {
     set_flag(A, kToolLocked, false);
     set_flag(B, kToolLocked, false);
-    geo["reason"] = why;
-    ev.push_back({s.step, "unlock", geo.dump()});
+    ev.push_back({s.step, UnlockEvent{geo, why}});
   }
 
   // Fire on the rising edge of the button.
@@ -351,35 +342,34 @@ bool update_stapler(const ToolContext& ctx, State& s, Events& ev, FireRequest* f
   else if (la == lb) refuse = "both forks are in the same limb";
   else if (Lc < 1) refuse = "no layer covered by both forks";
   else if (jA < 0 || jB < 0) refuse = "the cutting plane does not cross the open end of both limbs";
-  nlohmann::json p;
-  p["angle_deg"] = angle;
-  p["depth_anvil_mm"] = A.extra[kExtraDepthMm];
-  p["depth_cartridge_mm"] = B.extra[kExtraDepthMm];
-  p["layers_anvil"] = nA;
-  p["layers_cartridge"] = nB;
+  const double depth_a = event_round(A.extra[kExtraDepthMm], kEventMmSteps);
+  const double depth_b = event_round(B.extra[kExtraDepthMm], kEventMmSteps);
   if (!refuse.empty()) {
-    p["reason"] = refuse;
-    ev.push_back({s.step, "fire-refused", p.dump()});
+    ev.push_back({s.step, FireRefusedEvent{geo.angle_deg, depth_a, depth_b, nA, nB, refuse}});
     return false;
   }
-  p["layers_cut"] = Lc;
-  p["limb_a"] = sc.limbs[la].name;
-  p["limb_b"] = sc.limbs[lb].name;
-  p["jc_a"] = jA;
-  p["jc_b"] = jB;
-  // What scoring needs at the fire (issue 13): the stapler geometry, the lock step (compression
-  // time = fire step - lock step) and, per limb, the antimesenteric index and the signed circular
-  // offset dj of the cut (the middle of link (j_c, j_c + 1), at j_c + 1/2) from it, in links.
-  p["heel_offset_mm"] = geo["heel_offset_mm"];
-  p["lateral_mm"] = geo["lateral_mm"];
-  p["jaw"] = B.jaw;
-  p["lock_step"] = static_cast<int64_t>(B.extra[kExtraLockStep]);
+  FireEvent p;
+  p.angle_deg = geo.angle_deg;
+  p.depth_anvil_mm = depth_a;
+  p.depth_cartridge_mm = depth_b;
+  p.layers_anvil = nA;
+  p.layers_cartridge = nB;
+  p.layers_cut = Lc;
+  p.limb_a = sc.limbs[la].name;
+  p.limb_b = sc.limbs[lb].name;
+  p.jc_a = jA;
+  p.jc_b = jB;
+  // What scoring needs at the fire (issue 13): see sim/event.hpp FireEvent.
+  p.heel_offset_mm = geo.heel_offset_mm;
+  p.lateral_mm = geo.lateral_mm;
+  p.jaw = geo.jaw;
+  p.lock_step = static_cast<int64_t>(B.extra[kExtraLockStep]);
   const int amA = sc.limbs[la].antimesenteric, amB = sc.limbs[lb].antimesenteric;
-  p["am_a"] = amA;
-  p["am_b"] = amB;
-  p["dj_a"] = circular_offset(jA, amA, ctx.limbs[la].per_layer);
-  p["dj_b"] = circular_offset(jB, amB, ctx.limbs[lb].per_layer);
-  ev.push_back({s.step, "fire", p.dump()});
+  p.am_a = amA;
+  p.am_b = amB;
+  p.dj_a = event_round(circular_offset(jA, amA, ctx.limbs[la].per_layer), kEventLinkSteps);
+  p.dj_b = event_round(circular_offset(jB, amB, ctx.limbs[lb].per_layer), kEventLinkSteps);
+  ev.push_back({s.step, std::move(p)});
   set_flag(A, kToolFired, true);
   set_flag(B, kToolFired, true);
   if (fire) {

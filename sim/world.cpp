@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <nlohmann/json.hpp>
 #include <stdexcept>
 
 #include "sim/contact.hpp"
@@ -67,7 +66,7 @@ StepResult World::step(const InputFrame& frame) {
   const ToolContext ctx = tool_context();
   r.samples = apply_input(ctx, state_, frame, r.events);
   FireRequest fire;
-  if (update_tools(ctx, state_, r.events, &fire)) on_fire(fire, r.events);
+  if (update_tools(ctx, state_, r.events, &fire)) on_fire(fire, r);
   integrator_->advance(*scene_, state_, &r.integrator);
   resolve_table_contact(*scene_, radius_, state_);
   resolve_tool_contacts(ctx, state_);
@@ -76,16 +75,14 @@ StepResult World::step(const InputFrame& frame) {
   if (!r.stability.stable) {
     stopped_ = true;
     r.stable = false;
-    nlohmann::json p;
-    p["reason"] = r.stability.reason;
-    p["particles"] = r.stability.particles;
-    p["value"] = r.stability.value;
-    r.events.push_back({state_.step - 1, "instability", p.dump()});
+    r.events.push_back({state_.step - 1, InstabilityEvent{r.stability.reason, r.stability.particles,
+                                                          event_round(r.stability.value, kEventValueSteps)}});
   }
   return r;
 }
 
-void World::on_fire(const FireRequest& fire, Events& ev) {
+void World::on_fire(const FireRequest& fire, StepResult& out) {
+  Events& ev = out.events;
   // Split then join in this very step (paper 5.2: no intermediate result). Forks deeper than the
   // limbs cut at most L - 1 layers (the last cut layer needs a partially split quad after it).
   FireRequest f = fire;
@@ -102,13 +99,10 @@ void World::on_fire(const FireRequest& fire, Events& ev) {
   try {
     const SplitJoinResult r = split_and_join(state_, limbs_, f, opt);
     for (Event& e : split_join_events(state_.step, f, r, opt, requested)) ev.push_back(std::move(e));
+    out.timings.split_us = r.split_us;
+    out.timings.join_us = r.join_us;
   } catch (const std::invalid_argument& e) {  // checked before anything changed
-    nlohmann::json p;
-    p["reason"] = e.what();
-    p["layers_cut"] = f.layers_cut;
-    p["jc_a"] = f.jc_a;
-    p["jc_b"] = f.jc_b;
-    ev.push_back({state_.step, "split-rejected", p.dump()});
+    ev.push_back({state_.step, SplitRejectedEvent{e.what(), f.layers_cut, f.jc_a, f.jc_b}});
   }
 }
 

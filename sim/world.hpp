@@ -15,12 +15,18 @@
 
 namespace sim {
 
+// Wall-clock figures of a step (us): never part of the state, the events or any compared data.
+struct StepTimings {
+  double split_us = 0, join_us = 0;  // the split and the join of a fire in this step
+};
+
 struct StepResult {
   bool stable = true;
   std::vector<SampleOutcome> samples;  // one per frame sample, same order
   Events events;                       // everything that happened in this step, in order
   StabilityReport stability;
   IntegratorStats integrator;
+  StepTimings timings;
 };
 
 class World {
@@ -52,7 +58,7 @@ class World {
 
  private:
   void build_static();
-  void on_fire(const FireRequest& fire, Events& ev);
+  void on_fire(const FireRequest& fire, StepResult& out);
   std::shared_ptr<const Scene> scene_;
   State state_;
   std::vector<LimbLayout> limbs_;

@@ -72,7 +72,7 @@ Observed run(sim::World& world, sim::InputSource& src, record::Recorder& rec, in
   o.initial_hash = world.hash();
   struct Noting : sim::StepObserver {
     Observed& o;
-    explicit Noting(Observed& o) : o(o) {}
+    explicit Noting(Observed& out) : o(out) {}
     void after_step(const sim::World& w, const sim::InputFrame&, const sim::StepResult& r) override {
       o.hashes.push_back(w.hash());
       size_t acc = 0;
@@ -139,8 +139,8 @@ TEST(Recorder, StepNumberingAndTablesMatchWhatTheWorldDid) {
   ASSERT_EQ(ev.size(), o.events.size());
   for (size_t i = 0; i < ev.size(); ++i) {
     EXPECT_EQ(ev[i].step, o.events[i].step);
-    EXPECT_EQ(ev[i].kind, o.events[i].kind);
-    EXPECT_EQ(ev[i].payload, o.events[i].payload);
+    EXPECT_EQ(ev[i].kind(), o.events[i].kind());
+    EXPECT_EQ(ev[i], o.events[i]);  // read back into the same struct, every field
   }
   // checkpoints: State::step of the stored state, every 250 steps from 0, plus the final state.
   std::vector<int64_t> steps;
@@ -269,7 +269,7 @@ TEST(Recorder, RejectedSamplesAndMalformedLinesAreKept) {
   for (const auto& x : rej) EXPECT_TRUE(keys.insert({x.step, x.seq}).second) << x.step << " " << x.seq;
   // The world's rejected-sample events are in the events table too.
   int64_t rejected_events = 0;
-  for (const auto& e : r.events()) rejected_events += e.kind == "rejected-sample";
+  for (const auto& e : r.events()) rejected_events += e.kind() == "rejected-sample";
   EXPECT_EQ(rejected_events, 4);
   const replay::VerifyReport rep = replay::verify(db, {});
   EXPECT_TRUE(rep.ok) << rep.divergence;
@@ -362,10 +362,10 @@ TEST(Recorder, NeverCheckpointsANonFiniteState) {
     o.events = last.events;
     rec.finish(world, "failed:instability");
   }
-  EXPECT_EQ(o.events.back().kind, "instability");
+  EXPECT_EQ(o.events.back().kind(), "instability");
   EXPECT_EQ(o.events.back().step, 99);
-  const json p = json::parse(o.events.back().payload);
-  EXPECT_NE(p["reason"].get<std::string>().find("non-finite"), std::string::npos) << p.dump();
+  const sim::InstabilityEvent& p = *o.events.back().as<sim::InstabilityEvent>();
+  EXPECT_NE(p.reason.find("non-finite"), std::string::npos) << p.reason;
   EXPECT_TRUE(world.stopped());
   const record::SessionReader r(db);
   EXPECT_EQ(r.hashes().size(), 100u);

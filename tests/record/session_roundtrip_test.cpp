@@ -108,7 +108,9 @@ Expected write_session(const std::string& path, WriterOptions opt = {}) {
     add("stapler_anvil", s * 10 + 2, true);
     if (s % 4 == 1) {
       for (int32_t e = 0; e < 2; ++e) {
-        sim::Event ev{s, e == 0 ? "grasp" : "split", "{\"layer\":" + std::to_string(s) + ",\"name\":\"\xc3\xa9\"}"};
+        sim::Event ev{s, {}};
+        if (e == 0) ev.data = sim::GraspEvent{"forceps_\xc3\xa9", s, {{"A", s}}, 0.25};
+        else ev.data = sim::SplitEvent{sim::CutSpec{s, 0, 1, 3, 4, -1}, sim::SplitStats{}};
         w.add_event(ev, e);
         x.events.push_back(ev);
       }
@@ -191,8 +193,7 @@ TEST(SessionRoundTrip, EveryTableReadsBackExactly) {
   EXPECT_EQ(r.events().size(), x.events.size());
   for (size_t i = 0; i < x.events.size() && i < r.events().size(); ++i) {
     EXPECT_EQ(r.events()[i].step, x.events[i].step);
-    EXPECT_EQ(r.events()[i].kind, x.events[i].kind);
-    EXPECT_EQ(r.events()[i].payload, x.events[i].payload);
+    EXPECT_EQ(r.events()[i], x.events[i]);
   }
   EXPECT_EQ(r.hashes(), x.hashes);
   EXPECT_EQ(r.hash_at(7), std::numeric_limits<uint64_t>::max());

@@ -15,19 +15,7 @@
 #include "replay/session_replay.hpp"
 #include "sim/serialize.hpp"
 #include "tests/cli/cli_helpers.hpp"
-
-namespace rrtest {
-// Defined in tests/replay/replay_test.cpp (same test binary).
-struct Recorded {
-  std::string db;
-  std::string record_out;
-  int64_t steps = 0, samples = 0, rejected = 0, events = 0;
-  double seconds = 0;
-};
-const Recorded& short_session();  // the first 3 s of the expert session: checkpoints 0 .. 3000
-std::string copy_of(const Recorded& r, const std::string& name);
-std::string sqlite_shell(const std::string& db, const std::string& sql, bool readonly);
-}  // namespace rrtest
+#include "tests/replay/fixtures.hpp"
 
 namespace {
 
@@ -85,7 +73,7 @@ TEST(CrossArch, EmulatedVerifierUsesOneWorkerByDefault) {
   EXPECT_TRUE(forced.ok);
   if (record::emulation().empty()) {  // this test itself runs natively (it does in CI)
     const replay::VerifyReport native = replay::verify(s.db, {});
-    const int hw = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+    const int hw = record::usable_cpus();
     EXPECT_EQ(native.jobs, std::min<int64_t>(hw, native.segments));
     EXPECT_FALSE(has_note(native, "emulated"));
   }

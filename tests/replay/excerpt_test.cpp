@@ -14,23 +14,7 @@
 #include "replay/session_replay.hpp"
 #include "sim/error.hpp"
 #include "tests/cli/cli_helpers.hpp"
-
-namespace rrtest {
-// Defined in tests/replay/replay_test.cpp (same test binary).
-struct Recorded {
-  std::string db;          // cached file: copy it before changing it
-  std::string record_out;  // what `staplesim record` printed
-  int64_t steps = 0, samples = 0, rejected = 0, events = 0;
-  double seconds = 0;
-};
-const Recorded& full_session();   // the whole trajectory
-const Recorded& short_session();  // its first 3 s
-bool using_expert();
-const std::string& scene_path();
-std::string sqlite_shell(const std::string& db, const std::string& sql, bool readonly);
-int64_t sqlite_count(const std::string& db, const std::string& sql);
-uint64_t file_digest(const std::string& path);
-}  // namespace rrtest
+#include "tests/replay/fixtures.hpp"
 
 namespace {
 
@@ -86,8 +70,7 @@ TEST(Excerpt, HoldsExactlyTheWindowAndVerifiesBitForBit) {
   ASSERT_EQ(ee.size(), se.size());
   for (size_t i = 0; i < ee.size(); ++i) {
     EXPECT_EQ(ee[i].step, se[i].step);
-    EXPECT_EQ(ee[i].kind, se[i].kind);
-    EXPECT_EQ(ee[i].payload, se[i].payload);
+    EXPECT_EQ(ee[i], se[i]);
   }
   const record::TableCounts c = ex.counts();
   EXPECT_EQ(c.hashes, w.to - w.start);
@@ -142,7 +125,7 @@ TEST(Excerpt, HoldsExactlyTheWindowAndVerifiesBitForBit) {
   EXPECT_EQ(rep.start_step, w.start);
   EXPECT_EQ(rep.steps_checked, w.to - w.start);
   int64_t replayable = 0;
-  for (const sim::Event& e : se) replayable += e.kind != "rejected-sample";
+  for (const sim::Event& e : se) replayable += e.kind() != "rejected-sample";
   EXPECT_EQ(rep.events_checked, replayable);
 
   // Much smaller than the session: what it holds besides the embedded meshes (which any session,

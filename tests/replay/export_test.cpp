@@ -26,22 +26,7 @@
 #include "sim/scene.hpp"
 #include "sim/world.hpp"
 #include "tests/cli/cli_helpers.hpp"
-
-namespace vistest {
-// Defined in tests/replay/render_scene_test.cpp (same test binary).
-struct ExpertSession {
-  std::string full;
-  std::string excerpt;
-  int64_t join_step = -1;
-  int64_t excerpt_from = 0, excerpt_to = 0;
-  int64_t checkpoint_after_join = 0;
-  double dt = 0;
-  nlohmann::json split, join;
-};
-const ExpertSession& expert_session();
-const std::string& scene_path();
-std::shared_ptr<const sim::Scene> default_scene();
-}  // namespace vistest
+#include "tests/replay/fixtures.hpp"
 
 namespace {
 

@@ -18,24 +18,16 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include <sched.h>
+
+#include "record/fingerprint.hpp"
 #include "record/session_reader.hpp"
 #include "record/session_writer.hpp"
 #include "replay/session_replay.hpp"
 #include "sim/error.hpp"
 #include "sim/serialize.hpp"
 #include "tests/cli/cli_helpers.hpp"
-
-namespace rrtest {
-// Defined in tests/replay/replay_test.cpp (same test binary).
-struct Recorded {
-  std::string db;
-  std::string record_out;
-  int64_t steps = 0, samples = 0, rejected = 0, events = 0;
-  double seconds = 0;
-};
-const Recorded& full_session();   // the whole expert session
-const Recorded& short_session();  // its first 3 s: checkpoints 0, 1000, 2000, 3000
-}  // namespace rrtest
+#include "tests/replay/fixtures.hpp"
 
 namespace {
 
@@ -191,10 +183,24 @@ TEST(ParallelVerify, CleanSessionSameReportForEveryJobCount) {
   // The copy made through the writer is the same session.
   const std::string copy = rewrite(s.db, "copy", {});
   expect_same(r, verify(copy, 2));
-  // jobs 0: one worker per hardware thread, never more than the segments.
+  // jobs 0: one worker per CPU of the affinity mask, never more than the segments.
   const replay::VerifyReport h = verify(copy, 0);
   expect_same(r, h);
-  EXPECT_EQ(h.jobs, std::min<int>(3, std::max<int>(1, static_cast<int>(std::thread::hardware_concurrency()))));
+  EXPECT_EQ(h.jobs, std::min<int>(3, record::usable_cpus()));
+  cpu_set_t all, one;
+  ASSERT_EQ(sched_getaffinity(0, sizeof all, &all), 0);
+  CPU_ZERO(&one);
+  for (int c = 0; c < CPU_SETSIZE; ++c)
+    if (CPU_ISSET(c, &all)) {
+      CPU_SET(c, &one);
+      break;
+    }
+  ASSERT_EQ(sched_setaffinity(0, sizeof one, &one), 0);  // this thread only; verify runs on it
+  EXPECT_EQ(record::usable_cpus(), 1);
+  const replay::VerifyReport pinned = verify(copy, 0);
+  ASSERT_EQ(sched_setaffinity(0, sizeof all, &all), 0);
+  expect_same(r, pinned);
+  EXPECT_EQ(pinned.jobs, 1);
   // --from 1.5 s: from checkpoint 1000, two segments.
   replay::VerifyOptions from;
   from.from_step = 1500;
@@ -267,14 +273,14 @@ TEST(ParallelVerify, ChangedHashReportedAtItsStep) {
   EXPECT_TRUE(r.differing_parts.empty());
 }
 
-// An excerpt of the full session around the staple fire (fire, split and join at one step, with
-// wall-clock timings in the payloads that replay ignores): verified with every job count; then
+// An excerpt of the full session around the staple fire (fire, split and join at one step):
+// verified with every job count; then
 // with the fire event removed, and with the split's payload changed.
 TEST(ParallelVerify, EventsComparedInEverySegment) {
   const rrtest::Recorded& full = full_session();
   int64_t fire = -1;
   for (const sim::Event& ev : record::SessionReader(full.db).events())
-    if (ev.kind == "fire") fire = ev.step;
+    if (ev.kind() == "fire") fire = ev.step;
   if (fire < 0) GTEST_SKIP() << "no fire event in the recorded session";
   Edit e;
   e.first = (fire / 1000 - 1) * 1000;
@@ -290,7 +296,7 @@ TEST(ParallelVerify, EventsComparedInEverySegment) {
   Edit drop = e;
   drop.events = [fire](int64_t step, sim::Events& ev) {
     if (step != fire) return;
-    std::erase_if(ev, [](const sim::Event& x) { return x.kind == "fire"; });
+    std::erase_if(ev, [](const sim::Event& x) { return x.kind() == "fire"; });
   };
   const replay::VerifyReport d = verify_all(rewrite(full.db, "fire_dropped", drop), "fire event removed");
   EXPECT_EQ(d.first_divergent_step, fire);
@@ -301,11 +307,7 @@ TEST(ParallelVerify, EventsComparedInEverySegment) {
   change.events = [fire](int64_t step, sim::Events& ev) {
     if (step != fire) return;
     for (sim::Event& x : ev)
-      if (x.kind == "split") {
-        nlohmann::json j = nlohmann::json::parse(x.payload);
-        j["layers_cut"] = j.value("layers_cut", 0) + 1;
-        x.payload = j.dump();
-      }
+      if (auto* sp = std::get_if<sim::SplitEvent>(&x.data)) sp->cut.layers_cut += 1;
   };
   const replay::VerifyReport c = verify_all(rewrite(full.db, "split_changed", change), "split payload changed");
   EXPECT_EQ(c.first_divergent_step, fire);

@@ -35,6 +35,8 @@
 #include "sim/split_join.hpp"
 #include "sim/world.hpp"
 #include "tests/cli/cli_helpers.hpp"
+#include "tests/replay/fixtures.hpp"
+#include "record/event_json.hpp"
 
 // ---------------------------------------------------------------------------------------------
 // Shared with tests/replay/export_test.cpp (same binary; it declares these).
@@ -45,18 +47,7 @@ namespace fs = std::filesystem;
 using clitest::kBin;
 using clitest::kSrc;
 
-struct ExpertSession {
-  std::string full;        // the whole expert session (cached file: never modify it)
-  std::string excerpt;     // steps [excerpt_from, excerpt_to) of it
-  int64_t join_step = -1;  // recorded step k of the fire / split / join (state step k -> k + 1)
-  int64_t excerpt_from = 0, excerpt_to = 0;
-  int64_t checkpoint_after_join = 0;  // first checkpoint with step > join_step
-  double dt = 0;
-  nlohmann::json split, join;  // event payloads
-};
-const ExpertSession& expert_session();
-const std::string& scene_path();
-std::shared_ptr<const sim::Scene> default_scene();
+// The shared fixtures of tests/replay/fixtures.hpp.
 
 const std::string& scene_path() {
   static const std::string p = kSrc + "/sessions/side_to_side.json";
@@ -121,10 +112,10 @@ const ExpertSession& expert_session() {
   s.dt = rd.session_meta().dt;
   bool fire = false;
   for (const sim::Event& e : rd.events()) {
-    if (e.kind == "fire") fire = true;
-    if (e.kind == "split") s.split = nlohmann::json::parse(e.payload);
-    if (e.kind == "join") {
-      s.join = nlohmann::json::parse(e.payload);
+    if (e.kind() == "fire") fire = true;
+    if (e.kind() == "split") s.split = nlohmann::json::parse(record::event_payload(e));
+    if (e.kind() == "join") {
+      s.join = nlohmann::json::parse(record::event_payload(e));
       s.join_step = e.step;
     }
   }

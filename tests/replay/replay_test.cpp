@@ -25,24 +25,11 @@
 #include "sim/hash.hpp"
 #include "sim/serialize.hpp"
 #include "tests/cli/cli_helpers.hpp"
+#include "tests/replay/fixtures.hpp"
 
 namespace rrtest {
 
-// Shared with tests/replay/excerpt_test.cpp (same binary), which declares the same struct and the
-// functions defined here.
-struct Recorded {
-  std::string db;          // cached file: copy it before changing it
-  std::string record_out;  // what `staplesim record` printed
-  int64_t steps = 0, samples = 0, rejected = 0, events = 0;
-  double seconds = 0;
-};
-const Recorded& full_session();   // the whole trajectory
-const Recorded& short_session();  // its first 3 s
-bool using_expert();
-const std::string& scene_path();
-std::string sqlite_shell(const std::string& db, const std::string& sql, bool readonly);
-int64_t sqlite_count(const std::string& db, const std::string& sql);
-uint64_t file_digest(const std::string& path);
+// The shared fixtures of tests/replay/fixtures.hpp.
 
 namespace fs = std::filesystem;
 using clitest::kBin;

@@ -11,6 +11,7 @@
 #include "scoring/metrics.hpp"
 #include "sim/scene.hpp"
 #include "sim/world.hpp"
+#include "record/event_json.hpp"
 
 using namespace scoring;
 using sim::Vec3;
@@ -75,6 +76,11 @@ double val(const std::vector<Metric>& m, const std::string& id, const std::strin
   return x && x->value ? *x->value : NAN;
 }
 
+// An event as a session row holds it (kind and JSON payload), read as the session reader reads it.
+sim::Event ev(int64_t step, const char* kind, const std::string& payload) {
+  return record::event_from_row(step, kind, payload, "constructed");
+}
+
 std::string fire_payload(double depth_a, double depth_b, int jc_a, int jc_b, int64_t lock_step, bool with_dj = true) {
   nlohmann::json p;
   p["angle_deg"] = 1.5;
@@ -112,8 +118,8 @@ TEST(ScoringConstructed, PathLengthAndEconomyOfAPolyline) {
   SessionData s = session(4000);
   line(s, 1, {0, 0, 0}, {3, 4, 0}, 1000, 2000);
   line(s, 1, {3, 4, 0}, {3, 4, 12}, 2000, 3000);
-  s.events.push_back({3000, "insert", R"({"tool":"anvil"})"});
-  s.events.push_back({3500, "withdraw", R"({"tool":"anvil"})"});
+  s.events.push_back(ev(3000, "insert", R"({"tool":"anvil"})"));
+  s.events.push_back(ev(3500, "withdraw", R"({"tool":"anvil"})"));
   const Scored r = score(s, cfg());
   EXPECT_NEAR(val(r.m, "path_length", "anvil"), 17.0, 1e-9);
   EXPECT_NEAR(val(r.m, "economy_of_motion", "anvil"), 17.0 / 13.0, 1e-9);
@@ -137,7 +143,7 @@ TEST(ScoringConstructed, AngularPathOfAQuarterTurn) {
     s.tools[2].q[k] = {std::cos(a / 2), 0, 0, std::sin(a / 2)};
   }
   line(s, 2, {0, 0, 0}, {10, 0, 0}, 500, 2500);  // the tip moves too, so there is a task window
-  s.events.push_back({2900, "withdraw", R"({"tool":"cartridge"})"});
+  s.events.push_back(ev(2900, "withdraw", R"({"tool":"cartridge"})"));
   const Scored r = score(s, cfg());
   EXPECT_NEAR(val(r.m, "angular_path", "cartridge"), 90.0, 1e-6);
   EXPECT_NEAR(val(r.m, "angular_path", "anvil"), 0.0, 1e-12);
@@ -151,7 +157,7 @@ TEST(ScoringConstructed, IdleTimeOfAKnownPause) {
   SessionData s = session(6000);
   line(s, 0, {0, 0, 0}, {20, 0, 0}, 1000, 2000);
   line(s, 0, {20, 0, 0}, {40, 0, 0}, 4000, 5000);
-  s.events.push_back({5000, "withdraw", R"({"tool":"anvil"})"});
+  s.events.push_back(ev(5000, "withdraw", R"({"tool":"anvil"})"));
   const Scored r = score(s, cfg());
   EXPECT_NEAR(val(r.m, "idle_time"), 2.0, 0.05);
   EXPECT_EQ(val(r.m, "idle_periods"), 1);
@@ -168,17 +174,17 @@ TEST(ScoringConstructed, PhaseTimesFromKnownEvents) {
   line(s, 0, {0, 0, 0}, {10, 0, 0}, 500, 900);     // forceps moves first: task start ~ step 520
   line(s, 1, {0, 0, 0}, {0, 10, 0}, 3500, 4500);   // anvil approach from ~3550
   line(s, 2, {0, 0, 0}, {0, -10, 0}, 4000, 5500);  // cartridge approach from ~4075
-  s.events = {{1000, "grasp", R"({"tool":"forceps"})"},
-              {3000, "release", R"({"tool":"forceps"})"},
-              {5000, "insert", R"({"tool":"anvil"})"},
-              {6000, "insert", R"({"tool":"cartridge"})"},
-              {6500, "lock", "{}"},
-              {6800, "unlock", "{}"},
-              {7000, "lock", "{}"},
-              {22000, "fire", fire_payload(52, 52, 14, 4, 7000)},
-              {24000, "unlock", "{}"},
-              {30000, "withdraw", R"({"tool":"anvil"})"},
-              {30010, "withdraw", R"({"tool":"cartridge"})"}};
+  s.events = {ev(1000, "grasp", R"({"tool":"forceps"})"),
+              ev(3000, "release", R"({"tool":"forceps"})"),
+              ev(5000, "insert", R"({"tool":"anvil"})"),
+              ev(6000, "insert", R"({"tool":"cartridge"})"),
+              ev(6500, "lock", "{}"),
+              ev(6800, "unlock", "{}"),
+              ev(7000, "lock", "{}"),
+              ev(22000, "fire", fire_payload(52, 52, 14, 4, 7000)),
+              ev(24000, "unlock", "{}"),
+              ev(30000, "withdraw", R"({"tool":"anvil"})"),
+              ev(30010, "withdraw", R"({"tool":"cartridge"})")};
   const Scored r = score(s, cfg());
   EXPECT_NEAR(val(r.m, "grasp_to_release", "forceps"), 2.0, 1e-12);  // 3000 - 1000 steps
   EXPECT_NEAR(val(r.m, "insert_to_lock"), 1.0, 1e-12);               // 7000 - 6000 (the lock the fire used)
@@ -193,9 +199,9 @@ TEST(ScoringConstructed, PhaseTimesFromKnownEvents) {
   EXPECT_EQ(val(r.m, "grasps"), 1);
   EXPECT_EQ(val(r.m, "regrasps"), 0);
   // Without lock_step in the payload (an older session) the last lock before the fire is used.
-  nlohmann::json p = nlohmann::json::parse(s.events[7].payload);
+  nlohmann::json p = nlohmann::json::parse(record::event_payload(s.events[7]));
   p.erase("lock_step");
-  s.events[7].payload = p.dump();
+  s.events[7] = ev(s.events[7].step, "fire", p.dump());
   EXPECT_NEAR(val(score(s, cfg()).m, "compression_time"), 15.0, 1e-12);
 }
 
@@ -206,7 +212,7 @@ TEST(ScoringConstructed, PhaseTimesFromKnownEvents) {
 // 4.5 links = 81 deg = 4.5 * 2 pi * 15 / 20 mm of arc. Hand computed.
 TEST(ScoringConstructed, DepthAlignmentAndAntimesentericError) {
   SessionData s = session(100);
-  s.events = {{50, "fire", fire_payload(52, 40, 14, 9, 10)}};
+  s.events = {ev(50, "fire", fire_payload(52, 40, 14, 9, 10))};
   std::vector<Metric> m;
   alignment_metrics(s, m);
   EXPECT_NEAR(val(m, "insertion_depth_mm", "anvil"), 52, 1e-12);
@@ -233,7 +239,7 @@ TEST(ScoringConstructed, DepthAlignmentAndAntimesentericError) {
   EXPECT_NEAR(val(m, "staple_line_length_mm"), 6 * 6.32, 1e-12);  // (L_c - 1) * spacing
   // An older payload without dj: computed from j_c and the limb's index, wrapping round the ring:
   // j_c = 19 in B: 19.5 - 5 = 14.5 links one way = 5.5 links the other way.
-  s.events = {{50, "fire", fire_payload(52, 40, 14, 19, 10, false)}};
+  s.events = {ev(50, "fire", fire_payload(52, 40, 14, 19, 10, false))};
   m.clear();
   alignment_metrics(s, m);
   EXPECT_NEAR(val(m, "antimesenteric_error_links", "cartridge"), 5.5, 1e-12);
@@ -259,7 +265,7 @@ TEST(ScoringConstructed, LdljOfAMinimumJerkMovement) {
     const double tau = std::clamp((k - 1000) * 1e-3 / T, 0.0, 1.0);
     s.tools[1].tip_mm[k] = {D * (10 * std::pow(tau, 3) - 15 * std::pow(tau, 4) + 6 * std::pow(tau, 5)), 0, 0};
   }
-  s.events.push_back({2900, "withdraw", R"({"tool":"anvil"})"});
+  s.events.push_back(ev(2900, "withdraw", R"({"tool":"anvil"})"));
   ScoringConfig c = cfg();
   const Scored r10 = score(s, c);
   c.lowpass_cutoff_hz = 50;
@@ -365,7 +371,7 @@ TEST(ScoringConstructed, AntimesentericParticlesFromTheCuttingPlane) {
   st.tools[2].position = {-0.008, -0.006, 0.0075};
   st.tools[1].orientation = st.tools[2].orientation = sim::Quat{};
   sim::StepResult r;
-  r.events.push_back({0, "fire", R"({"layers_cut":5,"limb_a":"A","limb_b":"B"})"});
+  r.events.push_back(ev(0, "fire", R"({"layers_cut":5,"limb_a":"A","limb_b":"B"})"));
   SeamObserver so;
   so.after_step(w, {}, r);
   ASSERT_TRUE(so.am_plane_rms_mm);
@@ -385,8 +391,8 @@ TEST(ScoringConstructed, LeakRiskMonotoneInMismatchOffsetAndCompression) {
   const ScoringConfig c = cfg();
   auto index = [&](double depth_b, int jc_a, int64_t lock, double* comp, const std::string& id) {
     SessionData s = session(100);
-    s.events = {{30000, "fire", fire_payload(52, depth_b, jc_a, 4, lock)},
-                {30000, "join", R"({"layers_cut":9,"seam_links_added":18})"}};
+    s.events = {ev(30000, "fire", fire_payload(52, depth_b, jc_a, 4, lock)),
+                ev(30000, "join", R"({"layers_cut":9,"seam_links_added":18})")};
     s.steps = 0;  // no samples: timing and motion are irrelevant here
     std::vector<Metric> m;
     std::vector<Kinematics> kin(3);
@@ -442,8 +448,8 @@ TEST(ScoringConstructed, LeakRiskArithmeticAndNotAssessed) {
   // Compression 7.5 s: (7.5 - 15) / (0 - 15) = 0.5 of weight 25. Depth mismatch 11.5 mm:
   // (11.5 - 3) / (20 - 3) = 0.5 of weight 10. Insertion ratio of the shallower fork 40.5 / 60 =
   // 0.675: (0.675 - 0.8) / (0.3 - 0.8) = 0.25 of weight 15. Everything else fine.
-  s.events = {{22500, "fire", fire_payload(52, 40.5, 14, 4, 15000)},
-              {22500, "join", R"({"layers_cut":7,"seam_links_added":14})"}};
+  s.events = {ev(22500, "fire", fire_payload(52, 40.5, 14, 4, 15000)),
+              ev(22500, "join", R"({"layers_cut":7,"seam_links_added":14})")};
   std::vector<Metric> m;
   std::vector<Kinematics> kin(3);
   timing_metrics(s, kin, c, m);
@@ -467,7 +473,7 @@ TEST(ScoringConstructed, LeakRiskArithmeticAndNotAssessed) {
                          "perfusion", "mesentery"})
     EXPECT_TRUE(na.count(id)) << id;
   // A join with fewer seam links than 2 L_c is a seam-integrity problem (weight 5, saturates at 1).
-  s.events[1].payload = R"({"layers_cut":7,"seam_links_added":12})";
+  s.events[1] = ev(s.events[1].step, "join", R"({"layers_cut":7,"seam_links_added":12})");
   const LeakRisk bad = leak_risk(s, m, false, c);
   EXPECT_NEAR(bad.index - lr.index, 100 * 5.0 / 90, 1e-9);
   // No fire at all: no anastomosis, every fire-dependent component scores 1 (high band).

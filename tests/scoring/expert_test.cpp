@@ -10,6 +10,7 @@
 #include <tuple>
 
 #include "scoring_helpers.hpp"
+#include "record/event_json.hpp"
 
 using namespace scoretest;
 using json = nlohmann::json;
@@ -70,10 +71,10 @@ TEST(ScoringExpert, FirePayloadCarriesTheGeometryAndTheLockStep) {
   int64_t lock = -1;
   bool fired = false;
   for (const sim::Event& e : r.events()) {
-    if (e.kind == "lock") lock = e.step;
-    if (e.kind != "fire") continue;
+    if (e.kind() == "lock") lock = e.step;
+    if (e.kind() != "fire") continue;
     fired = true;
-    const json p = json::parse(e.payload);
+    const json p = json::parse(record::event_payload(e));
     EXPECT_EQ(p["lock_step"].get<int64_t>(), lock);
     for (const char* k : {"heel_offset_mm", "lateral_mm", "jaw", "am_a", "am_b", "dj_a", "dj_b"}) EXPECT_TRUE(p.contains(k)) << k;
     EXPECT_EQ(p["am_a"], 15);

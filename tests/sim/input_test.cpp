@@ -122,7 +122,7 @@ TEST(Input, BadSamplesAreRejectedAndChangeNothing) {
     }
     const sim::StepResult rc = clean.step(fc), rd = dirty.step(fd);
     ASSERT_TRUE(rc.stable && rd.stable) << k;
-    for (const sim::Event& e : rc.events) grasps += e.kind == "grasp";
+    for (const sim::Event& e : rc.events) grasps += e.kind() == "grasp";
     ASSERT_EQ(clean.hash(), dirty.hash()) << "step " << k;
     ASSERT_EQ(rd.samples.size(), fd.samples.size());
     if (!b) continue;
@@ -135,13 +135,12 @@ TEST(Input, BadSamplesAreRejectedAndChangeNothing) {
     EXPECT_TRUE(good.accepted && good.applied) << k;
     int events = 0;
     for (const sim::Event& e : rd.events)
-      if (e.kind == "rejected-sample") {
+      if (const auto* p = e.as<sim::RejectedSampleEvent>()) {
         ++events;
-        const json p = json::parse(e.payload);
-        EXPECT_EQ(p["reason"], o.reason);
-        EXPECT_EQ(p["tool"], b->s.tool);
-        EXPECT_EQ(p["device_time_us"], b->s.device_time_us);
-        EXPECT_EQ(p["index"], bad_index);
+        EXPECT_EQ(p->reason, o.reason);
+        EXPECT_EQ(p->tool, b->s.tool);
+        EXPECT_EQ(p->device_time_us, b->s.device_time_us);
+        EXPECT_EQ(p->index, bad_index);
         EXPECT_EQ(e.step, k);
       }
     EXPECT_EQ(events, 1) << k;

@@ -159,7 +159,7 @@ TEST(Numerics, ExplicitBeyondItsLimitIsStoppedByTheDetector) {
       if (!r.stable) {
         stopped_at = i;
         reason = r.stability.reason;
-        for (const sim::Event& e : r.events) event = event || e.kind == "instability";
+        for (const sim::Event& e : r.events) event = event || e.kind() == "instability";
       }
     }
     std::printf("[explicit] stopped at step %d: %s\n", stopped_at, reason.c_str());

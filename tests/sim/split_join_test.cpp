@@ -594,39 +594,37 @@ TEST(SplitJoin, RejectsWhatCannotBeCutAndLeavesTheStateAlone) {
   EXPECT_EQ(sim::state_hash(p.s), h2);
 }
 
-TEST(SplitJoin, EventsCarryCountsAndASeparateTiming) {
+TEST(SplitJoin, EventsCarryCountsAndNoTiming) {
   PairSpec ps;
   Pair p = make_pair(ps);
   const sim::SplitJoinOptions opt;
   const sim::SplitJoinResult r = sim::split_and_join(p.s, p.limbs, p.fire, opt);
   const sim::Events ev = sim::split_join_events(42, p.fire, r, opt);
   ASSERT_EQ(ev.size(), 2u);
-  EXPECT_EQ(ev[0].kind, "split");
-  EXPECT_EQ(ev[1].kind, "join");
-  const nlohmann::json sp = nlohmann::json::parse(ev[0].payload), jp = nlohmann::json::parse(ev[1].payload);
+  EXPECT_EQ(ev[0].kind(), "split");
+  EXPECT_EQ(ev[1].kind(), "join");
+  const sim::SplitEvent& sp = *ev[0].as<sim::SplitEvent>();
+  const sim::JoinEvent& jp = *ev[1].as<sim::JoinEvent>();
   EXPECT_EQ(ev[0].step, 42);
-  EXPECT_EQ(sp["layers_cut"], ps.Lc);
-  EXPECT_EQ(sp["jc_a"], p.fire.jc_a);
-  EXPECT_EQ(sp["jc_b"], p.fire.jc_b);
-  EXPECT_EQ(sp["links_removed"], r.split.links_removed);
-  EXPECT_EQ(sp["quads_removed"], 2 * (ps.Lc - 1));
-  EXPECT_EQ(sp["vertices_duplicated"][0], r.split.vertices_duplicated[0]);
-  EXPECT_EQ(jp["quads_added"], 2 * (ps.Lc - 1));
-  EXPECT_EQ(jp["cubes_added"], 1);
-  EXPECT_EQ(jp["links_added"], r.join.links_added);
-  EXPECT_EQ(jp["vertices_remapped"][1], r.join.vertices_remapped[1]);
-  EXPECT_TRUE(sp["timing_us"].is_number());
-  EXPECT_TRUE(jp["timing_us"].is_number());
-  // Apart from timing_us the payloads are deterministic.
+  EXPECT_EQ(sp.cut.layers_cut, ps.Lc);
+  EXPECT_EQ(sp.cut.jc_a, p.fire.jc_a);
+  EXPECT_EQ(sp.cut.jc_b, p.fire.jc_b);
+  EXPECT_EQ(sp.stats.links_removed, r.split.links_removed);
+  EXPECT_EQ(sp.stats.quads_removed, 2 * (ps.Lc - 1));
+  EXPECT_EQ(sp.stats.vertices_duplicated[0], r.split.vertices_duplicated[0]);
+  EXPECT_EQ(jp.stats.quads_added, 2 * (ps.Lc - 1));
+  EXPECT_EQ(jp.stats.cubes_added, 1);
+  EXPECT_EQ(jp.stats.links_added, r.join.links_added);
+  EXPECT_EQ(jp.stats.vertices_remapped[1], r.join.vertices_remapped[1]);
+  // Shifts rounded to 1 um; the wall-clock times are in the result only.
+  EXPECT_EQ(jp.stats.max_shift_mm, sim::event_round(r.join.max_shift_mm, sim::kEventMmSteps));
+  EXPECT_NEAR(jp.stats.max_shift_mm, r.join.max_shift_mm, 0.0005);
+  EXPECT_GE(r.split_us, 0);
+  EXPECT_GE(r.join_us, 0);
+  // The events are deterministic.
   Pair q = make_pair(ps);
   const sim::SplitJoinResult r2 = sim::split_and_join(q.s, q.limbs, q.fire, opt);
-  const sim::Events ev2 = sim::split_join_events(42, q.fire, r2, opt);
-  for (size_t i = 0; i < 2; ++i) {
-    nlohmann::json a = nlohmann::json::parse(ev[i].payload), b = nlohmann::json::parse(ev2[i].payload);
-    a.erase("timing_us");
-    b.erase("timing_us");
-    EXPECT_EQ(a, b);
-  }
+  EXPECT_EQ(sim::split_join_events(42, q.fire, r2, opt), ev);
 }
 
 // The joined meshes go through the OBJ writer and back with their topology intact (what

@@ -159,3 +159,24 @@ TEST(StepLoop, TheCheckSeesWorldStepCalls) {
 }
 
 }  // namespace
+
+namespace {
+
+// bench/ and cli/ are compiled into one executable but do not include each other's headers the
+// wrong way round: the verbs may run a bench suite (cli/cmd_bench.cpp), a bench never reaches into
+// the CLI (what both need is in common/).
+TEST(Layering, BenchIncludesNoCliHeader) {
+  const std::regex inc(R"(^\s*#\s*include\s*"cli/)");
+  std::vector<std::string> found;
+  for (const fs::directory_entry& e : fs::directory_iterator(kSrc + "/bench")) {
+    std::ifstream in(e.path());
+    std::string line;
+    for (int n = 1; std::getline(in, line); ++n)
+      if (std::regex_search(line, inc)) found.push_back(e.path().filename().string() + ":" + std::to_string(n) + ": " + line);
+  }
+  std::ostringstream msg;
+  for (const std::string& f : found) msg << "\n  " << f;
+  EXPECT_TRUE(found.empty()) << msg.str();
+}
+
+}  // namespace

@@ -91,12 +91,12 @@ Vec3 on_grid(const Vec3& p_m) {
 
 int count(const sim::Events& ev, const std::string& kind) {
   int n = 0;
-  for (const sim::Event& e : ev) n += e.kind == kind;
+  for (const sim::Event& e : ev) n += e.kind() == kind;
   return n;
 }
 const sim::Event* find(const sim::Events& ev, const std::string& kind) {
   for (const sim::Event& e : ev)
-    if (e.kind == kind) return &e;
+    if (e.kind() == kind) return &e;
   return nullptr;
 }
 
@@ -188,7 +188,7 @@ TEST(Forceps, GraspFollowsTheToolAndReleaseFreesTheTissue) {
     const sim::StepResult r = step_with(w, {sample(w, kForceps, hinge, {}, 1.0 - i / 200.0)});
     if (const sim::Event* e = find(r.events, "grasp")) {
       grasp_step = i;
-      grasped = json::parse(e->payload)["particles"].get<int>();
+      grasped = static_cast<int>(e->as<sim::GraspEvent>()->particles);
     }
   }
   std::printf("[grasp] grasped %d particles at jaw %.3f\n", grasped, 1.0 - grasp_step / 200.0);
@@ -228,7 +228,7 @@ TEST(Forceps, GraspFollowsTheToolAndReleaseFreesTheTissue) {
   for (int i = 1; i <= 100; ++i) {
     const sim::StepResult r = step_with(w, {sample(w, kForceps, hinge, {}, i / 100.0)});
     if (const sim::Event* e = find(r.events, "release")) {
-      released = json::parse(e->payload)["particles"].get<int>();
+      released = static_cast<int>(e->as<sim::ReleaseEvent>()->particles);
       EXPECT_GT(i / 100.0, sim::kGraspOpenAbove);
       EXPECT_LE(i / 100.0, sim::kGraspOpenAbove + 0.011);
     }
@@ -318,7 +318,7 @@ TEST(Stapler, InsertionDepthAndLayers) {
   EXPECT_EQ(count(ev, "insert"), 1);
   const sim::Event* ins = find(ev, "insert");
   ASSERT_NE(ins, nullptr);
-  EXPECT_EQ(json::parse(ins->payload)["limb"], "A");
+  EXPECT_EQ(ins->as<sim::InsertEvent>()->limb, "A");
   // Pull out: withdraw.
   const sim::StepResult r = step_with(w, {sample(w, kAnvil, on_grid(A.origin - A.axis * 0.07 + off))});
   EXPECT_EQ(count(r.events, "withdraw"), 1);
@@ -407,7 +407,7 @@ TEST(Stapler, LockAndFire) {
   put(ha, hc, 1.0, 0);
   put(ha, hc, 1.0, 1);
   ASSERT_EQ(count(ev, "fire-refused"), 1);
-  EXPECT_EQ(json::parse(find(ev, "fire-refused")->payload)["reason"], "stapler not locked");
+  EXPECT_EQ(find(ev, "fire-refused")->as<sim::FireRefusedEvent>()->reason, "stapler not locked");
   put(ha, hc, 1.0, 0);
   // Misaligned heels (8 mm) or a 10 degree angle: closing does not lock.
   put(ha, hc + Vec3{0.008, 0, 0}, 0.0, 0);
@@ -424,14 +424,15 @@ TEST(Stapler, LockAndFire) {
   // Fire: the rising edge of button 0, once; holding it does not fire again.
   sim::StepResult r = put(ha, hc, 0.0, 1);
   ASSERT_EQ(count(r.events, "fire"), 1);
-  const json f = json::parse(find(r.events, "fire")->payload);
-  std::printf("[fire] %s\n", f.dump().c_str());
-  EXPECT_EQ(f["layers_cut"], 9);
-  EXPECT_EQ(f["jc_a"], 14);
-  EXPECT_EQ(f["jc_b"], 5);
-  EXPECT_EQ(f["limb_a"], "A");
-  EXPECT_EQ(f["limb_b"], "B");
-  EXPECT_NEAR(f["depth_anvil_mm"].get<double>(), 52, 0.5);
+  const sim::FireEvent& f = *find(r.events, "fire")->as<sim::FireEvent>();
+  std::printf("[fire] layers_cut %lld jc %lld/%lld depth %.3f mm\n", static_cast<long long>(f.layers_cut),
+              static_cast<long long>(f.jc_a), static_cast<long long>(f.jc_b), f.depth_anvil_mm);
+  EXPECT_EQ(f.layers_cut, 9);
+  EXPECT_EQ(f.jc_a, 14);
+  EXPECT_EQ(f.jc_b, 5);
+  EXPECT_EQ(f.limb_a, "A");
+  EXPECT_EQ(f.limb_b, "B");
+  EXPECT_NEAR(f.depth_anvil_mm, 52, 0.5);
   EXPECT_TRUE(w.state().tools[kCartridge].flags & sim::kToolFired);
   for (int i = 0; i < 50; ++i) put(ha, hc, 0.0, 1);
   EXPECT_EQ(count(ev, "fire"), 1);
@@ -460,7 +461,7 @@ TEST(Stapler, FireRefusedWhenNotInserted) {
   }
   ASSERT_EQ(count(ev, "lock"), 1);
   ASSERT_EQ(count(ev, "fire-refused"), 1);
-  EXPECT_EQ(json::parse(find(ev, "fire-refused")->payload)["reason"], "anvil fork not inserted in a limb");
+  EXPECT_EQ(find(ev, "fire-refused")->as<sim::FireRefusedEvent>()->reason, "anvil fork not inserted in a limb");
   EXPECT_FALSE(w.state().tools[kCartridge].flags & sim::kToolFired);
 }
 

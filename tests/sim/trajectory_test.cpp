@@ -19,6 +19,7 @@
 #include "sim/tool_geometry.hpp"
 #include "sim/step_loop.hpp"
 #include "sim/world.hpp"
+#include "record/event_json.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -371,13 +372,15 @@ TEST(Trajectory, ExpertRunsThroughTheDefaultScene) {
     for (const sim::SampleOutcome& o : r.samples)
       if (!o.accepted && ++rejected <= 5) ADD_FAILURE() << k << ": " << o.reason;
     for (const sim::Event& e : r.events) {
-      ++kinds[e.kind];
-      if (e.kind == "lock" && lock_step < 0) lock_step = e.step;
-      if (e.kind == "fire") {
+      ++kinds[std::string(e.kind())];
+      if (e.kind() == "lock" && lock_step < 0) lock_step = e.step;
+      if (e.kind() == "fire") {
         fire_step = e.step;
-        fire = json::parse(e.payload);
+        fire = json::parse(record::event_payload(e));
       }
-      if (e.kind != "rejected-sample") std::printf("[expert] %8.3f s  %-12s %s\n", e.step * sc->dt, e.kind.c_str(), e.payload.c_str());
+      if (e.kind() != "rejected-sample")
+        std::printf("[expert] %8.3f s  %-12s %s\n", e.step * sc->dt, std::string(e.kind()).c_str(),
+                    record::event_payload(e).c_str());
     }
     for (const Vec3& vel : w.state().v) max_speed = std::max(max_speed, norm(vel));
   });

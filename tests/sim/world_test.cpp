@@ -131,7 +131,7 @@ TEST(World, ExplicitBlowUpIsStoppedWithParticlesAndStep) {
   ASSERT_GE(stopped_at, 0) << "the explicit integrator should have been stopped";
   EXPECT_FALSE(last.stability.particles.empty());
   ASSERT_FALSE(last.events.empty());
-  EXPECT_EQ(last.events.back().kind, "instability");
+  EXPECT_EQ(last.events.back().kind(), "instability");
   EXPECT_EQ(last.events.back().step, stopped_at);
   // No NaN ever made it into a state the world reports: every position is still finite or the
   // detector named it; and stepping again is refused.
