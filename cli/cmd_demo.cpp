@@ -55,7 +55,7 @@ int run(const DemoOptions& o) {
   const std::vector<scoring::StepObserver*> observers = live.observers();
   {
     record::Recorder rec(db, world, ro);
-    const int64_t total = static_cast<int64_t>(src->end_time_us() * 1e-6 / scene->dt);
+    const int64_t total = sim::StepClock(scene->dt).step_at(src->end_time_us() * 1e-6);  // for the progress line
     cli::Progress progress("  record", total);
     sum = cli::run_world(world, src.get(), -1,
                          [&](const sim::World& w, const sim::InputFrame& f, const sim::StepResult& r) {

@@ -19,6 +19,7 @@
 #include "scoring/step_observer.hpp"
 #include "scoring/study_synth.hpp"
 #include "sim/error.hpp"
+#include "sim/step_clock.hpp"
 
 namespace {
 
@@ -58,7 +59,7 @@ int run(const RecordOptions& o) {
 
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  const int64_t total = src->end_time_us() > 0 ? static_cast<int64_t>(src->end_time_us() * 1e-6 / scene->dt) : 0;
+  const int64_t total = src->end_time_us() > 0 ? sim::StepClock(scene->dt).step_at(src->end_time_us() * 1e-6) : 0;
   cli::Progress progress("record", total);
   // --score: the scoring observers watch the live steps (the same ones a replay would run).
   std::optional<scoring::ScoringConfig> score_cfg;

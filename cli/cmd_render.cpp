@@ -1,7 +1,7 @@
 // staplesim render DB --out DIR: replays a session and writes numbered PNG frames (optionally an
 // MP4 through ffmpeg). Seeks through checkpoints when --from is late; skins only written frames.
 //
-// Frame f shows the state at step round((from + f / fps) / dt) (State::step, i.e. after that many
+// Frame f shows the state at step StepClock::step_at(from + f / fps) = round((from + f / fps) / dt) (State::step, i.e. after that many
 // steps), clamped to the session's end. An excerpt (record/excerpt.hpp) starts at its first
 // checkpoint, so --from defaults to the session's first replayable step, not to 0.
 //

@@ -87,10 +87,14 @@ int run_replay(const ReplayOptions& o) {
   if (!o.json) {
     std::printf("DIVERGED at step %" PRId64 " (t = %.3f s): %s\n", rep.first_divergent_step,
                 rep.first_divergent_step * dt, rep.divergence.c_str());
-    if (rep.compared_checkpoint >= 0) {
+    if (rep.compared_checkpoint >= 0 && !rep.differing_parts.empty()) {
       std::printf("  against the checkpoint at step %" PRId64 ", these parts differ:", rep.compared_checkpoint);
       for (const auto& p : rep.differing_parts) std::printf(" %s;", p.c_str());
       std::printf("\n");
+    } else if (rep.compared_checkpoint >= 0) {
+      // A hash or event divergence whose state agrees again by the next checkpoint (e.g. an event
+      // edited in the file): nothing of the state differs there.
+      std::printf("  against the checkpoint at step %" PRId64 ", no part of the state differs\n", rep.compared_checkpoint);
     } else {
       std::printf("  no checkpoint after the divergence to compare against\n");
     }

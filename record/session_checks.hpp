@@ -25,6 +25,11 @@ struct SessionExtent {
   std::string status;      // meta.status
 };
 
+// Opens an untrusted session file read-only (defensive: no functions from its schema, no writes)
+// after checking what must hold before any table is read (record/session_open.cpp); `version` gets
+// its format version. Throws sim::InputError naming the file and what is wrong.
+Db open_session_file(const std::string& path, int* version);
+
 // Runs every check in one read transaction (a consistent snapshot even while a writer commits).
 SessionExtent check_session_tables(const Db& db, const std::string& path);
 

@@ -1,6 +1,6 @@
 // The recorded input frames of a session, read through a window of the samples table (a session
 // can hold millions of rows), dequantised once per window; a frame reuses its buffers. Header-only:
-// the second determinism build (tests/determinism_peer) compiles replay/session_replay.cpp alone.
+// the second determinism build (tests/determinism_peer) compiles the replay sources without GL (compatibility, replayer, session_verify).
 #pragma once
 #include <cstdint>
 #include <stdexcept>

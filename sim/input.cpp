@@ -29,4 +29,15 @@ HapticSample dequantize(const QuantizedSample& q, const std::string& tool) {
   return s;
 }
 
+std::vector<bool> applied_samples(const std::vector<int64_t>& tools) {
+  std::vector<bool> applied(tools.size(), false);
+  for (size_t i = 0; i < tools.size(); ++i) {
+    if (tools[i] < 0) continue;
+    bool last = true;
+    for (size_t j = i + 1; j < tools.size() && last; ++j) last = tools[j] != tools[i];
+    applied[i] = last;
+  }
+  return applied;
+}
+
 }  // namespace sim

@@ -31,7 +31,8 @@ struct QuantizedSample {
   int32_t jaw = 10000;                    // units of 1e-4
   uint32_t buttons = 0;
 };
-// Round to the grid (requires finite inputs of sane magnitude; see validate in sim/input_rules).
+// Round to the grid (requires finite inputs of sane magnitude: the checks of reject_reason in
+// sim/tool_input.cpp come first).
 QuantizedSample quantize(const HapticSample& s);
 // Back to doubles: the exact values the simulator uses. tool name is not part of the grid.
 HapticSample dequantize(const QuantizedSample& q, const std::string& tool);
@@ -41,5 +42,13 @@ HapticSample dequantize(const QuantizedSample& q, const std::string& tool);
 struct InputFrame {
   std::vector<HapticSample> samples;
 };
+
+// The applied-sample rule, written once: of the accepted samples of a frame, in arrival order, the
+// last one of each tool is the one applied (pose, jaw, buttons); the earlier ones are kept but not
+// applied. tools[i] is the tool of sample i (any id), or -1 for a sample that was not accepted;
+// the result says per sample whether it is applied. Used by the simulator (sim/tool_input.cpp) and
+// by the session reader (record/session_reader.cpp, whose samples rows are the accepted samples);
+// the SQL view samples_full (schemas/session.sql) states the same rule: max(seq) per step and tool.
+std::vector<bool> applied_samples(const std::vector<int64_t>& tools);
 
 }  // namespace sim

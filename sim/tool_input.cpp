@@ -83,6 +83,7 @@ std::vector<SampleOutcome> apply_input(const ToolContext& ctx, State& s, const I
   std::vector<bool> had_sample(s.tools.size());
   for (size_t t = 0; t < s.tools.size(); ++t) had_sample[t] = s.tools[t].last_sample_time_us >= 0;
   std::vector<HapticSample> grid(frame.samples.size());
+  std::vector<int64_t> accepted_tool(frame.samples.size(), -1);
   for (size_t k = 0; k < frame.samples.size(); ++k) {
     const HapticSample& raw = frame.samples[k];
     int tool = -1;
@@ -100,10 +101,14 @@ std::vector<SampleOutcome> apply_input(const ToolContext& ctx, State& s, const I
       continue;
     }
     out[k].accepted = true;
-    // A later accepted sample supersedes; times within a frame may not go backwards either.
+    // Times within a frame may not go backwards either.
     s.tools[tool].last_sample_time_us = grid[k].device_time_us;
-    last[tool] = static_cast<int>(k);
+    accepted_tool[k] = tool;
   }
+  // Which sample of each tool is applied (sim/input.hpp, applied_samples).
+  const std::vector<bool> applied = applied_samples(accepted_tool);
+  for (size_t k = 0; k < applied.size(); ++k)
+    if (applied[k]) last[static_cast<size_t>(accepted_tool[k])] = static_cast<int>(k);
   const double dt = ctx.scene.dt;
   for (size_t t = 0; t < s.tools.size(); ++t) {
     ToolState& ts = s.tools[t];

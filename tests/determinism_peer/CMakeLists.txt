@@ -12,7 +12,8 @@ target_link_libraries(peer_record PUBLIC staplesim_sim SQLite::SQLite3 PRIVATE Z
 target_include_directories(peer_record PUBLIC ${PROJECT_BINARY_DIR}/generated)
 add_dependencies(peer_record staplesim_source_digest)
 add_executable(staplesim-peer-verify ${CMAKE_CURRENT_SOURCE_DIR}/verify_main.cpp
-               ${PROJECT_SOURCE_DIR}/replay/session_replay.cpp)
+               ${PROJECT_SOURCE_DIR}/replay/compatibility.cpp ${PROJECT_SOURCE_DIR}/replay/replayer.cpp
+               ${PROJECT_SOURCE_DIR}/replay/session_verify.cpp)
 target_link_libraries(staplesim-peer-verify PRIVATE peer_record staplesim_sim)
 set_target_properties(staplesim-peer-verify PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 add_executable(staplesim-peer-record ${CMAKE_CURRENT_SOURCE_DIR}/record_main.cpp)

@@ -87,7 +87,7 @@ int main(int argc, char** argv) {
     } else {
       std::printf("DIVERGED at step %" PRId64 " (t = %.3f s): %s\n", r.first_divergent_step,
                   r.first_divergent_step * r.dt, r.divergence.c_str());
-      if (r.compared_checkpoint >= 0) {
+      if (r.compared_checkpoint >= 0 && !r.differing_parts.empty()) {
         std::printf("  against the checkpoint at step %" PRId64 ", these parts differ:", r.compared_checkpoint);
         for (const auto& p : r.differing_parts) std::printf(" %s;", p.c_str());
         std::printf("\n");

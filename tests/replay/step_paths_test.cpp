@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "record/event_json.hpp"
+#include "record/excerpt.hpp"
 #include "record/recorder.hpp"
 #include "record/session_reader.hpp"
 #include "replay/session_replay.hpp"
@@ -117,6 +118,23 @@ TEST(StepPaths, RunVerifyAndRenderPathsGiveTheRecordedHashes) {
     ASSERT_EQ(got.size(), 300u);
     for (int64_t i = 0; i < 300; ++i) ASSERT_EQ(hex16(got[i]), hex16(rd.hash_at(at + i).value_or(0))) << "step " << at + i;
   }
+}
+
+// An edited event diverges while the state stays the same: `staplesim replay` says so instead of
+// announcing differing parts and listing none.
+TEST(StepPaths, ReplayListsDifferingPartsOnlyWhenSomeDiffer) {
+  if (!rrtest::using_expert()) GTEST_SKIP() << "needs the expert session's grasp at 6.9 s";
+  const std::string ex = testing::TempDir() + "/paths_edit_" + std::to_string(getpid()) + ".db";
+  for (const char* s : {"", "-wal", "-shm", "-journal"}) fs::remove(ex + s);
+  record::write_excerpt(rrtest::full_session().db, ex, {6000, 8000, false});
+  rrtest::sqlite_shell(ex, "UPDATE events SET payload = replace(payload, '\"particles\":', '\"particles\":1') WHERE kind = 'grasp'",
+                       false);
+  ASSERT_EQ(rrtest::sqlite_count(ex, "SELECT count(*) FROM events WHERE kind = 'grasp'"), 1);
+  const clitest::Result r = clitest::run("replay " + ex);
+  EXPECT_EQ(r.code, 3) << r.out << r.err;
+  EXPECT_NE(r.out.find("DIVERGED at step 6900"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("these parts differ"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("no part of the state differs"), std::string::npos) << r.out;
 }
 
 }  // namespace

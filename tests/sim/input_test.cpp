@@ -395,3 +395,14 @@ TEST(SampleStream, SameFramesAsADenseList) {
   EXPECT_EQ(reasons[1].rfind("device time went backwards (1900 us after 2500 us)", 0), 0u) << reasons[1];
   EXPECT_EQ(reasons[2].rfind("device time went backwards (4000 us after 4100 us)", 0), 0u) << reasons[2];
 }
+
+namespace {
+
+// The applied-sample rule (sim/input.hpp): the last accepted sample of each tool in arrival order.
+TEST(AppliedSamples, LastAcceptedSampleOfEachTool) {
+  EXPECT_EQ(sim::applied_samples({0, 1, 0, -1, 1, 2}), (std::vector<bool>{false, false, true, false, true, true}));
+  EXPECT_EQ(sim::applied_samples({-1, -1}), (std::vector<bool>{false, false}));
+  EXPECT_TRUE(sim::applied_samples({}).empty());
+}
+
+}  // namespace

@@ -1,3 +1,6 @@
+// Bit-for-bit verification of a session (replay::verify) over checkpoint segments, serial or
+// parallel, and the part-by-part comparison of two states (replay::differing_parts). The design is
+// described above VerifyOptions in replay/session_replay.hpp.
 #include "replay/session_replay.hpp"
 
 #include <algorithm>
@@ -8,16 +11,15 @@
 #include <exception>
 #include <map>
 #include <mutex>
-#include <nlohmann/json.hpp>
 #include <optional>
 #include <thread>
 
+#include "record/event_json.hpp"
 #include "record/fingerprint.hpp"
 #include "sim/error.hpp"
 #include "sim/serialize.hpp"
-#include "sim/step_loop.hpp"
 #include "sim/step_clock.hpp"
-#include "record/event_json.hpp"
+#include "sim/step_loop.hpp"
 
 namespace replay {
 
@@ -27,78 +29,7 @@ std::string hex(uint64_t v) {
   std::snprintf(b, sizeof b, "%016" PRIx64, v);
   return b;
 }
-
-// Flags that change floating-point results; a recording made with any of them differs.
-bool has_unsafe_flags(const std::string& flags) {
-  for (const char* f : {"-ffast-math", "-Ofast", "-march=native", "-mfma", "-ffp-contract=fast"})
-    if (flags.find(f) != std::string::npos) return true;
-  return false;
-}
-
 }  // namespace
-
-Compatibility check_compatibility(const record::SessionReader& r) {
-  Compatibility c;
-  const uint64_t recorded = r.session_meta().layout_hash;
-  if (recorded != sim::layout_hash())
-    c.problems.push_back("state layout hash differs: recorded " + hex(recorded) + ", this build " +
-                         hex(sim::layout_hash()) + " (a different state format or floating-point model)");
-  const record::BuildFingerprint rec = r.fingerprint(), now = record::current_build();
-  if (has_unsafe_flags(rec.flags))
-    c.problems.push_back("the recording build used determinism-breaking flags: " + rec.flags);
-  // The platform is a note, not a refusal: the state path is IEEE-754 double arithmetic with + - * /
-  // and sqrt only, no FMA contraction, so x86-64 and aarch64 reproduce each other bit for bit
-  // (tested: tests/determinism_peer/cross_arch.sh).
-  if (rec.system != now.system)
-    c.notes.push_back("architecture: recorded on " + rec.system + ", verified on " + now.system);
-  if (const std::string emu = record::emulation(); !emu.empty())
-    c.notes.push_back("this verifier runs emulated (" + emu + ")");
-  if (rec.compiler != now.compiler) c.notes.push_back("compiler: recorded " + rec.compiler + ", this build " + now.compiler);
-  if (rec.flags != now.flags) c.notes.push_back("flags: recorded '" + rec.flags + "', this build '" + now.flags + "'");
-  if (!rec.source_digest.empty() && rec.source_digest != now.source_digest)
-    c.notes.push_back("state-path sources (sim/) differ: recorded " + rec.source_digest + ", this build " +
-                      now.source_digest + " (physics code changed since the recording: a divergence is expected)");
-  if (rec.cpu_features != now.cpu_features)
-    c.notes.push_back("CPU features: recorded '" + rec.cpu_features + "', here '" + now.cpu_features + "'");
-  c.ok = c.problems.empty();
-  return c;
-}
-
-std::shared_ptr<const sim::Scene> scene_of(const record::SessionReader& r) {
-  const std::vector<sim::MeshBlob> blobs = r.mesh_blobs();
-  return std::make_shared<const sim::Scene>(
-      sim::parse_scene(r.scene_json(), r.path() + ":meta.scene_json", ".", &blobs));
-}
-
-Replayer::Replayer(const std::string& path) : reader_(path), scene_(scene_of(reader_)), feed_(reader_) {
-  const auto h = reader_.hashes();
-  steps_ = h.empty() ? 0 : h.back().step + 1;
-}
-
-sim::InputFrame Replayer::frame(int64_t k) { return feed_.frame(k); }
-
-sim::RunOutcome Replayer::advance(sim::World& w, int64_t to_step, const std::vector<sim::StepObserver*>& observers) {
-  RecordedInput in(feed_, steps_);
-  sim::RunLimits lim;
-  lim.end_step = to_step;
-  return sim::run_steps(w, &in, observers, lim);
-}
-
-std::unique_ptr<sim::World> Replayer::world_at(int64_t step) {
-  std::unique_ptr<sim::World> w;
-  const auto c = reader_.checkpoint_at_or_before(step);
-  if (c) w = std::make_unique<sim::World>(scene_, sim::deserialize_state(reader_.load_checkpoint(*c),
-                                                                         reader_.path() + ":checkpoints@" +
-                                                                             std::to_string(*c)));
-  else if (const auto cps = reader_.checkpoints(); !cps.empty())
-    // An excerpt (record/excerpt.hpp) starts at its first checkpoint: nothing before it is recorded.
-    throw sim::InputError(reader_.path(), "checkpoints",
-                          "the session starts at step " + std::to_string(cps.front().step) + " (an excerpt); step " +
-                              std::to_string(step) + " is before it");
-  else w = std::make_unique<sim::World>(scene_);
-  advance(*w, step);
-  return w;
-}
 
 std::vector<std::string> differing_parts(const sim::State& a, const sim::State& b) {
   std::vector<std::string> d;
@@ -130,8 +61,6 @@ std::vector<std::string> differing_parts(const sim::State& a, const sim::State& 
   return d;
 }
 
-// Bit-for-bit verification over checkpoint segments, serial or parallel (the design is described
-// above VerifyOptions in replay/session_replay.hpp).
 namespace {
 
 constexpr int64_t kProgressEvery = 1000;  // steps

@@ -1,0 +1,47 @@
+// replay::Replayer: a session's scene rebuilt from the file alone and worlds at any step, restored
+// from the latest checkpoint and stepped with the recorded frames through sim::run_steps.
+#include "replay/session_replay.hpp"
+
+#include "sim/error.hpp"
+#include "sim/serialize.hpp"
+#include "sim/step_loop.hpp"
+
+namespace replay {
+
+std::shared_ptr<const sim::Scene> scene_of(const record::SessionReader& r) {
+  const std::vector<sim::MeshBlob> blobs = r.mesh_blobs();
+  return std::make_shared<const sim::Scene>(
+      sim::parse_scene(r.scene_json(), r.path() + ":meta.scene_json", ".", &blobs));
+}
+
+Replayer::Replayer(const std::string& path) : reader_(path), scene_(scene_of(reader_)), feed_(reader_) {
+  const auto h = reader_.hashes();
+  steps_ = h.empty() ? 0 : h.back().step + 1;
+}
+
+sim::InputFrame Replayer::frame(int64_t k) { return feed_.frame(k); }
+
+sim::RunOutcome Replayer::advance(sim::World& w, int64_t to_step, const std::vector<sim::StepObserver*>& observers) {
+  RecordedInput in(feed_, steps_);
+  sim::RunLimits lim;
+  lim.end_step = to_step;
+  return sim::run_steps(w, &in, observers, lim);
+}
+
+std::unique_ptr<sim::World> Replayer::world_at(int64_t step) {
+  std::unique_ptr<sim::World> w;
+  const auto c = reader_.checkpoint_at_or_before(step);
+  if (c) w = std::make_unique<sim::World>(scene_, sim::deserialize_state(reader_.load_checkpoint(*c),
+                                                                         reader_.path() + ":checkpoints@" +
+                                                                             std::to_string(*c)));
+  else if (const auto cps = reader_.checkpoints(); !cps.empty())
+    // An excerpt (record/excerpt.hpp) starts at its first checkpoint: nothing before it is recorded.
+    throw sim::InputError(reader_.path(), "checkpoints",
+                          "the session starts at step " + std::to_string(cps.front().step) + " (an excerpt); step " +
+                              std::to_string(step) + " is before it");
+  else w = std::make_unique<sim::World>(scene_);
+  advance(*w, step);
+  return w;
+}
+
+}  // namespace replay
