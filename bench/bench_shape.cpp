@@ -12,7 +12,8 @@
 #include <sstream>
 
 #include "bench/bench.hpp"
-#include "cli/data_dir.hpp"
+#include "common/data_dir.hpp"
+#include "sim/step_loop.hpp"
 #include "sim/input_source.hpp"
 #include "sim/shape_metrics.hpp"
 #include "sim/tissue_contact.hpp"
@@ -96,33 +97,32 @@ Summary run_case(const std::string& name, const std::shared_ptr<const sim::Scene
   const int64_t every = static_cast<int64_t>(0.1 / sc->dt + 0.5);
   double us = 0, cus = 0;
   int64_t timed = 0;
-  for (int64_t k = 0; src ? true : k < steps; ++k) {
-    sim::InputFrame f;
-    if (src && !src->next(k, f)) break;
-    const auto t0 = std::chrono::steady_clock::now();
-    const sim::StepResult r = w.step(f);
-    us += std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
-    cus += r.contact_us;
+  // Through the one step loop; a step's time is the wall clock from the end of the previous
+  // callback (measurements excluded) to this one.
+  auto t_prev = std::chrono::steady_clock::now();
+  sim::CallbackObserver obs([&](const sim::World& wr, const sim::InputFrame&, const sim::StepResult& r) {
+    us += std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t_prev).count();
+    const int64_t k = wr.step_count() - 1;
+    cus += r.timings.contact_us;
     ++timed;
     if (r.integrator.capped) ++s.capped_steps;
     s.cg_iterations += r.integrator.iterations;
     for (const sim::Event& e : r.events)
-      if (e.kind == "split") {
-        const auto j = nlohmann::json::parse(e.payload);
-        s.layers_cut = j.value("layers_cut", -1);
-      }
+      if (const auto* sp = e.as<sim::SplitEvent>()) s.layers_cut = sp->cut.layers_cut;
     if (!r.stable) {
       s.stable = false;
       std::fprintf(stderr, "    %s: unstable at step %lld: %s\n", name.c_str(), static_cast<long long>(k),
                    r.stability.reason.c_str());
-      break;
+    } else if ((k + 1) % every == 0) {
+      measure(wr, rest, s, true, (k + 1) * sc->dt, (k + 1) % (every * 20) == 0);
+      if (wr.state().anchors.empty() && !src)
+        s.max_energy_growth = std::max(s.max_energy_growth, (wr.mechanical_energy() - e0) / wr.energy_scale());
     }
-    if ((k + 1) % every == 0) {
-      measure(w, rest, s, true, (k + 1) * sc->dt, (k + 1) % (every * 20) == 0);
-      if (w.state().anchors.empty() && !src)
-        s.max_energy_growth = std::max(s.max_energy_growth, (w.mechanical_energy() - e0) / w.energy_scale());
-    }
-  }
+    t_prev = std::chrono::steady_clock::now();
+  });
+  sim::RunLimits lim;
+  lim.end_step = src ? -1 : steps;
+  sim::run_steps(w, src, {&obs}, lim);
   s.us_per_step = timed ? us / timed : 0;
   s.cg_iterations = timed ? s.cg_iterations / timed : 0;
   std::fprintf(stderr, "    %s: %.1f CG iterations per step, %.1f us/step, contact %.1f us\n", name.c_str(), s.cg_iterations, s.us_per_step, s.contact_us);
@@ -131,7 +131,7 @@ Summary run_case(const std::string& name, const std::shared_ptr<const sim::Scene
 }
 
 int run(const bench::Options& opt, nlohmann::json& j) {
-  const sim::Scene base = sim::load_scene(cli::data_dir() + "/side_to_side.json");
+  const sim::Scene base = sim::load_scene(common::data_dir() + "/side_to_side.json");
   const double rest_s = opt.quick ? 1.0 : 10.0;
   auto after = std::make_shared<const sim::Scene>(base);
   auto before = std::make_shared<const sim::Scene>(old_model(base));
@@ -141,7 +141,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   if (!opt.quick) {
     for (auto& [label, sc] : {std::pair{std::string("before, expert session"), before},
                               std::pair{std::string("after, expert session"), after}}) {
-      auto src = sim::open_trajectory(cli::data_dir() + "/expert.trajectory.json", *sc);
+      auto src = sim::open_trajectory(common::data_dir() + "/expert.trajectory.json", *sc);
       rows.push_back(run_case(label, sc, 0, src.get()));
     }
   }

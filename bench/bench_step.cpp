@@ -6,7 +6,8 @@
 
 #include "bench/bench.hpp"
 #include "bench/scenarios.hpp"
-#include "cli/data_dir.hpp"
+#include "bench/stepping.hpp"
+#include "common/data_dir.hpp"
 #include "sim/world.hpp"
 
 namespace {
@@ -29,19 +30,17 @@ struct Timing {
 // contact time and CG iterations.
 Timing time_steps(const std::shared_ptr<const sim::Scene>& sc, int warm, int steps) {
   sim::World w(sc);
-  const sim::InputFrame none;
-  for (int i = 0; i < warm; ++i) w.step(none);
+  bench::step_n(w, warm);
   Timing best;
   if (w.stopped()) return best;
   for (int rep = 0; rep < 3; ++rep) {
     double contact = 0;
     long cg = 0;
     const auto t0 = std::chrono::steady_clock::now();
-    for (int i = 0; i < steps; ++i) {
-      const sim::StepResult r = w.step(none);
-      contact += r.contact_us;
+    bench::step_n(w, steps, [&](const sim::World&, const sim::InputFrame&, const sim::StepResult& r) {
+      contact += r.timings.contact_us;
       cg += r.integrator.iterations;
-    }
+    });
     if (w.stopped()) return Timing{};  // an unstable world does no work: report it, do not time it
     const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count() / steps;
     if (best.us < 0 || us < best.us) best = Timing{us, contact / steps, static_cast<double>(cg) / steps};
@@ -50,7 +49,7 @@ Timing time_steps(const std::shared_ptr<const sim::Scene>& sc, int warm, int ste
 }
 
 int run(const bench::Options& opt, nlohmann::json& j) {
-  const sim::Scene base = sim::load_scene(cli::data_dir() + "/side_to_side.json");
+  const sim::Scene base = sim::load_scene(common::data_dir() + "/side_to_side.json");
   const sim::IntegratorKind kinds[3] = {sim::IntegratorKind::SymplecticEuler, sim::IntegratorKind::ImplicitEuler,
                                         sim::IntegratorKind::Xpbd};
   const int steps = opt.quick ? 300 : 1000, warm = 2000;

@@ -13,12 +13,13 @@
 #include "cli/time_option.hpp"
 #include "cli/progress.hpp"
 #include "cli/run_loop.hpp"
-#include "cli/data_dir.hpp"
+#include "common/data_dir.hpp"
 #include "record/recorder.hpp"
 #include "scoring/score.hpp"
 #include "scoring/step_observer.hpp"
 #include "scoring/study_synth.hpp"
 #include "sim/error.hpp"
+#include "sim/step_clock.hpp"
 
 namespace {
 
@@ -58,14 +59,14 @@ int run(const RecordOptions& o) {
 
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  const int64_t total = src->end_time_us() > 0 ? static_cast<int64_t>(src->end_time_us() * 1e-6 / scene->dt) : 0;
+  const int64_t total = src->end_time_us() > 0 ? sim::StepClock(scene->dt).step_at(src->end_time_us() * 1e-6) : 0;
   cli::Progress progress("record", total);
   // --score: the scoring observers watch the live steps (the same ones a replay would run).
   std::optional<scoring::ScoringConfig> score_cfg;
   std::unique_ptr<scoring::LiveObservers> live;
   std::vector<scoring::StepObserver*> observers;
   if (!o.score.empty()) {
-    score_cfg = scoring::default_scoring_config(cli::data_dir());
+    score_cfg = scoring::default_scoring_config(common::data_dir());
     live = std::make_unique<scoring::LiveObservers>(*score_cfg);
     observers = live->observers();
   }

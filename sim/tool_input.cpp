@@ -21,7 +21,6 @@
 //     flinging it from its start pose) and in steps without a sample.
 #include <cmath>
 #include <cstdio>
-#include <nlohmann/json.hpp>
 
 #include "sim/tool_geometry.hpp"
 #include "sim/tools.hpp"
@@ -84,6 +83,7 @@ std::vector<SampleOutcome> apply_input(const ToolContext& ctx, State& s, const I
   std::vector<bool> had_sample(s.tools.size());
   for (size_t t = 0; t < s.tools.size(); ++t) had_sample[t] = s.tools[t].last_sample_time_us >= 0;
   std::vector<HapticSample> grid(frame.samples.size());
+  std::vector<int64_t> accepted_tool(frame.samples.size(), -1);
   for (size_t k = 0; k < frame.samples.size(); ++k) {
     const HapticSample& raw = frame.samples[k];
     int tool = -1;
@@ -97,20 +97,18 @@ std::vector<SampleOutcome> apply_input(const ToolContext& ctx, State& s, const I
     }
     if (!why.empty()) {
       out[k].reason = why;
-      nlohmann::json p;
-      p["tool"] = raw.tool;
-      p["device_time_us"] = raw.device_time_us;
-      p["reason"] = why;
-      p["index"] = k;  // position in the frame
-      // A tool name from outside may not be valid UTF-8: replace bad bytes rather than throw.
-      ev.push_back({s.step, "rejected-sample", p.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)});
+      ev.push_back({s.step, RejectedSampleEvent{raw.tool, raw.device_time_us, why, static_cast<int64_t>(k)}});
       continue;
     }
     out[k].accepted = true;
-    // A later accepted sample supersedes; times within a frame may not go backwards either.
+    // Times within a frame may not go backwards either.
     s.tools[tool].last_sample_time_us = grid[k].device_time_us;
-    last[tool] = static_cast<int>(k);
+    accepted_tool[k] = tool;
   }
+  // Which sample of each tool is applied (sim/input.hpp, applied_samples).
+  const std::vector<bool> applied = applied_samples(accepted_tool);
+  for (size_t k = 0; k < applied.size(); ++k)
+    if (applied[k]) last[static_cast<size_t>(accepted_tool[k])] = static_cast<int>(k);
   const double dt = ctx.scene.dt;
   for (size_t t = 0; t < s.tools.size(); ++t) {
     ToolState& ts = s.tools[t];

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <nlohmann/json.hpp>
 #include <stdexcept>
 
 #include <chrono>
@@ -101,10 +100,10 @@ StepResult World::step(const InputFrame& frame) {
   const ToolContext ctx = tool_context();
   r.samples = apply_input(ctx, state_, frame, r.events);
   FireRequest fire;
-  if (update_tools(ctx, state_, r.events, &fire)) on_fire(fire, r.events);
+  if (update_tools(ctx, state_, r.events, &fire)) on_fire(fire, r);
   // Energy check on every 10th step (both energies within the step: no history outside the state).
-  // XPBD is left out: it takes hinges and contacts as explicit forces held over its substeps, which
-  // is not energy-consistent at first contact (a false alarm, not a runaway).
+  // XPBD is left out: it takes hinges and contacts as constraints linearised at the step start,
+  // which is not energy-consistent at first contact (a false alarm, not a runaway).
   const bool check_energy = scene_->stability.energy_check && state_.step % 10 == 0 &&
                             scene_->integrator.kind != IntegratorKind::Xpbd;
   const double e0 = check_energy ? mechanical_energy() : 0.0;
@@ -121,7 +120,7 @@ StepResult World::step(const InputFrame& frame) {
   if (scene_->contact.present) {
     const auto c0 = std::chrono::steady_clock::now();
     contact_.terms(*scene_, state_, radius_, particle_limb_, terms_, &r.contact);
-    r.contact_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - c0).count();
+    r.timings.contact_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - c0).count();
   }
   integrator_->advance(*scene_, state_, &r.integrator, &terms_);
   if (!scene_->contact.present) resolve_table_contact(*scene_, radius_, state_);
@@ -147,17 +146,15 @@ StepResult World::step(const InputFrame& frame) {
   if (!r.stability.stable) {
     stopped_ = true;
     r.stable = false;
-    nlohmann::json p;
-    p["reason"] = r.stability.reason;
-    p["particles"] = r.stability.particles;
-    p["value"] = r.stability.value;
-    if (!r.stability.remedy.empty()) p["remedy"] = r.stability.remedy;
-    r.events.push_back({state_.step - 1, "instability", p.dump()});
+    r.events.push_back({state_.step - 1, InstabilityEvent{r.stability.reason, r.stability.particles,
+                                                          event_round(r.stability.value, kEventValueSteps),
+                                                          r.stability.remedy}});
   }
   return r;
 }
 
-void World::on_fire(const FireRequest& fire, Events& ev) {
+void World::on_fire(const FireRequest& fire, StepResult& out) {
+  Events& ev = out.events;
   // Split then join in this very step (paper 5.2: no intermediate result). Forks deeper than the
   // limbs cut at most L - 1 layers (the last cut layer needs a partially split quad after it).
   FireRequest f = fire;
@@ -174,13 +171,10 @@ void World::on_fire(const FireRequest& fire, Events& ev) {
   try {
     const SplitJoinResult r = split_and_join(state_, limbs_, f, opt);
     for (Event& e : split_join_events(state_.step, f, r, opt, requested)) ev.push_back(std::move(e));
+    out.timings.split_us = r.split_us;
+    out.timings.join_us = r.join_us;
   } catch (const std::invalid_argument& e) {  // checked before anything changed
-    nlohmann::json p;
-    p["reason"] = e.what();
-    p["layers_cut"] = f.layers_cut;
-    p["jc_a"] = f.jc_a;
-    p["jc_b"] = f.jc_b;
-    ev.push_back({state_.step, "split-rejected", p.dump()});
+    ev.push_back({state_.step, SplitRejectedEvent{e.what(), f.layers_cut, f.jc_a, f.jc_b}});
   }
 }
 

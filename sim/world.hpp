@@ -17,6 +17,12 @@
 
 namespace sim {
 
+// Wall-clock figures of a step (us): never part of the state, the events or any compared data.
+struct StepTimings {
+  double split_us = 0, join_us = 0;  // the split and the join of a fire in this step
+  double contact_us = 0;             // the tissue contact terms
+};
+
 struct StepResult {
   bool stable = true;
   std::vector<SampleOutcome> samples;  // one per frame sample, same order
@@ -24,7 +30,7 @@ struct StepResult {
   StabilityReport stability;
   IntegratorStats integrator;
   ContactStats contact;
-  double contact_us = 0;  // wall clock of the contact terms (a statistic, never state)
+  StepTimings timings;
 };
 
 class World {
@@ -62,7 +68,7 @@ class World {
  private:
   void build_limbs(State& s);
   void build_static();
-  void on_fire(const FireRequest& fire, Events& ev);
+  void on_fire(const FireRequest& fire, StepResult& out);
   std::shared_ptr<const Scene> scene_;
   State state_;
   std::vector<LimbLayout> limbs_;

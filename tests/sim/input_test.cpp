@@ -122,7 +122,7 @@ TEST(Input, BadSamplesAreRejectedAndChangeNothing) {
     }
     const sim::StepResult rc = clean.step(fc), rd = dirty.step(fd);
     ASSERT_TRUE(rc.stable && rd.stable) << k;
-    for (const sim::Event& e : rc.events) grasps += e.kind == "grasp";
+    for (const sim::Event& e : rc.events) grasps += e.kind() == "grasp";
     ASSERT_EQ(clean.hash(), dirty.hash()) << "step " << k;
     ASSERT_EQ(rd.samples.size(), fd.samples.size());
     if (!b) continue;
@@ -135,13 +135,12 @@ TEST(Input, BadSamplesAreRejectedAndChangeNothing) {
     EXPECT_TRUE(good.accepted && good.applied) << k;
     int events = 0;
     for (const sim::Event& e : rd.events)
-      if (e.kind == "rejected-sample") {
+      if (const auto* p = e.as<sim::RejectedSampleEvent>()) {
         ++events;
-        const json p = json::parse(e.payload);
-        EXPECT_EQ(p["reason"], o.reason);
-        EXPECT_EQ(p["tool"], b->s.tool);
-        EXPECT_EQ(p["device_time_us"], b->s.device_time_us);
-        EXPECT_EQ(p["index"], bad_index);
+        EXPECT_EQ(p->reason, o.reason);
+        EXPECT_EQ(p->tool, b->s.tool);
+        EXPECT_EQ(p->device_time_us, b->s.device_time_us);
+        EXPECT_EQ(p->index, bad_index);
         EXPECT_EQ(e.step, k);
       }
     EXPECT_EQ(events, 1) << k;
@@ -396,3 +395,14 @@ TEST(SampleStream, SameFramesAsADenseList) {
   EXPECT_EQ(reasons[1].rfind("device time went backwards (1900 us after 2500 us)", 0), 0u) << reasons[1];
   EXPECT_EQ(reasons[2].rfind("device time went backwards (4000 us after 4100 us)", 0), 0u) << reasons[2];
 }
+
+namespace {
+
+// The applied-sample rule (sim/input.hpp): the last accepted sample of each tool in arrival order.
+TEST(AppliedSamples, LastAcceptedSampleOfEachTool) {
+  EXPECT_EQ(sim::applied_samples({0, 1, 0, -1, 1, 2}), (std::vector<bool>{false, false, true, false, true, true}));
+  EXPECT_EQ(sim::applied_samples({-1, -1}), (std::vector<bool>{false, false}));
+  EXPECT_TRUE(sim::applied_samples({}).empty());
+}
+
+}  // namespace

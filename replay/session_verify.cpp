@@ -1,3 +1,6 @@
+// Bit-for-bit verification of a session (replay::verify) over checkpoint segments, serial or
+// parallel, and the part-by-part comparison of two states (replay::differing_parts). The design is
+// described above VerifyOptions in replay/session_replay.hpp.
 #include "replay/session_replay.hpp"
 
 #include <algorithm>
@@ -8,13 +11,14 @@
 #include <exception>
 #include <map>
 #include <mutex>
-#include <nlohmann/json.hpp>
 #include <optional>
 #include <thread>
 
+#include "record/event_json.hpp"
 #include "record/fingerprint.hpp"
 #include "sim/error.hpp"
 #include "sim/serialize.hpp"
+#include "sim/step_clock.hpp"
 #include "sim/step_loop.hpp"
 
 namespace replay {
@@ -25,78 +29,7 @@ std::string hex(uint64_t v) {
   std::snprintf(b, sizeof b, "%016" PRIx64, v);
   return b;
 }
-
-// Flags that change floating-point results; a recording made with any of them differs.
-bool has_unsafe_flags(const std::string& flags) {
-  for (const char* f : {"-ffast-math", "-Ofast", "-march=native", "-mfma", "-ffp-contract=fast"})
-    if (flags.find(f) != std::string::npos) return true;
-  return false;
-}
-
 }  // namespace
-
-Compatibility check_compatibility(const record::SessionReader& r) {
-  Compatibility c;
-  const uint64_t recorded = r.session_meta().layout_hash;
-  if (recorded != sim::layout_hash())
-    c.problems.push_back("state layout hash differs: recorded " + hex(recorded) + ", this build " +
-                         hex(sim::layout_hash()) + " (a different state format or floating-point model)");
-  const record::BuildFingerprint rec = r.fingerprint(), now = record::current_build();
-  if (has_unsafe_flags(rec.flags))
-    c.problems.push_back("the recording build used determinism-breaking flags: " + rec.flags);
-  // The platform is a note, not a refusal: the state path is IEEE-754 double arithmetic with + - * /
-  // and sqrt only, no FMA contraction, so x86-64 and aarch64 reproduce each other bit for bit
-  // (tested: tests/determinism_peer/cross_arch.sh).
-  if (rec.system != now.system)
-    c.notes.push_back("architecture: recorded on " + rec.system + ", verified on " + now.system);
-  if (const std::string emu = record::emulation(); !emu.empty())
-    c.notes.push_back("this verifier runs emulated (" + emu + ")");
-  if (rec.compiler != now.compiler) c.notes.push_back("compiler: recorded " + rec.compiler + ", this build " + now.compiler);
-  if (rec.flags != now.flags) c.notes.push_back("flags: recorded '" + rec.flags + "', this build '" + now.flags + "'");
-  if (!rec.source_digest.empty() && rec.source_digest != now.source_digest)
-    c.notes.push_back("state-path sources (sim/) differ: recorded " + rec.source_digest + ", this build " +
-                      now.source_digest + " (physics code changed since the recording: a divergence is expected)");
-  if (rec.cpu_features != now.cpu_features)
-    c.notes.push_back("CPU features: recorded '" + rec.cpu_features + "', here '" + now.cpu_features + "'");
-  c.ok = c.problems.empty();
-  return c;
-}
-
-std::shared_ptr<const sim::Scene> scene_of(const record::SessionReader& r) {
-  const std::vector<sim::MeshBlob> blobs = r.mesh_blobs();
-  return std::make_shared<const sim::Scene>(
-      sim::parse_scene(r.scene_json(), r.path() + ":meta.scene_json", ".", &blobs));
-}
-
-Replayer::Replayer(const std::string& path) : reader_(path), scene_(scene_of(reader_)), feed_(reader_) {
-  const auto h = reader_.hashes();
-  steps_ = h.empty() ? 0 : h.back().step + 1;
-}
-
-sim::InputFrame Replayer::frame(int64_t k) { return feed_.frame(k); }
-
-sim::RunOutcome Replayer::advance(sim::World& w, int64_t to_step, const std::vector<sim::StepObserver*>& observers) {
-  RecordedInput in(feed_, steps_);
-  sim::RunLimits lim;
-  lim.end_step = to_step;
-  return sim::run_steps(w, &in, observers, lim);
-}
-
-std::unique_ptr<sim::World> Replayer::world_at(int64_t step) {
-  std::unique_ptr<sim::World> w;
-  const auto c = reader_.checkpoint_at_or_before(step);
-  if (c) w = std::make_unique<sim::World>(scene_, sim::deserialize_state(reader_.load_checkpoint(*c),
-                                                                         reader_.path() + ":checkpoints@" +
-                                                                             std::to_string(*c)));
-  else if (const auto cps = reader_.checkpoints(); !cps.empty())
-    // An excerpt (record/excerpt.hpp) starts at its first checkpoint: nothing before it is recorded.
-    throw sim::InputError(reader_.path(), "checkpoints",
-                          "the session starts at step " + std::to_string(cps.front().step) + " (an excerpt); step " +
-                              std::to_string(step) + " is before it");
-  else w = std::make_unique<sim::World>(scene_);
-  advance(*w, step);
-  return w;
-}
 
 std::vector<std::string> differing_parts(const sim::State& a, const sim::State& b) {
   std::vector<std::string> d;
@@ -128,23 +61,17 @@ std::vector<std::string> differing_parts(const sim::State& a, const sim::State& 
   return d;
 }
 
-// Bit-for-bit verification over checkpoint segments, serial or parallel (the design is described
-// above VerifyOptions in replay/session_replay.hpp).
 namespace {
 
 constexpr int64_t kProgressEvery = 1000;  // steps
 
-// Event payload without the wall-clock fields (split/join timings), which no replay reproduces.
-std::string comparable(const sim::Event& e) {
-  if (e.payload.find("timing_us") == std::string::npos) return e.kind + " " + e.payload;
-  nlohmann::json j = nlohmann::json::parse(e.payload, nullptr, false);
-  if (j.is_object()) j.erase("timing_us");
-  return e.kind + " " + j.dump();
-}
+// An event as compared and reported: its kind and canonical payload (no wall-clock field is in an
+// event; a recorded one was read back into the struct, its numbers rounded as the simulator's are).
+std::string comparable(const sim::Event& e) { return std::string(e.kind()) + " " + record::event_payload(e); }
 
 // Rejected samples are not fed again (they never change the state), so their events are not
 // regenerated: the rejected_samples table is their record.
-bool replayable(const sim::Event& e) { return e.kind != "rejected-sample"; }
+bool replayable(const sim::Event& e) { return !e.as<sim::RejectedSampleEvent>(); }
 
 std::string where(const record::SessionReader& rd, int64_t checkpoint) {
   return rd.path() + ":checkpoints@" + std::to_string(checkpoint);
@@ -398,7 +325,7 @@ VerifyReport verify(const std::string& path, const VerifyOptions& o) {
     rep.refused = true;
     return rep;
   }
-  const int64_t from_step = o.from_time_s >= 0 ? static_cast<int64_t>(o.from_time_s / rep.dt + 0.5) : o.from_step;
+  const int64_t from_step = o.from_time_s >= 0 ? sim::StepClock(rep.dt).step_at(o.from_time_s) : o.from_step;
   // The start state, checked against the file.
   std::unique_ptr<sim::World> w;
   const std::vector<record::CheckpointInfo> cps = rd.checkpoints();
@@ -448,9 +375,9 @@ VerifyReport verify(const std::string& path, const VerifyOptions& o) {
   sh.start_world = std::move(w);
   sh.total = std::max<int64_t>(end - rep.start_step, 0);
   rep.segments = static_cast<int64_t>(sh.segments.size());
-  const int hw = static_cast<int>(std::thread::hardware_concurrency());
-  // Under emulation (qemu-user) more workers make it crawl (emulated atomics): one by default.
-  int jobs = o.jobs > 0 ? o.jobs : record::emulation().empty() ? std::max(hw, 1) : 1;
+  // One worker per CPU this process may use; under emulation (qemu-user) more workers make it
+  // crawl (emulated atomics): one by default.
+  int jobs = o.jobs > 0 ? o.jobs : record::emulation().empty() ? record::usable_cpus() : 1;
   jobs = static_cast<int>(std::min<int64_t>(jobs, std::max<int64_t>(rep.segments, 1)));
   rep.jobs = jobs;
 
