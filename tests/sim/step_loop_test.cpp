@@ -122,6 +122,8 @@ TEST(StepLoop, NoOtherLoopOverWorldStep) {
       "tests/sim/tools_test.cpp",         // World::step: what one step does with tool input
       "tests/sim/input_test.cpp",         // World::step: sample acceptance and application rules
       "tests/sim/split_join_test.cpp",    // prescribes particle motion through mutable_state between steps
+      "tests/sim/tissue_shape_test.cpp",  // World::step: shape, contact and energy of the tissue model per step
+      "tests/sim/contact_cache_test.cpp", // World::step: its contact list against a fresh broadphase per step
   };
   const std::regex& call = world_step_call();
   std::vector<std::string> found;
