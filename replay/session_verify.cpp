@@ -46,13 +46,13 @@ std::vector<std::string> differing_parts(const sim::State& a, const sim::State& 
   // The other parts are compared by serialising each alone.
   auto part = [](const sim::State& s, int which) {
     sim::State t;
-    if (which == 0) { t.links = s.links; t.quads = s.quads; t.cubes = s.cubes; }
+    if (which == 0) { t.links = s.links; t.quads = s.quads; t.cubes = s.cubes; t.hinges = s.hinges; }
     if (which == 1) t.meshes = s.meshes;
     if (which == 2) { t.tools = s.tools; t.anchors = s.anchors; }
     if (which == 3) t.warm_dv = s.warm_dv;
     return sim::serialize_state(t);
   };
-  if (part(a, 0) != part(b, 0)) d.push_back("topology (links, quads, cubes)");
+  if (part(a, 0) != part(b, 0)) d.push_back("topology (links, quads, cubes, hinges)");
   if (part(a, 1) != part(b, 1)) d.push_back("mesh bindings");
   if (part(a, 2) != part(b, 2)) d.push_back("tools and grasps");
   if (part(a, 3) != part(b, 3)) d.push_back("solver warm start");

@@ -274,7 +274,7 @@ TEST(ReplayCli, ChangedSampleDivergesAtItsStep) {
   EXPECT_EQ(j["compared_checkpoint"], k + 1);
   const auto parts = j["differing_parts"].get<std::vector<std::string>>();
   EXPECT_NE(std::find(parts.begin(), parts.end(), "tools and grasps"), parts.end()) << j["differing_parts"].dump();
-  EXPECT_EQ(std::find(parts.begin(), parts.end(), "topology (links, quads, cubes)"), parts.end());
+  EXPECT_EQ(std::find(parts.begin(), parts.end(), "topology (links, quads, cubes, hinges)"), parts.end());
 
   const auto t = run("replay " + db);
   EXPECT_EQ(t.code, 3);
@@ -292,13 +292,14 @@ TEST(ReplayCli, ChangedSampleDivergesAtItsStep) {
   EXPECT_EQ(j1["first_divergent_step"], k);
 }
 
-// The stored scene changed (limb A's stretch stiffness 10 -> 12 N/m): the scene no longer builds the
-// recorded initial state; replay says so at step 0 and names the topology (the links' stiffness).
+// The stored scene changed (limb A's wall modulus 60 -> 66 kPa): the scene no longer builds the
+// recorded initial state; replay says so at step 0 and names the topology (the links' and hinges'
+// stiffness; the masses come from density and thickness and stay).
 TEST(ReplayCli, ChangedSceneDivergesAtTheInitialState) {
   const Recorded& s = short_session();
   const std::string db = copy_of(s, "scene");
-  const std::string pat = R"("stretch": { "stiffness_N_per_m": 10,)";
-  const std::string rep = R"("stretch": { "stiffness_N_per_m": 12,)";
+  const std::string pat = R"("youngs_modulus_kPa": 60,)";
+  const std::string rep = R"("youngs_modulus_kPa": 66,)";
   {
     const record::SessionReader rd(db);
     ASSERT_NE(rd.scene_json().find(pat), std::string::npos) << "the shipped scene's text changed; update this test";
@@ -326,7 +327,7 @@ TEST(ReplayCli, ChangedSceneDivergesAtTheInitialState) {
   EXPECT_EQ(j["steps_checked"], 0);
   EXPECT_NE(j["divergence"].get<std::string>().find("initial state"), std::string::npos);
   EXPECT_EQ(j["compared_checkpoint"], 0);
-  EXPECT_EQ(j["differing_parts"], json::array({"topology (links, quads, cubes)"}));
+  EXPECT_EQ(j["differing_parts"], json::array({"topology (links, quads, cubes, hinges)"}));
   const auto t = run("replay " + db);
   EXPECT_EQ(t.code, 3);
   EXPECT_NE(t.out.find("DIVERGED at step 0 "), std::string::npos) << t.out;

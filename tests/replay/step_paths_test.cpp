@@ -127,9 +127,10 @@ TEST(StepPaths, ReplayListsDifferingPartsOnlyWhenSomeDiffer) {
   const std::string ex = testing::TempDir() + "/paths_edit_" + std::to_string(getpid()) + ".db";
   for (const char* s : {"", "-wal", "-shm", "-journal"}) fs::remove(ex + s);
   record::write_excerpt(rrtest::full_session().db, ex, {6000, 8000, false});
-  // "particles":1 -> 2 (no double quote in the SQL: it goes through the shell's double quotes).
-  rrtest::sqlite_shell(ex, "UPDATE events SET payload = replace(payload, ':1,', ':2,') WHERE kind = 'grasp'", false);
-  ASSERT_NE(rrtest::sqlite_shell(ex, "SELECT payload FROM events WHERE kind = 'grasp'", true).find(":2,"), std::string::npos);
+  // "particles":5 -> 6 (no double quote in the SQL: it goes through the shell's double quotes; the
+  // per-limb count is followed by a brace, not a comma).
+  rrtest::sqlite_shell(ex, "UPDATE events SET payload = replace(payload, ':5,', ':6,') WHERE kind = 'grasp'", false);
+  ASSERT_NE(rrtest::sqlite_shell(ex, "SELECT payload FROM events WHERE kind = 'grasp'", true).find(":6,"), std::string::npos);
   ASSERT_EQ(rrtest::sqlite_count(ex, "SELECT count(*) FROM events WHERE kind = 'grasp'"), 1);
   const clitest::Result r = clitest::run("replay " + ex);
   EXPECT_EQ(r.code, 3) << r.out << r.err;
