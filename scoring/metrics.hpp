@@ -136,4 +136,7 @@ void add_metric(std::vector<Metric>& out, const std::string& id, const std::stri
                 const std::string& definition, const std::string& limb = "");
 const Metric* find_metric(const std::vector<Metric>& m, const std::string& id, const std::string& tool = "");
 
+// The tool an event names (grasp, release, insert, withdraw), else empty (scoring/timing.cpp).
+std::string tool_of(const sim::Event& e);
+
 }  // namespace scoring

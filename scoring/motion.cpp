@@ -8,14 +8,6 @@ namespace scoring {
 
 namespace {
 
-// The tool an event names (grasp, release, insert, withdraw), else empty.
-std::string tool_of(const sim::Event& e) {
-  if (const auto* x = e.as<sim::GraspEvent>()) return x->tool;
-  if (const auto* x = e.as<sim::ReleaseEvent>()) return x->tool;
-  if (const auto* x = e.as<sim::InsertEvent>()) return x->tool;
-  if (const auto* x = e.as<sim::WithdrawEvent>()) return x->tool;
-  return std::string();
-}
 
 double path_mm(const ToolTrack& t, int64_t a, int64_t b) {
   double L = 0;

@@ -7,14 +7,6 @@ namespace scoring {
 
 namespace {
 
-// The tool an event names (grasp, release, insert, withdraw), else empty.
-std::string tool_of(const sim::Event& e) {
-  if (const auto* x = e.as<sim::GraspEvent>()) return x->tool;
-  if (const auto* x = e.as<sim::ReleaseEvent>()) return x->tool;
-  if (const auto* x = e.as<sim::InsertEvent>()) return x->tool;
-  if (const auto* x = e.as<sim::WithdrawEvent>()) return x->tool;
-  return std::string();
-}
 
 int first_of_kind(const SessionData& s, sim::ToolKind k) {
   for (size_t t = 0; t < s.tools.size(); ++t)
@@ -130,6 +122,15 @@ Timeline timing_metrics(const SessionData& s, const std::vector<Kinematics>& kin
   std::sort(tl.phases.begin(), tl.phases.end(),
             [](const Phase& x, const Phase& y) { return x.from_step != y.from_step ? x.from_step < y.from_step : x.name < y.name; });
   return tl;
+}
+
+// The tool an event names (grasp, release, insert, withdraw), else empty.
+std::string tool_of(const sim::Event& e) {
+  if (const auto* x = e.as<sim::GraspEvent>()) return x->tool;
+  if (const auto* x = e.as<sim::ReleaseEvent>()) return x->tool;
+  if (const auto* x = e.as<sim::InsertEvent>()) return x->tool;
+  if (const auto* x = e.as<sim::WithdrawEvent>()) return x->tool;
+  return std::string();
 }
 
 }  // namespace scoring
