@@ -18,7 +18,7 @@ const char* integrator_name(IntegratorKind k);
 struct IntegratorParams {
   IntegratorKind kind = IntegratorKind::ImplicitEuler;
   // implicit Euler (one Newton step, Eigen conjugate gradient)
-  double cg_tolerance = 1e-6;   // relative residual
+  double cg_tolerance = 1e-4;   // relative residual (bench accuracy: no change of the error below 1e-3)
   int cg_max_iterations = 100;
   // XPBD
   int substeps = 5;             // bench accuracy/step: 1.6 mm RMS on the pull scenario (implicit Euler at

@@ -1,6 +1,7 @@
 // The world state: everything that changes while a session runs, topology included (DESIGN.md
 // section 1, "model vs state"). The scene (sim/scene.hpp) never changes after load. Everything
-// here is hashed (sim/state_hash.cpp) and serialised (sim/serialize.cpp); arrays keep creation
+// here is hashed (state_hash in sim/serialize.cpp, over the lanes of sim/hash.hpp) and serialised
+// (sim/serialize.cpp); arrays keep creation
 // order and removed elements are flagged dead, never erased, so indices stay stable.
 #pragma once
 #include <array>
