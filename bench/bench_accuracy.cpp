@@ -46,6 +46,9 @@ struct Result {
   bench::ErrorStats err;
   double cpu_per_sim_s = 0;  // s of integrator CPU time per simulated s
   double cg_iterations = 0;  // mean per step (implicit)
+  int64_t capped_steps = 0, steps = 0;  // implicit: steps whose CG stopped at its cap
+  bool capped() const { return capped_steps > 0; }
+  bool usable() const { return stable && !capped(); }  // plotted / ordered as the integrator's accuracy
 };
 
 std::string dt_label(double dt) { return bench::fmt("dt=%gms", dt * 1e3); }
@@ -59,8 +62,12 @@ std::vector<Config> sweep(bool quick) {
   for (double dt : se_dt) c.push_back({"symplectic Euler (dt)", SE, dt, 10, 1, 1e-6, 100, dt_label(dt)});
   const std::vector<double> ie_dt = quick ? std::vector<double>{2e-3, 1e-3, 5e-4}
                                           : std::vector<double>{5e-3, 2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5};
-  for (double dt : ie_dt) c.push_back({"implicit Euler (dt, tol 1e-6)", IE, dt, 10, 1, 1e-6, 100, dt_label(dt)});
-  const std::vector<double> tols = quick ? std::vector<double>{1e-2, 1e-4} : std::vector<double>{1e-1, 1e-2, 1e-3, 1e-4, 1e-8, 1e-10};
+  const sim::IntegratorParams defaults;  // the dt sweep at the default CG tolerance and cap
+  for (double dt : ie_dt)
+    c.push_back({bench::fmt("implicit Euler (dt, tol %g)", defaults.cg_tolerance), IE, dt, 10, 1,
+                 defaults.cg_tolerance, defaults.cg_max_iterations, dt_label(dt)});
+  const std::vector<double> tols = quick ? std::vector<double>{1e-2, 1e-4, 1e-6}
+                                         : std::vector<double>{1e-1, 1e-2, 1e-3, 1e-4, 1e-6, 1e-8, 1e-10};
   for (double tol : tols)
     c.push_back({"implicit Euler (CG tolerance, dt 1ms)", IE, 1e-3, 10, 1, tol, 1000, bench::fmt("tol=%g", tol)});
   if (!quick)
@@ -77,8 +84,10 @@ std::vector<Config> sweep(bool quick) {
   return c;
 }
 
-bench::PullRun run_config(const sim::Scene& limb, const bench::PullSpec& spec, const Config& c) {
-  return bench::run_pull(bench::with_integrator(limb, c.kind, c.dt, c.substeps, c.iterations, c.tol, c.cg_max), spec);
+bench::PullRun run_config(const sim::Scene& limb, const bench::PullSpec& spec, const Config& c,
+                          const sim::State* start) {
+  return bench::run_pull(bench::with_integrator(limb, c.kind, c.dt, c.substeps, c.iterations, c.tol, c.cg_max), spec,
+                         start);
 }
 
 // Richardson extrapolation 2 x(h/2) - x(h) of two first-order runs (same samples).
@@ -194,41 +203,39 @@ double order(double e_coarse, double e_fine, double ratio) { return std::log(e_c
 
 // ---- Suite --------------------------------------------------------------------------------------
 
-int run(const bench::Options& opt, nlohmann::json& j) {
-  const double t_start = bench::wall_seconds();
-  const sim::Scene limb = bench::single_limb(bench::default_scene(), false);
+// One scenario (pull from equilibrium, or the drop from the rest shape): reference, sweep, table,
+// plot. Appends its markdown to md and its JSON to jcase.
+struct Case {
+  std::string key, title, what, svg, plot_title;
   bench::PullSpec spec;
-  if (opt.quick) {
-    spec.T = 0.5;
-    spec.pull_start = 0.05;
-    spec.pull_duration = 0.4;
-  }
-  std::ostringstream md;
-  md << "Command: `staplesim bench accuracy" << (opt.quick ? " --quick" : "") << "`  \n" << bench::machine_line(j)
-     << "\n\n";
+  const sim::State* start = nullptr;
+};
 
+bool run_case(const bench::Options& opt, const sim::Scene& limb, const Case& cs, std::ostringstream& md,
+              nlohmann::json& jcase) {
+  const bench::PullSpec& spec = cs.spec;
   // Reference: symplectic Euler at h_r, h_r / 2, h_r / 4, Richardson-extrapolated (first order:
   // R(h) = 2 x(h / 2) - x(h) is second order), R(h_r) is the reference and |R(h_r) - R(h_r / 2)|
   // says how much it still moves when refined.
   const double h_r = opt.quick ? 1e-3 / 32 : 1e-3 / 128;
-  std::fprintf(stderr, "accuracy: reference runs (symplectic Euler at %g, %g, %g us)\n", h_r * 1e6, h_r * 5e5,
-               h_r * 2.5e5);
+  std::fprintf(stderr, "accuracy (%s): reference runs (symplectic Euler at %g, %g, %g us)\n", cs.key.c_str(),
+               h_r * 1e6, h_r * 5e5, h_r * 2.5e5);
   const Config refc{"ref", IntegratorKind::SymplecticEuler, h_r};
-  const bench::PullRun r1 = run_config(limb, spec, refc);
+  const bench::PullRun r1 = run_config(limb, spec, refc, cs.start);
   Config refc2 = refc;
   refc2.dt = h_r / 2;
-  const bench::PullRun r2 = run_config(limb, spec, refc2);
+  const bench::PullRun r2 = run_config(limb, spec, refc2, cs.start);
   Config refc4 = refc;
   refc4.dt = h_r / 4;
-  const bench::PullRun r4 = run_config(limb, spec, refc4);
+  const bench::PullRun r4 = run_config(limb, spec, refc4, cs.start);
   if (!r1.stable || !r2.stable || !r4.stable) {
-    std::fprintf(stderr, "accuracy: the reference runs went unstable\n");
-    return 1;
+    std::fprintf(stderr, "accuracy (%s): the reference runs went unstable\n", cs.key.c_str());
+    return false;
   }
   const bench::PullRun ref = richardson(r1, r2), ref_fine = richardson(r2, r4);
   const bench::ErrorStats ref_change = bench::compare(ref, ref_fine);   // extrapolated, refined once more
   const bench::ErrorStats plain_change = bench::compare(r2, r4);        // un-extrapolated h_r/2 vs h_r/4
-  // Sag of the default limb in this scenario (scale of the errors): largest displacement from rest.
+  // Scale of the errors: largest displacement from the start.
   double max_disp_mm = 0;
   for (const auto& smp : ref.samples)
     for (size_t i = 0; i < smp.size(); ++i)
@@ -236,75 +243,99 @@ int run(const bench::Options& opt, nlohmann::json& j) {
 
   std::vector<Result> results;
   for (const Config& c : sweep(opt.quick)) {
-    const bench::PullRun r = run_config(limb, spec, c);
+    const bench::PullRun r = run_config(limb, spec, c, cs.start);
     Result res;
     res.c = c;
     res.stable = r.stable;
     res.cpu_per_sim_s = r.cpu_s / spec.T;
     res.cg_iterations = r.cg_iterations;
+    res.capped_steps = c.kind == IntegratorKind::ImplicitEuler ? r.capped_steps : 0;
+    res.steps = r.steps;
     if (r.stable) res.err = bench::compare(r, ref);
     results.push_back(res);
-    std::fprintf(stderr, "  %-40s %-10s %s  rms %.3e mm  max %.3e mm  final %.3e mm  cpu %.3f s/s\n", c.family.c_str(),
-                 c.label.c_str(), r.stable ? "stable  " : "UNSTABLE", res.err.rms_mm, res.err.max_mm, res.err.final_mm,
-                 res.cpu_per_sim_s);
+    std::fprintf(stderr, "  %-40s %-10s %s%s  rms %.3e mm  max %.3e mm  final %.3e mm  cpu %.3f s/s\n",
+                 c.family.c_str(), c.label.c_str(), r.stable ? "stable  " : "UNSTABLE",
+                 res.capped() ? bench::fmt(" capped %lld/%lld", static_cast<long long>(res.capped_steps),
+                                           static_cast<long long>(res.steps)).c_str()
+                              : "",
+                 res.err.rms_mm, res.err.max_mm, res.err.final_mm, res.cpu_per_sim_s);
   }
-  // Orders along dt / substep sweeps (h = dt / substeps for XPBD, dt otherwise).
+  // Orders along dt / substep sweeps (h = dt / substeps for XPBD, dt otherwise); capped points are
+  // not the integrator's accuracy and break the chain.
   auto h_of = [](const Config& c) { return c.kind == IntegratorKind::Xpbd ? c.dt / c.substeps : c.dt; };
   for (size_t i = 1; i < results.size(); ++i) {
     Result& r = results[i];
     const Result& p = results[i - 1];
-    if (p.c.family != r.c.family || !p.stable || !r.stable) continue;
+    if (p.c.family != r.c.family || !p.usable() || !r.usable()) continue;
     if (h_of(p.c) == h_of(r.c)) continue;  // tolerance / cap / iteration sweeps: same h
     r.order = std::log(p.err.rms_mm / r.err.rms_mm) / std::log(h_of(p.c) / h_of(r.c));
   }
   double smallest = INFINITY;
-  for (const Result& r : results)
-    if (r.stable) smallest = std::min(smallest, r.err.rms_mm);
+  int n_capped = 0;
+  for (const Result& r : results) {
+    if (r.usable()) smallest = std::min(smallest, r.err.rms_mm);
+    if (r.stable && r.capped()) ++n_capped;
+  }
 
-  md << "### Standard pull scenario\n\n";
-  md << "Default limb A alone (20 x 20, K = 2, 62.5 mg particles, stretch 10 N/m, bend 2 N/m, layer 19 pinned), "
-        "no table: released from its rest shape under gravity at t = 0 and hanging from its pinned layer; "
-        "three particles of layer 0 (j = 14, 15, 16) held by zero-rest-length anchors (the forceps' grasp springs, "
-     << limb.tools[0].grasp_stiffness << " N/m, " << limb.tools[0].grasp_damping
-     << " N s/m) to a tool point moving 20 mm (up and away from the limb at 45 degrees) along a quintic smoothstep "
-        "from t = "
-     << spec.pull_start << " s to " << spec.pull_start + spec.pull_duration << " s; " << spec.T
-     << " s simulated, positions of the 380 free particles compared every " << spec.sample_dt * 1e3
-     << " ms. Same scenario for every integrator (the integrator is called directly, the tool pose is set "
-        "analytically at the end of each step). The particles move up to "
-     << bench::fmt("%.1f", max_disp_mm) << " mm.\n\n";
+  md << "### " << cs.title << "\n\n" << cs.what;
+  md << "Default limb A alone (" << limb.limbs[0].layers << " x " << limb.limbs[0].per_layer
+     << ", the scene's links (stretch, shear) and bending hinges, layer " << limb.limbs[0].layers - 1
+     << " pinned), no table and no contact (nothing to touch). ";
+  if (!spec.grasp_j.empty())
+    md << "Three particles of layer 0 (j = 14, 15, 16) held by zero-rest-length anchors (the forceps' grasp "
+          "springs, "
+       << limb.tools[0].grasp_stiffness << " N/m, " << limb.tools[0].grasp_damping
+       << " N s/m) to a tool point moving 20 mm (up and away from the limb at 45 degrees) along a quintic "
+          "smoothstep from t = "
+       << spec.pull_start << " s to " << spec.pull_start + spec.pull_duration << " s. ";
+  md << spec.T << " s simulated, positions of the free particles compared every " << spec.sample_dt * 1e3
+     << " ms. Same scenario and start for every integrator (the integrator is called directly with the hinges "
+        "of the step's start state, the tool pose is set analytically at the end of each step). The particles "
+        "move up to "
+     << bench::fmt("%.1f", max_disp_mm) << " mm from the start.\n\n";
   md << "Reference: the same model by symplectic Euler at h = " << bench::fmt("%.4g", h_r * 1e6) << " us and h/2, "
         "Richardson-extrapolated (2 x(h/2) - x(h), second order). Refined once more (h/2 and h/4), the reference "
         "changes by "
      << bench::fmt("%.2e mm RMS, %.2e mm max", ref_change.rms_mm, ref_change.max_mm)
-     << "; the smallest RMS error reported below is " << bench::fmt("%.2e mm", smallest) << " ("
+     << "; the smallest RMS error reported below (uncapped) is " << bench::fmt("%.2e mm", smallest) << " ("
      << bench::fmt("%.0f", smallest / std::max(ref_change.rms_mm, 1e-300))
      << " x larger). (Without extrapolation, h/2 against h/4 differ by "
      << bench::fmt("%.2e mm RMS", plain_change.rms_mm) << ".)\n\n";
   md << "Errors: *final* = RMS over the particles at t = T; *max* = largest particle error at any sample; "
         "*RMS* = over particles and samples. *CPU s / sim s* = thread CPU time spent in the integrator per "
         "simulated second (CPU time rather than wall time because the machine is shared; single run per "
-        "configuration). Real-time needs < 1; the 4x real-time target < 0.25 (for two limbs: twice this).\n\n";
+        "configuration). Real-time needs < 1; the 4x real-time target < 0.25 (for two limbs: twice this). "
+        "*capped*: implicit Euler runs in which CG stopped at its iteration cap in some steps (count of "
+        "steps given); their error is that of an unconverged solve, not of implicit Euler, so they are listed "
+        "but left out of the orders, the smallest error and the plot ("
+     << n_capped << " such runs here).\n\n";
   md << "| integrator / swept parameter | value | stable | final mm | max mm | RMS mm | order (RMS, in h) | CPU s / sim s | CG it/step |\n";
   md << "|---|---|---|---|---|---|---|---|---|\n";
   nlohmann::json jr = nlohmann::json::array();
   for (const Result& r : results) {
-    md << "| " << r.c.family << " | " << r.c.label << " | " << (r.stable ? "yes" : "**no** (detector)") << " | "
+    std::string st = r.stable ? "yes" : "**no** (detector)";
+    if (r.stable && r.capped())
+      st = bench::fmt("capped (%lld of %lld steps)", static_cast<long long>(r.capped_steps),
+                      static_cast<long long>(r.steps));
+    md << "| " << r.c.family << " | " << r.c.label << " | " << st << " | "
        << (r.stable ? bench::fmt("%.3g | %.3g | %.3g", r.err.final_mm, r.err.max_mm, r.err.rms_mm) : "- | - | -")
        << " | " << (std::isfinite(r.order) ? bench::fmt("%.2f", r.order) : std::string("-")) << " | "
        << bench::fmt("%.3f", r.cpu_per_sim_s) << " | "
        << (r.c.kind == IntegratorKind::ImplicitEuler ? bench::fmt("%.1f", r.cg_iterations) : "-") << " |\n";
     jr.push_back({{"family", r.c.family}, {"integrator", sim::integrator_name(r.c.kind)}, {"dt_s", r.c.dt},
                   {"substeps", r.c.substeps}, {"iterations", r.c.iterations}, {"cg_tolerance", r.c.tol},
-                  {"cg_max_iterations", r.c.cg_max}, {"stable", r.stable}, {"final_mm", r.err.final_mm},
+                  {"cg_max_iterations", r.c.cg_max}, {"stable", r.stable}, {"capped_steps", r.capped_steps},
+                  {"steps", r.steps}, {"final_mm", r.err.final_mm},
                   {"max_mm", r.err.max_mm}, {"rms_mm", r.err.rms_mm}, {"cpu_s_per_sim_s", r.cpu_per_sim_s},
                   {"cg_iterations_per_step", r.cg_iterations},
                   {"order_rms", std::isfinite(r.order) ? nlohmann::json(r.order) : nlohmann::json()}});
   }
-  // At the default settings (dt = 1 ms; implicit: CG 1e-6, cap 100; XPBD: the default substeps, 1 iteration).
+  // At the default settings (dt = 1 ms; implicit: the default CG tolerance and cap; XPBD: the default
+  // substeps, 1 iteration).
   {
     const sim::IntegratorParams defaults;
     md << "\nAt the default settings (dt = 1 ms):";
+    bool any = false;
     for (const Result& r : results) {
       const bool is_default =
           r.c.dt == 1e-3 &&
@@ -313,25 +344,28 @@ int run(const bench::Options& opt, nlohmann::json& j) {
             r.c.cg_max == defaults.cg_max_iterations) ||
            (r.c.kind == IntegratorKind::Xpbd && r.c.substeps == defaults.substeps && r.c.iterations == 1));
       if (!is_default || !r.stable) continue;
-      md << bench::fmt(" %s%s %.3g mm RMS / %.3g mm max / %.3g mm final at %.3f CPU s per simulated s;",
+      any = true;
+      md << bench::fmt(" %s%s%s %.3g mm RMS / %.3g mm max / %.3g mm final at %.3f CPU s per simulated s;",
                        short_name(r.c.kind),
                        r.c.kind == IntegratorKind::Xpbd ? bench::fmt(" (%d substeps)", r.c.substeps).c_str() : "",
-                       r.err.rms_mm, r.err.max_mm, r.err.final_mm, r.cpu_per_sim_s);
+                       r.capped() ? " (capped)" : "", r.err.rms_mm, r.err.max_mm, r.err.final_mm, r.cpu_per_sim_s);
     }
-    md << " (one limb).\n";
+    md << (any ? "" : " (no run of the sweep at the defaults)") << " (one limb).\n";
   }
-  j["pull"] = {{"T_s", spec.T},
-               {"reference", {{"integrator", "symplectic_euler"}, {"h_s", h_r}, {"richardson", true}}},
-               {"reference_change_rms_mm", ref_change.rms_mm},
-               {"reference_change_max_mm", ref_change.max_mm},
-               {"plain_refinement_rms_mm", plain_change.rms_mm},
-               {"smallest_reported_rms_mm", smallest},
-               {"max_displacement_mm", max_disp_mm},
-               {"runs", jr}};
+  jcase = {{"T_s", spec.T},
+           {"from_equilibrium", cs.start != nullptr},
+           {"reference", {{"integrator", "symplectic_euler"}, {"h_s", h_r}, {"richardson", true}}},
+           {"reference_change_rms_mm", ref_change.rms_mm},
+           {"reference_change_max_mm", ref_change.max_mm},
+           {"plain_refinement_rms_mm", plain_change.rms_mm},
+           {"smallest_reported_rms_mm", smallest},
+           {"max_displacement_mm", max_disp_mm},
+           {"capped_runs", n_capped},
+           {"runs", jr}};
 
-  // Work-precision plot.
+  // Work-precision plot: stable, uncapped runs only.
   bench::Plot plot;
-  plot.title = "Work-precision, standard pull scenario (default limb)";
+  plot.title = cs.plot_title;
   plot.xlabel = "integrator CPU time per simulated second (s)";
   plot.ylabel = "RMS position error vs reference (mm)";
   std::vector<std::string> families;
@@ -342,17 +376,73 @@ int run(const bench::Options& opt, nlohmann::json& j) {
     s.name = families[f];
     s.color = bench::palette(static_cast<int>(f));
     for (const Result& r : results)
-      if (r.c.family == families[f] && r.stable) {
+      if (r.c.family == families[f] && r.usable()) {
         s.x.push_back(r.cpu_per_sim_s);
         s.y.push_back(r.err.rms_mm);
         s.labels.push_back(r.c.label);
       }
-    plot.series.push_back(s);
+    if (!s.x.empty()) plot.series.push_back(s);
   }
-  const std::string svg = opt.out_dir + "/accuracy_work_precision.svg";
+  const std::string svg = opt.out_dir + "/" + cs.svg;
   const bool wrote = bench::write_svg(plot, svg);
-  if (wrote) md << "\nPlot: `accuracy_work_precision.svg` (log-log, one curve per integrator and swept parameter).\n\n";
-  j["plot"] = wrote ? svg : "";
+  if (wrote)
+    md << "\nPlot: `" << cs.svg
+       << "` (log-log, one curve per integrator and swept parameter; capped and unstable runs left out).\n\n";
+  jcase["plot"] = wrote ? svg : "";
+  return true;
+}
+
+int run(const bench::Options& opt, nlohmann::json& j) {
+  const double t_start = bench::wall_seconds();
+  const sim::Scene limb = bench::single_limb(bench::default_scene(), false);
+  std::ostringstream md;
+  md << "Command: `staplesim bench accuracy" << (opt.quick ? " --quick" : "") << "`  \n" << bench::machine_line(j)
+     << "\n\n";
+
+  // Pull from the static equilibrium of the hanging limb.
+  std::fprintf(stderr, "accuracy: settling the hanging limb\n");
+  const bench::Settled eq = bench::settle_hanging(limb);
+  {
+    Case cs;
+    cs.key = "pull";
+    cs.title = "Standard pull scenario (from equilibrium)";
+    cs.what = bench::fmt(
+        "Starts from the static equilibrium of the hanging limb, found once and used by every integrator and the "
+        "reference: implicit Euler (dt 5 ms, CG 1e-10) with the velocities zeroed after every step (a damped "
+        "Newton iteration on f = 0) for %d steps, until the largest net force on a free particle is %.1e m g "
+        "(the limb sags up to %.1f mm from its rest shape). Before the pull starts nothing moves, so the errors "
+        "are those of the pull alone.\n\n",
+        eq.steps, eq.residual_mg, eq.sag_mm);
+    cs.svg = "accuracy_work_precision.svg";
+    cs.plot_title = "Work-precision, pull from equilibrium (default limb)";
+    if (opt.quick) {
+      cs.spec.T = 0.5;
+      cs.spec.pull_start = 0.05;
+      cs.spec.pull_duration = 0.4;
+    }
+    cs.start = &eq.state;
+    nlohmann::json jc;
+    if (!run_case(opt, limb, cs, md, jc)) return 1;
+    jc["settle"] = {{"steps", eq.steps}, {"residual_mg", eq.residual_mg}, {"sag_mm", eq.sag_mm}};
+    j["pull"] = jc;
+  }
+  // Drop: released from the rest shape under gravity, no tool.
+  {
+    Case cs;
+    cs.key = "drop";
+    cs.title = "Drop from the rest shape";
+    cs.what =
+        "The limb released at rest from its rest shape under gravity (no tool, no anchors): the transient of the "
+        "fall onto its equilibrium, which is what the old pull scenario measured before its pull began.\n\n";
+    cs.svg = "accuracy_drop_work_precision.svg";
+    cs.plot_title = "Work-precision, drop from the rest shape (default limb)";
+    cs.spec.grasp_j.clear();
+    cs.spec.pull = {};
+    cs.spec.T = opt.quick ? 0.3 : 1.0;
+    nlohmann::json jc;
+    if (!run_case(opt, limb, cs, md, jc)) return 1;
+    j["drop"] = jc;
+  }
 
   // Analytic: damped spring.
   md << "### Damped spring (closed form)\n\n";

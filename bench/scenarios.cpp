@@ -10,6 +10,8 @@
 #include <Eigen/Dense>
 
 #include "common/data_dir.hpp"
+#include "sim/bending.hpp"
+#include "sim/force_terms.hpp"
 #include "sim/forces.hpp"
 #include "sim/stability.hpp"
 
@@ -70,10 +72,51 @@ void pull_path(const PullSpec& p, double t, sim::Vec3* pos, sim::Vec3* vel) {
   *vel = p.pull * ds;
 }
 
-PullRun run_pull(const sim::Scene& scene, const PullSpec& p) {
+namespace {
+// Net force (links, gravity, anchors, hinges) at velocity v on every particle.
+void net_force(const sim::Scene& sc, const sim::State& s, const std::vector<sim::Vec3>& v, sim::ForceTerms& terms,
+               std::vector<sim::Vec3>& f) {
+  terms.clear();
+  sim::bending_terms(s, terms);
+  sim::accumulate_forces(sc, s, s.x, v, f);
+  sim::add_term_forces(terms, v, s.inv_mass, sc.dt, f, false);
+}
+}  // namespace
+
+Settled settle_hanging(const sim::Scene& scene, double tol, int max_steps) {
+  sim::Scene sc = with_integrator(scene, sim::IntegratorKind::ImplicitEuler, 5e-3, 1, 1, 1e-10, 1000);
+  sim::World w(std::make_shared<const sim::Scene>(sc));
+  Settled r;
+  r.state = w.state();
+  sim::State& s = r.state;
+  const std::vector<sim::Vec3> x0 = s.x;
+  auto integ = sim::make_integrator(sc.integrator);
+  sim::ForceTerms terms;
+  std::vector<sim::Vec3> f, zero(s.x.size());
+  const double g = sim::norm(sc.gravity);
+  auto residual = [&] {
+    net_force(sc, s, zero, terms, f);
+    double worst = 0;
+    for (size_t i = 0; i < s.x.size(); ++i)
+      if (s.inv_mass[i] > 0) worst = std::max(worst, sim::norm(f[i]) / (s.mass[i] * g));
+    return worst;
+  };
+  r.residual_mg = residual();
+  while (r.steps < max_steps && r.residual_mg > tol) {
+    integ->advance(sc, s, nullptr, &terms);  // terms: the hinges at this state (residual() built them)
+    for (sim::Vec3& v : s.v) v = {};
+    for (sim::Vec3& v : s.warm_dv) v = {};
+    ++r.steps;
+    r.residual_mg = residual();
+  }
+  for (size_t i = 0; i < s.x.size(); ++i) r.sag_mm = std::max(r.sag_mm, sim::norm(s.x[i] - x0[i]) * 1e3);
+  return r;
+}
+
+PullRun run_pull(const sim::Scene& scene, const PullSpec& p, const sim::State* start) {
   auto sc = std::make_shared<const sim::Scene>(scene);
   sim::World w(sc);
-  sim::State s = w.state();
+  sim::State s = start ? *start : w.state();
   const sim::LimbLayout& lay = w.limbs()[0];
   const sim::ToolSpec& forceps = sc->tools.at(0);
   const sim::Vec3 p0 = s.tools[0].position;
@@ -102,6 +145,7 @@ PullRun run_pull(const sim::Scene& scene, const PullSpec& p) {
   };
   sample();
   double cpu = 0, cg = 0;
+  sim::ForceTerms terms;
   for (int64_t i = 1; i <= steps; ++i) {
     sim::Vec3 pos, vel;
     pull_path(p, static_cast<double>(i) * dt, &pos, &vel);  // end-of-step pose
@@ -109,9 +153,12 @@ PullRun run_pull(const sim::Scene& scene, const PullSpec& p) {
     s.tools[0].velocity = vel;
     sim::IntegratorStats st;
     const double t0 = thread_seconds();
-    integ->advance(*sc, s, &st);
+    terms.clear();
+    sim::bending_terms(s, terms);
+    integ->advance(*sc, s, &st, &terms);
     cpu += thread_seconds() - t0;
     cg += st.iterations;
+    if (st.capped) ++r.capped_steps;
     r.steps = i;
     if (i % every == 0) {
       if (!sim::check_stability(*sc, s).stable) {  // the run-time detector (non-finite, speed, stretch)

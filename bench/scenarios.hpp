@@ -37,12 +37,15 @@ double thread_seconds();
 double wall_seconds();
 
 // The standard pull scenario of the accuracy suite: the default limb A alone, no table (hanging from
-// its pinned layer 19, released from its rest shape at t = 0 under gravity), and zero-rest-length
-// anchors (the forceps' grasp springs: stiffness and damping of the scene's forceps) from a few
-// particles of layer 0 to a tool point that moves `pull` (20 mm up and back, away from the limb)
-// along a quintic smoothstep (C2) between pull_start and pull_start + pull_duration. The tool pose is
-// set analytically at the end of every step (the integrators hold the tool at its end-of-step pose),
-// and the integrator is called directly (no contact: there is nothing to touch), so the scenario is
+// its pinned layer 19), and zero-rest-length anchors (the forceps' grasp springs: stiffness and
+// damping of the scene's forceps) from a few particles of layer 0 to a tool point that moves `pull`
+// (20 mm up and back, away from the limb) along a quintic smoothstep (C2) between pull_start and
+// pull_start + pull_duration. The run starts from `start` (settle_hanging: the static equilibrium
+// of the hanging limb, so only the pull moves it) or, without one, from the rest shape released
+// under gravity (the "drop" case; `grasp_j` empty: no anchors, a pure drop). The model is links,
+// gravity, anchors and the bending hinges (sim/bending.hpp, recomputed at the start of every step
+// as World::step does); no contact (the limb hangs alone: nothing to touch). The tool pose is set
+// analytically at the end of every step and the integrator is called directly, so the scenario is
 // one smooth ODE and every integrator converges to the same solution.
 struct PullSpec {
   double T = 2.0;               // s simulated
@@ -56,6 +59,7 @@ struct PullSpec {
 struct PullRun {
   bool stable = true;
   int64_t steps = 0;
+  int64_t capped_steps = 0;      // implicit: steps whose CG stopped at its iteration cap
   double cpu_s = 0;              // integrator time (thread CPU), whole run
   double cg_iterations = 0;      // mean per step (implicit)
   std::vector<std::vector<sim::Vec3>> samples;  // free particles at t = k sample_dt, k = 0..T/sample_dt
@@ -64,8 +68,21 @@ struct PullRun {
 // Tool position (m, relative to its start) and velocity of the pull at time t.
 void pull_path(const PullSpec& p, double t, sim::Vec3* pos, sim::Vec3* vel);
 
-// Runs the pull scenario on `sc` (already single_limb(..., false) and with_integrator(...)).
-PullRun run_pull(const sim::Scene& sc, const PullSpec& p);
+// Static equilibrium of the hanging limb of `sc` (single_limb(..., false)): implicit Euler with a
+// tight CG (1e-10) at a large dt with the velocities zeroed after every step (a damped Newton
+// iteration on f(x) = 0: v = 0 is a fixed point only where the forces vanish), until the largest
+// net force on a free particle is under `tol` m g or `max_steps` steps. Velocities are 0.
+struct Settled {
+  sim::State state;
+  int steps = 0;
+  double residual_mg = 0;   // largest |f| / (m g) over free particles at the end
+  double sag_mm = 0;        // largest displacement from the rest shape
+};
+Settled settle_hanging(const sim::Scene& sc, double tol = 1e-9, int max_steps = 3000);
+
+// Runs the pull scenario on `sc` (already single_limb(..., false) and with_integrator(...)) from
+// `start` (nullptr: the scene's rest shape, at rest).
+PullRun run_pull(const sim::Scene& sc, const PullSpec& p, const sim::State* start = nullptr);
 
 // Position error of `run` against `ref` over the common samples (free particles), mm:
 // final = RMS over particles at the last sample, max = largest particle error at any sample,
