@@ -409,10 +409,11 @@ int run(const bench::Options& opt, nlohmann::json& j) {
     cs.what = bench::fmt(
         "Starts from the static equilibrium of the hanging limb, found once and used by every integrator and the "
         "reference: implicit Euler (dt 5 ms, CG 1e-10) with the velocities zeroed after every step (a damped "
-        "Newton iteration on f = 0) for %d steps, until the largest net force on a free particle is %.1e m g "
-        "(the limb sags up to %.1f mm from its rest shape). Before the pull starts nothing moves, so the errors "
-        "are those of the pull alone.\n\n",
-        eq.steps, eq.residual_mg, eq.sag_mm);
+        "Newton iteration on f = 0), stopped at a largest net force on a free particle of 1e-9 m g or after 3000 "
+        "steps: %d steps, largest net force %.1e m g (an acceleration of %.1e m/s^2; the limb sags up to %.1f mm "
+        "from its rest shape). Before the pull starts (almost) nothing moves, so the errors are those of the "
+        "pull.\n\n",
+        eq.steps, eq.residual_mg, eq.residual_mg * 9.81, eq.sag_mm);
     cs.svg = "accuracy_work_precision.svg";
     cs.plot_title = "Work-precision, pull from equilibrium (default limb)";
     if (opt.quick) {
