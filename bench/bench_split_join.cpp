@@ -10,7 +10,9 @@
 #include <cmath>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <sstream>
+#include <string>
 
 #include "bench/bench.hpp"
 #include "bench/scenarios.hpp"
@@ -26,7 +28,25 @@ struct Row {
   double paper_split_ms, paper_join_ms;
   int triangles, vertices_duplicated, vertices_inserted;
   double max_shift_mm = 0, max_vertex_shift_mm = 0;
+  double cpu_us = 0;  // thread CPU time of the whole split_and_join call (robust on a loaded machine)
 };
+
+// This thread's CPU time in microseconds (not wall clock: the machine may be shared).
+double thread_cpu_us() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e6 * static_cast<double>(ts.tv_sec) + 1e-3 * static_cast<double>(ts.tv_nsec);
+}
+
+// The 1-minute load average (/proc/loadavg), "?" where there is none.
+std::string load_average() {
+  std::FILE* f = std::fopen("/proc/loadavg", "r");
+  if (!f) return "?";
+  char buf[64] = {0};
+  const bool ok = std::fscanf(f, "%63s", buf) == 1;
+  std::fclose(f);
+  return ok ? std::string(buf) : "?";
+}
 
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
@@ -45,10 +65,12 @@ Row measure(const sim::Scene& base, int table, int L, int C, int layers_paper, d
   const sim::World w(std::make_shared<const sim::Scene>(std::move(sc)));
   Row r{table, L, C, layers_paper, std::min(layers_paper, L - 1), 0, 0, 0, ps, pj, 0, 0, 0};
   const sim::FireRequest f = bench::facing_fire(w.state(), w.limbs(), r.Lc);
-  std::vector<double> split, join, total;
+  std::vector<double> split, join, total, cpu;
   for (int k = 0; k < reps + 1; ++k) {
     sim::State s = w.state();  // a fresh copy each time (not timed)
+    const double c0 = thread_cpu_us();
     const sim::SplitJoinResult res = sim::split_and_join(s, w.limbs(), f);
+    const double c1 = thread_cpu_us();
     if (k == 0) {  // warm-up, and the counts
       r.triangles = static_cast<int>(w.state().meshes[0].triangles.size() + w.state().meshes[1].triangles.size());
       r.vertices_duplicated = res.split.vertices_duplicated[0] + res.split.vertices_duplicated[1];
@@ -60,7 +82,9 @@ Row measure(const sim::Scene& base, int table, int L, int C, int layers_paper, d
     split.push_back(res.split_us);
     join.push_back(res.join_us);
     total.push_back(res.split_us + res.join_us);
+    cpu.push_back(c1 - c0);
   }
+  r.cpu_us = median(cpu);
   r.split_us = median(split);
   r.join_us = median(join);
   r.total_us = median(total);
@@ -104,17 +128,18 @@ std::string bent_section(const bench::Options& opt, nlohmann::json& j, int reps)
         "lobes of 8 %, irregular rings; 20 x 20 per limb, cut at the facing links at rest). Fit: distance of the "
         "particles to the mesh surface; shift: the largest move at firing of a vertex the join rebinds (`max_shift_mm`: "
         "non-seam vertices only; `max_vertex_shift_mm`: every vertex, seam vertices included).\n\n"
-     << "| construction | L_c | fit max / rms mm | split us | join us | inserted | max_shift_mm | max_vertex_shift_mm |\n"
-        "|---|---|---|---|---|---|---|---|\n";
+     << "| construction | L_c | fit max / rms mm | split us | join us | CPU us | inserted | max_shift_mm | "
+        "max_vertex_shift_mm |\n"
+        "|---|---|---|---|---|---|---|---|---|\n";
   nlohmann::json arr = nlohmann::json::array();
   for (const BentRow& b : rows) {
     char line[256];
-    std::snprintf(line, sizeof line, "| %s | %d | %.3f / %.3f | %.1f | %.1f | %d | %.3f | %.3f |\n", b.construction, b.Lc,
-                  b.fit_max_mm, b.fit_rms_mm, b.r.split_us, b.r.join_us, b.r.vertices_inserted, b.r.max_shift_mm,
-                  b.r.max_vertex_shift_mm);
+    std::snprintf(line, sizeof line, "| %s | %d | %.3f / %.3f | %.1f | %.1f | %.1f | %d | %.3f | %.3f |\n",
+                  b.construction, b.Lc, b.fit_max_mm, b.fit_rms_mm, b.r.split_us, b.r.join_us, b.r.cpu_us,
+                  b.r.vertices_inserted, b.r.max_shift_mm, b.r.max_vertex_shift_mm);
     md << line;
-    std::printf("bent %-12s Lc %2d fit %.3f/%.3f mm split %.1f us join %.1f us inserted %d shift %.3f / %.3f mm\n",
-                b.construction, b.Lc, b.fit_max_mm, b.fit_rms_mm, b.r.split_us, b.r.join_us, b.r.vertices_inserted,
+    std::printf("bent %-12s Lc %2d fit %.3f/%.3f mm split %.1f us join %.1f us CPU %.1f us inserted %d shift %.3f / %.3f mm\n",
+                b.construction, b.Lc, b.fit_max_mm, b.fit_rms_mm, b.r.split_us, b.r.join_us, b.r.cpu_us, b.r.vertices_inserted,
                 b.r.max_shift_mm, b.r.max_vertex_shift_mm);
     arr.push_back({{"construction", b.construction},
                    {"layers_cut", b.Lc},
@@ -122,6 +147,7 @@ std::string bent_section(const bench::Options& opt, nlohmann::json& j, int reps)
                    {"fit_rms_mm", b.fit_rms_mm},
                    {"split_us", b.r.split_us},
                    {"join_us", b.r.join_us},
+                   {"cpu_us", b.r.cpu_us},
                    {"vertices_inserted", b.r.vertices_inserted},
                    {"max_shift_mm", b.r.max_shift_mm},
                    {"max_vertex_shift_mm", b.r.max_vertex_shift_mm}});
@@ -151,29 +177,32 @@ int run(const bench::Options& opt, nlohmann::json& j) {
      << "Machine: " << m.value("cpu", std::string("?")) << " (" << m.value("hardware_threads", 0)
      << " hardware threads, shared; one used), " << m.value("compiler", std::string("?")) << " "
      << m.value("build_type", std::string("?")) << " " << m.value("flags", std::string("")) << "; "
-     << m.value("date", std::string("?")) << "\n\n"
+     << m.value("date", std::string("?")) << "; load average at the start " << load_average() << "\n\n"
      << "Default scene's limbs (two 120 x 30 mm tubes of 3120 vertices and 6144 triangles each), grids of L x C "
         "particles per limb with K = 2; split and join of both limbs' particles and meshes, conforming seam and "
         "bending links on; median of "
      << reps
      << " runs, each on a fresh copy of the state. Paper: Unity on an i7-4930K. \"20\" split layers on a 20-layer "
-        "grid cut L_c = 19 (the last cut layer needs a partially split quad after it).\n\n"
-     << "| table | particles per limb | split layers (L_c) | split us | join us | total us | paper split / join ms | "
-        "speed-up (total) |\n|---|---|---|---|---|---|---|---|\n";
-  std::printf("%-5s %-9s %-10s %10s %10s %10s %18s %9s\n", "table", "grid", "layers", "split us", "join us",
-              "total us", "paper split/join", "speed-up");
+        "grid cut L_c = 19 (the last cut layer needs a partially split quad after it). split / join / total us: wall "
+        "clock inside split_and_join (inflated on a shared machine); CPU us: this thread's CPU time of the whole call, "
+        "which the speed-up and the target use.\n\n"
+     << "| table | particles per limb | split layers (L_c) | split us | join us | total us | CPU us | paper split / join "
+        "ms | speed-up (CPU) |\n|---|---|---|---|---|---|---|---|---|\n";
+  std::printf("%-5s %-9s %-10s %10s %10s %10s %10s %18s %9s\n", "table", "grid", "layers", "split us", "join us",
+              "total us", "CPU us", "paper split/join", "speed-up");
   nlohmann::json arr = nlohmann::json::array();
   bool target = true;
   for (const Row& r : rows) {
     const double paper_total_us = 1e3 * (r.paper_split_ms + r.paper_join_ms);
-    const double speedup = paper_total_us / r.total_us;
+    const double speedup = paper_total_us / r.cpu_us;
     char layers[32];
     std::snprintf(layers, sizeof layers, "%d (%d)", r.layers_paper, r.Lc);
-    std::printf("%-5d %2dx%-6d %-10s %10.1f %10.1f %10.1f %11.0f / %-4.0f %8.0fx\n", r.table, r.L, r.C, layers,
-                r.split_us, r.join_us, r.total_us, r.paper_split_ms, r.paper_join_ms, speedup);
+    std::printf("%-5d %2dx%-6d %-10s %10.1f %10.1f %10.1f %10.1f %11.0f / %-4.0f %8.0fx\n", r.table, r.L, r.C, layers,
+                r.split_us, r.join_us, r.total_us, r.cpu_us, r.paper_split_ms, r.paper_join_ms, speedup);
     char line[256];
-    std::snprintf(line, sizeof line, "| %d | %d x %d | %s | %.1f | %.1f | %.1f | %.0f / %.0f | %.0fx |\n", r.table,
-                  r.L, r.C, layers, r.split_us, r.join_us, r.total_us, r.paper_split_ms, r.paper_join_ms, speedup);
+    std::snprintf(line, sizeof line, "| %d | %d x %d | %s | %.1f | %.1f | %.1f | %.1f | %.0f / %.0f | %.0fx |\n",
+                  r.table, r.L, r.C, layers, r.split_us, r.join_us, r.total_us, r.cpu_us, r.paper_split_ms,
+                  r.paper_join_ms, speedup);
     md << line;
     arr.push_back({{"table", r.table},
                    {"layers", r.L},
@@ -183,16 +212,17 @@ int run(const bench::Options& opt, nlohmann::json& j) {
                    {"split_us", r.split_us},
                    {"join_us", r.join_us},
                    {"total_us", r.total_us},
+                   {"cpu_us", r.cpu_us},
                    {"paper_split_ms", r.paper_split_ms},
                    {"paper_join_ms", r.paper_join_ms},
                    {"speedup", speedup},
                    {"triangles", r.triangles},
                    {"vertices_duplicated", r.vertices_duplicated},
                    {"vertices_inserted", r.vertices_inserted}});
-    if (r.table == 3 && r.layers_paper == 20) target = r.total_us < 1000 && speedup > 100;
+    if (r.table == 3 && r.layers_paper == 20) target = r.cpu_us < 1000 && speedup > 100;
   }
   md << bent_section(opt, j, reps);
-  md << "\nTarget: split + join of \"20\" layers under 1 ms and more than 100x faster than the paper's 130 ms: "
+  md << "\nTarget: split + join of \"20\" layers under 1 ms of CPU and more than 100x faster than the paper's 130 ms: "
      << (target ? "met" : "NOT met") << ".\n";
   std::printf("target (20 layers: < 1 ms, > 100x the paper): %s\n", target ? "met" : "NOT met");
   j["rows"] = arr;
