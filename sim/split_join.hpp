@@ -80,7 +80,13 @@ struct SplitJoinOptions {
   // are; false: the seam on the seam links' midpoints and the moved vertices sheared onto the seam
   // quads (which moves them by up to half a column). Off by default: with it the staple line's
   // triangles can turn over on medial-axis grids (normal agreement down to -0.999) and the tested
-  // seam invariants of the conforming seam do not all hold yet (issue 17 stays open).
+  // seam invariants of the conforming seam do not all hold yet (issue 17 stays open). Measured on the
+  // bent-limb expert session at firing (tests/replay/bent_limbs_test.cpp): largest vertex shift 4.64 mm
+  // off, 3.55 mm on; the h-only offset cannot reach the cut lines there (the seam quads B(jc)-A(jc+1)
+  // run at ~47 degrees to the clamped walls, not across them: the cut lines' midpoint lies past v = 1
+  // of the top seam quad, ~1.6 at row 0), and no seam that makes the two limbs' points one point can
+  // go below half the distance of the two split end vertices (4.44 mm apart at firing). Changing the
+  // default would change every recorded join.
   bool seam_at_cut = false;
 };
 
