@@ -32,6 +32,8 @@ struct Key {
 struct Track {
   std::string name;
   sim::ToolKind kind = sim::ToolKind::Forceps;
+  double length_mm = 60;  // fork length: its centre is length / 2 along +x from the heel
+  std::string limb;       // stapler forks: the limb the fork is meant for (may be empty)
   std::vector<Key> keys;  // strictly increasing t_us
 };
 
@@ -155,6 +157,8 @@ Trajectory parse(const std::string& text, const std::string& file, const sim::Sc
     Track tr;
     tr.name = ts.name;
     tr.kind = ts.kind;
+    tr.length_mm = 1000.0 * ts.length;
+    tr.limb = ts.limb;
     Quat q = ts.start_orientation;
     double jaw = 1;
     for (size_t i = 0; i < ks.size(); ++i) {
@@ -200,6 +204,8 @@ bool parked(const Track& tr, const Vec3& p) {
 
 Vec3 axis_x(const Quat& q) { return sim::rotate(q, Vec3{1, 0, 0}); }
 
+constexpr double kRollMinDeg = 15.0, kRollMaxDeg = 40.0;  // model 3's draw, times the deficit
+
 // 1. Firing soon after lock.
 void model_compress(Trajectory& tj, double s, uint64_t seed) {
   sim::CounterRng rng(seed, kCompress);
@@ -232,14 +238,41 @@ Quat axis_angle(const Vec3& u, double rad) {
   return {cs, sn * u[0], sn * u[1], sn * u[2]};
 }
 
-// 2 and 3. Shallow / unequal insertion and the stapler's roll, on each fork's deepest keyframes.
-void model_insertion(Trajectory& tj, double s, uint64_t seed) {
+// A limb's axis line at construction (mm): through the mesh origin (the centre of layer 0) along the
+// limb's local z axis.
+struct AxisLine {
+  Vec3 point, dir;
+};
+
+AxisLine limb_axis(const sim::LimbSpec& l) {
+  return {1000.0 * l.position, sim::normalized(sim::rotate(l.orientation, Vec3{0, 0, 1}))};
+}
+
+// The limb a fork goes into: the one its scene entry names, else the one whose axis passes nearest
+// its centre at `c` (mm).
+int fork_limb(const Track& tr, const sim::Scene& scene, const Vec3& c) {
+  for (size_t l = 0; l < scene.limbs.size(); ++l)
+    if (!tr.limb.empty() && scene.limbs[l].name == tr.limb) return static_cast<int>(l);
+  int best = -1;
+  double best_d = 1e300;
+  for (size_t l = 0; l < scene.limbs.size(); ++l) {
+    const AxisLine a = limb_axis(scene.limbs[l]);
+    const Vec3 d = c - a.point;
+    const double dist = sim::norm2(d - sim::dot(d, a.dir) * a.dir);
+    if (dist < best_d) { best_d = dist; best = static_cast<int>(l); }
+  }
+  return best;
+}
+
+// 2 and 3. Shallow / unequal insertion and the roll off the antimesenteric borders, on each fork's
+// deepest keyframes.
+void model_insertion(Trajectory& tj, const sim::Scene& scene, double s, uint64_t seed) {
   sim::CounterRng rs(seed, kShallow), rr(seed, kRoll);
-  const double roll_p = rr.uniform(), roll_u = rr.uniform(5.0, 20.0), roll_dir = rr.uniform();
+  const double roll_p = rr.uniform(), roll_u = rr.uniform(kRollMinDeg, kRollMaxDeg), roll_dir = rr.uniform();
   const bool roll_on = roll_p < std::min(1.0, 0.8 * s);
   const double roll_size = roll_on ? s * roll_u : 0.0;
   const double roll_deg = roll_dir < 0.5 ? -roll_size : roll_size;
-  const std::vector<Track> plan = tj.tracks;  // the partner fork's unmodified keys: the roll's pivot
+  const std::vector<Track> plan = tj.tracks;  // the partner fork's unmodified keys: the shared direction
   bool rolled = false;
   for (size_t ti = 0; ti < tj.tracks.size(); ++ti) {
     Track& tr = tj.tracks[ti];
@@ -248,21 +281,49 @@ void model_insertion(Trajectory& tj, double s, uint64_t seed) {
     for (size_t k = 0; k < plan.size() && partner < 0; ++k)
       if (k != ti && is_fork(plan[k])) partner = static_cast<int>(k);
     double deepest = -1e300;
-    for (const Key& k : tr.keys) deepest = std::max(deepest, sim::dot(k.pos, axis_x(k.q)));
+    size_t deepest_i = 0;
+    for (size_t i = 0; i < tr.keys.size(); ++i) {
+      const double d = sim::dot(tr.keys[i].pos, axis_x(tr.keys[i].q));
+      if (d > deepest) { deepest = d; deepest_i = i; }
+    }
+    const Key& kd = tr.keys[deepest_i];
+    const int limb = fork_limb(tr, scene, kd.pos + (0.5 * tr.length_mm) * axis_x(kd.q));
     const double loss = s * rs.uniform(0.0, 10.0);
     int n = 0;
     for (Key& k : tr.keys) {
       const Vec3 ax = axis_x(k.q);
       if (sim::dot(k.pos, ax) < deepest - 1.0) continue;
-      // The stapler's axis: midway between the forks, along their mean axis.
-      Vec3 pivot = k.pos, u = ax;
-      if (partner >= 0) {
-        const Key o = interp(plan[static_cast<size_t>(partner)], k.t_us);
-        const Vec3 m = ax + axis_x(o.q);
-        if (sim::norm(m) > 1e-9) u = (1.0 / sim::norm(m)) * m;
-        pivot = 0.5 * (k.pos + o.pos);
+      Quat r{1, 0, 0, 0};
+      Vec3 pivot = k.pos;
+      if (limb >= 0 && roll_deg != 0.0) {
+        // About the fork's own limb axis, in the sense that moves its centre along the direction n
+        // shared by both forks (normal of the plane through the two forks: the cutting plane), so
+        // both cuts leave their borders the same way (up or down the facing walls; the limbs are
+        // mirror images). The limbs sag on the table, so their lumens' centre lines lie below the
+        // construction axes: the axis is taken at the fork's own level (moved along n to the fork
+        // centre), and a roll moves the fork along n by r sin(angle) either way, r its lateral
+        // distance from the axis. A lone fork rolls in the positive sense about its limb's axis.
+        const AxisLine a = limb_axis(scene.limbs[static_cast<size_t>(limb)]);
+        const Vec3 c = k.pos + (0.5 * tr.length_mm) * ax;
+        pivot = a.point;
+        double sense = 1;
+        if (partner >= 0) {
+          const Key o = interp(plan[static_cast<size_t>(partner)], k.t_us);
+          const Vec3 co = o.pos + (0.5 * tr.length_mm) * axis_x(o.q);
+          Vec3 u = ax + axis_x(o.q);
+          u = sim::norm(u) > 1e-9 ? (1.0 / sim::norm(u)) * u : ax;
+          // Anvil -> cartridge, whichever fork this is.
+          const Vec3 across = tr.kind == sim::ToolKind::StaplerAnvil ? co - c : c - co;
+          Vec3 nrm = sim::cross(u, across);
+          if (sim::norm(nrm) > 1e-9) {
+            nrm = (1.0 / sim::norm(nrm)) * nrm;
+            pivot = a.point + sim::dot(c - a.point, nrm) * nrm;
+            const Vec3 off = (c - pivot) - sim::dot(c - pivot, a.dir) * a.dir;
+            if (sim::dot(sim::cross(a.dir, off), nrm) < 0) sense = -1;
+          }
+        }
+        r = axis_angle(a.dir, sim::det::deg2rad(sense * roll_deg));
       }
-      const Quat r = axis_angle(u, sim::det::deg2rad(roll_deg));
       k.pos = pivot + sim::rotate(r, k.pos - pivot) - loss * ax;
       k.q = sim::qnormalized(r * k.q);
       ++n;
@@ -275,7 +336,7 @@ void model_insertion(Trajectory& tj, double s, uint64_t seed) {
   }
   if (rolled && roll_on) {
     tj.errors.roll_deg = roll_size;
-    tj.applied.push_back("stapler rolled " + fmt(roll_deg) + " deg about its axis, off the antimesenteric borders");
+    tj.applied.push_back("forks rolled " + fmt(roll_deg) + " deg about their limbs' axes, off the antimesenteric borders");
   }
 }
 
@@ -517,7 +578,7 @@ SynthResult synthesize_trajectory(const std::string& expert_text, const std::str
   const double s = o.deficit >= 0 ? o.deficit : cohort_deficit(o.cohort);
   // Order: geometry and timing of the plan first, then what inserts time, tremor on the final timeline.
   model_compress(tj, s, o.seed);
-  model_insertion(tj, s, o.seed);
+  model_insertion(tj, scene, s, o.seed);
   model_movements(tj, s, o.seed);  // on the plan's own moves, before regrasps add keyframes
   model_regrasp(tj, s, o.seed);
   model_pauses(tj, s, o.seed);

@@ -19,15 +19,21 @@
 //     jaw -> 0) and the fire press is shortened by the factor 1 - s U(0.5, 0.85) (>= 0.1 s left);
 //  2. shallow or unequal insertion: each fork's keyframes at its deepest insertion (within 1 mm of
 //     the deepest along its own +x axis) are drawn back by s U(0, 10) mm, independently per fork;
-//  3. roll off the antimesenteric border: with probability min(1, 0.8 s) the stapler (both forks,
-//     one instrument) rolled about its long axis by s U(5, 20) degrees in a random direction (on the
-//     old flat-limb tissue model a roll of 1.5-5 degrees moved the cut by 1-5 links; on the round
-//     limbs of issue 12 even 25 degrees leaves it within the half-link floor, bench/RESULTS.md
-//     "study": there the model must move the forks about their limbs' axes): the same keyframes of each fork turn
-//     about the line midway between the two forks (along their mean axis, through the midpoint of
-//     the two forks at that time) and each fork's orientation rolls with them, so the cutting plane
-//     through the fork centres leaves the antimesenteric borders (the forks enter unrolled; the
-//     roll comes in over the insertion). A lone fork rolls about its own axis;
+//  3. roll off the antimesenteric border: with probability min(1, 0.8 s) each fork rolled about ITS
+//     OWN limb's axis (the scene limb's construction axis, through its mesh origin along its local
+//     z, moved along the normal n below to the fork's level: the limbs sag, their lumens' centre
+//     lines lie below the construction axes) by s U(15, 40) degrees, the sign drawn once: the same keyframes of each fork (its deepest
+//     insertion) turn about that line (the fork's centre moves by r sin(angle) along n, r its lateral
+//     distance from the axis, about 10 mm on the shipped scene), position and orientation together (the forks enter unrolled;
+//     the roll comes in over the insertion). Each fork turns in the sense that moves its centre
+//     along the normal of the plane through both forks (anvil -> cartridge across the mean axis), so
+//     the two forks move the same way (both up or both down the facing walls; the limbs are mirror
+//     images) and the cutting plane through the fork centres crosses each limb's layer-0 ring away
+//     from its antimesenteric border: the staple line lies at another clock position of each bowel.
+//     (Rolling the stapler as one body about the line between its forks, as before, pivots the
+//     cutting plane between the two antimesenteric walls: on the round limbs of issue 12 even 25
+//     degrees left the cut within the half-link floor, bench/RESULTS.md "study".) A lone fork rolls
+//     in the positive sense about its limb's axis;
 //  4. extra and corrective movements: a move of a tool of more than 5 mm overshoots its target, with
 //     probability 0.6 s, by s U(2, 6) mm along the move and comes back over U(0.3, 0.7) s; a tool
 //     parked at its start or end pose for at least 1.5 s wanders, with probability 0.7 s, s U(5, 15) mm
@@ -73,7 +79,7 @@ struct SynthOptions {
 struct SynthErrors {
   double hold_cut_s = 0;          // 1. lock-to-fire hold removed
   double insertion_loss_mm = 0;   // 2. both forks' shallow insertion
-  double roll_deg = 0;            // 3. |stapler roll|
+  double roll_deg = 0;            // 3. |roll of each fork about its limb's axis|
   double overshoot_mm = 0;        // 4. corrective movements
   double wander_mm = 0;           // 4. extra movements
   int regrasps = 0;               // 5.

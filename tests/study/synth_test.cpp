@@ -5,6 +5,9 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <memory>
+#include <optional>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -12,6 +15,8 @@
 #include "record/session_reader.hpp"
 #include "scoring/study_synth.hpp"
 #include "sim/input_source.hpp"
+#include "sim/step_loop.hpp"
+#include "sim/world.hpp"
 #include "sim/vec3.hpp"
 
 using clitest::kSrc;
@@ -231,4 +236,51 @@ TEST(StudySynth, NoTremorDuringPauses) {
     EXPECT_LT(off_line, 0.4 * std::sqrt(3.0) + 1e-6);
   }
   EXPECT_GE(pauses, 4);
+}
+
+namespace {
+// Simulates a synthetic trajectory up to the stapler's fire and returns the fire event (nullopt when
+// the session ends without one).
+std::optional<sim::FireEvent> fire_of(const std::string& trajectory) {
+  auto sc = std::make_shared<const sim::Scene>(scene());
+  sim::World world(sc);
+  auto src = sim::open_trajectory_text(trajectory, "synthetic", *sc);
+  std::optional<sim::FireEvent> fire;
+  sim::CallbackObserver obs(
+      [&](const sim::World&, const sim::InputFrame&, const sim::StepResult& r) {
+        for (const sim::Event& e : r.events)
+          if (const auto* f = e.as<sim::FireEvent>()) fire = *f;
+      },
+      [&] { return fire.has_value(); });
+  sim::run_steps(world, src.get(), {&obs}, {});
+  return fire;
+}
+}  // namespace
+
+// Model 3 on the round limbs: each fork rolls about its own limb's axis, so the cutting plane through
+// the two forks crosses the limbs' layer-0 rings away from their antimesenteric borders. One session
+// per error level of the same seed (9: its roll is drawn, U = 30.4 deg, at every deficit), simulated
+// up to the fire; the cut's offset dj from the border (FireEvent dj_a / dj_b, in links of 18 deg, what
+// the scoring's antimesenteric error is made of) is the half-link floor at the expert level and
+// at least 1.5 links at the novice level. Cost: two sessions of about 45 s simulated (in parallel).
+TEST(StudySynth, RollMovesTheCutOffTheAntimesentericBorder) {
+  using scoring::SynthCohort;
+  constexpr uint64_t kSeed = 9;
+  const auto expert_level = scoring::synthesize_trajectory(expert(), "expert", scene(), {SynthCohort::Expert, kSeed, 0.1});
+  const auto novice_level = scoring::synthesize_trajectory(expert(), "expert", scene(), {SynthCohort::Novice, kSeed, 1.0});
+  ASSERT_GT(novice_level.errors.roll_deg, 25.0);
+  EXPECT_NEAR(expert_level.errors.roll_deg, 0.1 * novice_level.errors.roll_deg, 1e-9);
+  std::optional<sim::FireEvent> fe, fn;
+  std::thread t([&] { fe = fire_of(expert_level.json); });
+  fn = fire_of(novice_level.json);
+  t.join();
+  ASSERT_TRUE(fe.has_value()) << "expert-level session: no fire";
+  ASSERT_TRUE(fn.has_value()) << "novice-level session: no fire";
+  const double err_e = std::max(std::abs(fe->dj_a), std::abs(fe->dj_b));
+  const double err_n = std::max(std::abs(fn->dj_a), std::abs(fn->dj_b));
+  std::printf("expert level (roll %.2f deg): j_c %lld / %lld, dj %.1f / %.1f links; novice level (roll %.2f deg): j_c %lld / %lld, dj %.1f / %.1f links\n",
+              expert_level.errors.roll_deg, static_cast<long long>(fe->jc_a), static_cast<long long>(fe->jc_b), fe->dj_a, fe->dj_b,
+              novice_level.errors.roll_deg, static_cast<long long>(fn->jc_a), static_cast<long long>(fn->jc_b), fn->dj_a, fn->dj_b);
+  EXPECT_LE(err_e, 0.5);  // 9 deg: on both borders
+  EXPECT_GE(err_n, 1.5);  // >= 27 deg: off the border
 }
