@@ -205,6 +205,7 @@ bool parked(const Track& tr, const Vec3& p) {
 Vec3 axis_x(const Quat& q) { return sim::rotate(q, Vec3{1, 0, 0}); }
 
 constexpr double kRollMinDeg = 15.0, kRollMaxDeg = 40.0;  // model 3's draw, times the deficit
+constexpr double kShallowMaxMm = 6.0, kUnequalMaxMm = 4.0;  // model 2's draws, times the deficit
 
 // 1. Firing soon after lock.
 void model_compress(Trajectory& tj, double s, uint64_t seed) {
@@ -272,6 +273,9 @@ void model_insertion(Trajectory& tj, const sim::Scene& scene, double s, uint64_t
   const bool roll_on = roll_p < std::min(1.0, 0.8 * s);
   const double roll_size = roll_on ? s * roll_u : 0.0;
   const double roll_deg = roll_dir < 0.5 ? -roll_size : roll_size;
+  // Shallow: both forks by the same amount; unequal: each fork by its own, at most kUnequalMaxMm * s
+  // apart, so up to s = 1.25 the heels stay within the stapler's 5 mm lock tolerance.
+  const double shallow = s * rs.uniform(0.0, kShallowMaxMm);
   const std::vector<Track> plan = tj.tracks;  // the partner fork's unmodified keys: the shared direction
   bool rolled = false;
   for (size_t ti = 0; ti < tj.tracks.size(); ++ti) {
@@ -288,7 +292,7 @@ void model_insertion(Trajectory& tj, const sim::Scene& scene, double s, uint64_t
     }
     const Key& kd = tr.keys[deepest_i];
     const int limb = fork_limb(tr, scene, kd.pos + (0.5 * tr.length_mm) * axis_x(kd.q));
-    const double loss = s * rs.uniform(0.0, 10.0);
+    const double loss = shallow + s * rs.uniform(0.0, kUnequalMaxMm);
     int n = 0;
     for (Key& k : tr.keys) {
       const Vec3 ax = axis_x(k.q);

@@ -18,7 +18,10 @@
 //  1. firing soon after lock: the hold between the stapler locking (cartridge lever closed,
 //     jaw -> 0) and the fire press is shortened by the factor 1 - s U(0.5, 0.85) (>= 0.1 s left);
 //  2. shallow or unequal insertion: each fork's keyframes at its deepest insertion (within 1 mm of
-//     the deepest along its own +x axis) are drawn back by s U(0, 10) mm, independently per fork;
+//     the deepest along its own +x axis) are drawn back by s U(0, 6) mm (both forks, one draw) plus
+//     s U(0, 4) mm (independently per fork), so the heels end at most 4 s mm apart: within the
+//     stapler's 5 mm lock tolerance up to s = 1.25 (with U(0, 10) per fork, a quarter of the novice
+//     sessions on the round limbs never locked and so never fired);
 //  3. roll off the antimesenteric border: with probability min(1, 0.8 s) each fork rolled about ITS
 //     OWN limb's axis (the scene limb's construction axis, through its mesh origin along its local
 //     z, moved along the normal n below to the fork's level: the limbs sag, their lumens' centre

@@ -48,13 +48,26 @@ TEST(StudyAcceptance, ExpertAndNoviceSeparateAndNovicesImprove) {
     if (lc["cohorts"][0]["improved"].is_null()) continue;
     ++with_curve;
     improved += lc["cohorts"][0]["improved"].get<bool>() ? 1 : 0;
-    std::printf("  learning %-30s novice medians %s improved %s\n", lc["metric"].get<std::string>().c_str(),
-                lc["cohorts"][0]["median_by_attempt"].dump().c_str(), lc["cohorts"][0]["improved"].dump().c_str());
+    // Least-squares slope of the novices' median over the attempts (per attempt, and relative to the
+    // first attempt's median), for the record.
+    const json& med = lc["cohorts"][0]["median_by_attempt"];
+    double sx = 0, sy = 0, sxx = 0, sxy = 0, n_pts = 0, first = NAN;
+    for (size_t a = 0; a < med.size(); ++a) {
+      if (med[a].is_null()) continue;
+      const double x = static_cast<double>(a + 1), y = med[a].get<double>();
+      if (std::isnan(first)) first = y;
+      sx += x; sy += y; sxx += x * x; sxy += x * y; n_pts += 1;
+    }
+    const double slope = n_pts >= 2 ? (n_pts * sxy - sx * sy) / (n_pts * sxx - sx * sx) : NAN;
+    std::printf("  learning %-30s novice medians %s slope %.4g per attempt (%.1f %% of attempt 1) improved %s\n",
+                lc["metric"].get<std::string>().c_str(), med.dump().c_str(), slope,
+                first != 0 ? 100.0 * slope / first : NAN, lc["cohorts"][0]["improved"].dump().c_str());
   }
   ASSERT_GT(headline, 0);
-  // Every headline metric that the error models act on separates; allow one that does not.
-  EXPECT_GE(separated, headline - 1) << separated << " of " << headline << " headline metrics separate";
-  EXPECT_GE(improved, with_curve - 1) << improved << " of " << with_curve << " learning curves improve";
+  // Every headline metric separates novice from expert, and every novice learning curve improves
+  // from the first to the last attempt (issue 14's must-show).
+  EXPECT_EQ(separated, headline) << separated << " of " << headline << " headline metrics separate";
+  EXPECT_EQ(improved, with_curve) << improved << " of " << with_curve << " learning curves improve";
 }
 
 TEST(StudyAcceptance, ParticipantWithoutCohortIsExcluded) {

@@ -181,7 +181,7 @@ TEST(StudySynth, ErrorMagnitudesShrinkWithTheDeficit) {
   }
   // Every model acts on a novice's first attempt and strictly less on the last (in the mean).
   EXPECT_GT(mean[0].hold_cut_s, mean[2].hold_cut_s + 2.0);  // s U(0.5, 0.85) x 15 s: ~8.7 s -> ~4.3 s
-  EXPECT_GT(mean[0].insertion_loss_mm, mean[2].insertion_loss_mm + 2.0);  // 2 x s x 5 mm
+  EXPECT_GT(mean[0].insertion_loss_mm, mean[2].insertion_loss_mm + 2.0);  // 2 x s x (3 + 2) mm
   EXPECT_GT(mean[0].roll_deg, 1.5 * mean[2].roll_deg);  // probability and size both scale
   EXPECT_GT(mean[0].overshoot_mm, 1.5 * mean[2].overshoot_mm);
   EXPECT_GT(mean[0].wander_mm, 1.5 * mean[2].wander_mm);
@@ -259,17 +259,17 @@ std::optional<sim::FireEvent> fire_of(const std::string& trajectory) {
 
 // Model 3 on the round limbs: each fork rolls about its own limb's axis, so the cutting plane through
 // the two forks crosses the limbs' layer-0 rings away from their antimesenteric borders. One session
-// per error level of the same seed (9: its roll is drawn, U = 30.4 deg, at every deficit), simulated
+// per error level of the same seed (8: at deficit 1.0 both forks roll 28.0 deg, down the facing walls; at 0.1 at most 2.8 deg), simulated
 // up to the fire; the cut's offset dj from the border (FireEvent dj_a / dj_b, in links of 18 deg, what
 // the scoring's antimesenteric error is made of) is the half-link floor at the expert level and
 // at least 1.5 links at the novice level. Cost: two sessions of about 45 s simulated (in parallel).
 TEST(StudySynth, RollMovesTheCutOffTheAntimesentericBorder) {
   using scoring::SynthCohort;
-  constexpr uint64_t kSeed = 9;
+  constexpr uint64_t kSeed = 8;
   const auto expert_level = scoring::synthesize_trajectory(expert(), "expert", scene(), {SynthCohort::Expert, kSeed, 0.1});
   const auto novice_level = scoring::synthesize_trajectory(expert(), "expert", scene(), {SynthCohort::Novice, kSeed, 1.0});
   ASSERT_GT(novice_level.errors.roll_deg, 25.0);
-  EXPECT_NEAR(expert_level.errors.roll_deg, 0.1 * novice_level.errors.roll_deg, 1e-9);
+  EXPECT_LE(expert_level.errors.roll_deg, 0.1 * novice_level.errors.roll_deg + 1e-9);
   std::optional<sim::FireEvent> fe, fn;
   std::thread t([&] { fe = fire_of(expert_level.json); });
   fn = fire_of(novice_level.json);
