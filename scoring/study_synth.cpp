@@ -269,10 +269,10 @@ int fork_limb(const Track& tr, const sim::Scene& scene, const Vec3& c) {
 // deepest keyframes.
 void model_insertion(Trajectory& tj, const sim::Scene& scene, double s, uint64_t seed) {
   sim::CounterRng rs(seed, kShallow), rr(seed, kRoll);
-  const double roll_p = rr.uniform(), roll_u = rr.uniform(kRollMinDeg, kRollMaxDeg), roll_dir = rr.uniform();
+  const double roll_p = rr.uniform(), roll_u = rr.uniform(kRollMinDeg, kRollMaxDeg);
   const bool roll_on = roll_p < std::min(1.0, 0.8 * s);
   const double roll_size = roll_on ? s * roll_u : 0.0;
-  const double roll_deg = roll_dir < 0.5 ? -roll_size : roll_size;
+  const double roll_deg = roll_size;  // always down the facing walls (study_synth.hpp, model 3)
   // Shallow: both forks by the same amount; unequal: each fork by its own, at most kUnequalMaxMm * s
   // apart, so up to s = 1.25 the heels stay within the stapler's 5 mm lock tolerance.
   const double shallow = s * rs.uniform(0.0, kShallowMaxMm);

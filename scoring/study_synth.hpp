@@ -25,18 +25,21 @@
 //  3. roll off the antimesenteric border: with probability min(1, 0.8 s) each fork rolled about ITS
 //     OWN limb's axis (the scene limb's construction axis, through its mesh origin along its local
 //     z, moved along the normal n below to the fork's level: the limbs sag, their lumens' centre
-//     lines lie below the construction axes) by s U(15, 40) degrees, the sign drawn once: the same keyframes of each fork (its deepest
-//     insertion) turn about that line (the fork's centre moves by r sin(angle) along n, r its lateral
-//     distance from the axis, about 10 mm on the shipped scene), position and orientation together (the forks enter unrolled;
-//     the roll comes in over the insertion). Each fork turns in the sense that moves its centre
-//     along the normal of the plane through both forks (anvil -> cartridge across the mean axis), so
-//     the two forks move the same way (both up or both down the facing walls; the limbs are mirror
-//     images) and the cutting plane through the fork centres crosses each limb's layer-0 ring away
-//     from its antimesenteric border: the staple line lies at another clock position of each bowel.
-//     (Rolling the stapler as one body about the line between its forks, as before, pivots the
-//     cutting plane between the two antimesenteric walls: on the round limbs of issue 12 even 25
-//     degrees left the cut within the half-link floor, bench/RESULTS.md "study".) A lone fork rolls
-//     in the positive sense about its limb's axis;
+//     lines lie below the construction axes) by s U(15, 40) degrees: the same keyframes of each fork
+//     (its deepest insertion) turn about that line, position and orientation together (the forks
+//     enter unrolled; the roll comes in over the insertion), so the fork's centre moves by
+//     r sin(angle), r its lateral distance from the axis (about 10 mm on the shipped scene), along n,
+//     the normal of the plane through both forks (anvil -> cartridge across their mean axis; -z on
+//     the shipped scene, down the facing walls towards the table). Both forks move the same way
+//     (the limbs are mirror images), so the cutting plane through the fork centres crosses each
+//     limb's layer-0 ring away from its antimesenteric border: the staple line lies at another clock
+//     position of each bowel. Always downwards: on the sagging round limbs an upward roll drags the
+//     antimesenteric walls pinched between the forks up with them (-33.5 deg, novice seed 14, cut
+//     j_c 14 / 5: on both borders) while a downward one leaves them (+27.0 deg, novice seed 28: cut
+//     j_c 1 / 0, 6.5 and 4.5 links off); rolling the stapler as one body about the line between its
+//     forks, as before, pivots the cutting plane between the two antimesenteric walls (25 deg left
+//     the cut on the borders; bench/RESULTS.md "study"). A lone fork rolls in the positive sense
+//     about its limb's axis;
 //  4. extra and corrective movements: a move of a tool of more than 5 mm overshoots its target, with
 //     probability 0.6 s, by s U(2, 6) mm along the move and comes back over U(0.3, 0.7) s; a tool
 //     parked at its start or end pose for at least 1.5 s wanders, with probability 0.7 s, s U(5, 15) mm

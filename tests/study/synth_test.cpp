@@ -259,13 +259,14 @@ std::optional<sim::FireEvent> fire_of(const std::string& trajectory) {
 
 // Model 3 on the round limbs: each fork rolls about its own limb's axis, so the cutting plane through
 // the two forks crosses the limbs' layer-0 rings away from their antimesenteric borders. One session
-// per error level of the same seed (8: at deficit 1.0 both forks roll 28.0 deg, down the facing walls; at 0.1 at most 2.8 deg), simulated
+// per error level of the same seed (28: at deficit 1.0 both forks roll 27.0 deg down the facing
+// walls, recorded by hand: cut j_c 1 / 0, dj 6.5 / -4.5 links; at 0.1 at most 2.7 deg), simulated
 // up to the fire; the cut's offset dj from the border (FireEvent dj_a / dj_b, in links of 18 deg, what
 // the scoring's antimesenteric error is made of) is the half-link floor at the expert level and
 // at least 1.5 links at the novice level. Cost: two sessions of about 45 s simulated (in parallel).
 TEST(StudySynth, RollMovesTheCutOffTheAntimesentericBorder) {
   using scoring::SynthCohort;
-  constexpr uint64_t kSeed = 8;
+  constexpr uint64_t kSeed = 28;
   const auto expert_level = scoring::synthesize_trajectory(expert(), "expert", scene(), {SynthCohort::Expert, kSeed, 0.1});
   const auto novice_level = scoring::synthesize_trajectory(expert(), "expert", scene(), {SynthCohort::Novice, kSeed, 1.0});
   ASSERT_GT(novice_level.errors.roll_deg, 25.0);
