@@ -260,10 +260,11 @@ std::optional<sim::FireEvent> fire_of(const std::string& trajectory) {
 // Model 3 on the round limbs: each fork rolls about its own limb's axis, so the cutting plane through
 // the two forks crosses the limbs' layer-0 rings away from their antimesenteric borders. One session
 // per error level of the same seed (28: at deficit 1.0 both forks roll 27.0 deg down the facing
-// walls, recorded by hand: cut j_c 1 / 0, dj 6.5 / -4.5 links; at 0.1 at most 2.7 deg), simulated
+// walls: cut j_c 1 / 0, dj 6.5 / -4.5 links; at 0.1 this seed draws no roll: j_c 14 / 5, dj -0.5 / 0.5), simulated
 // up to the fire; the cut's offset dj from the border (FireEvent dj_a / dj_b, in links of 18 deg, what
 // the scoring's antimesenteric error is made of) is the half-link floor at the expert level and
-// at least 1.5 links at the novice level. Cost: two sessions of about 45 s simulated (in parallel).
+// at least 1.5 links at the novice level. Cost: two sessions simulated up to their fire (about 50 s
+// each, in parallel): 234 s wall-clock at load average 8 on the 2-core machine.
 TEST(StudySynth, RollMovesTheCutOffTheAntimesentericBorder) {
   using scoring::SynthCohort;
   constexpr uint64_t kSeed = 28;
