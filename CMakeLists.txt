@@ -141,6 +141,12 @@ if(STAPLESIM_BUILD_TESTS AND NOT STAPLESIM_ONLY_SIM)
   enable_testing()
   find_package(GTest REQUIRED)
   include(GoogleTest)
+  # The shipped expert session, recorded once per build for every suite and determinism test that
+  # replays the whole of it (tests/tools/expert_session.sh): ctest runs it first as a fixture; the
+  # suites that use it wait for it (the others run meanwhile).
+  add_test(NAME sessions.expert
+           COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/expert_session.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(sessions.expert PROPERTIES FIXTURES_SETUP expert_session TIMEOUT 900 COST 5000)
   foreach(suite sim record replay scoring study hardening cli)
     file(GLOB _t CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/${suite}/*.cpp)
     if(_t)
@@ -153,17 +159,24 @@ if(STAPLESIM_BUILD_TESTS AND NOT STAPLESIM_ONLY_SIM)
          OR suite STREQUAL "study" OR suite STREQUAL "hardening")
         add_dependencies(test_${suite} staplesim)  # they run the executable
       endif()
+      set(_props TIMEOUT 600)
+      if(suite STREQUAL "replay" OR suite STREQUAL "scoring")
+        list(APPEND _props FIXTURES_REQUIRED expert_session)  # clitest::expert_session()
+      endif()
       gtest_discover_tests(test_${suite} WORKING_DIRECTORY ${PROJECT_BINARY_DIR}
-                           DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+                           DISCOVERY_TIMEOUT 60 PROPERTIES ${_props})
     endif()
   endforeach()
   # Replay by a second build (clang++ -O1) of a session recorded by this one.
   add_test(NAME determinism.cross_build
            COMMAND bash ${PROJECT_SOURCE_DIR}/tests/determinism_peer/run.sh ${PROJECT_BINARY_DIR})
-  set_tests_properties(determinism.cross_build PROPERTIES TIMEOUT 1500)
+  # COST: the longest tests start first (ctest -j: descending cost), else they are the last ones
+  # and the run ends with them alone on the machine. Neither requires the fixture: their first part
+  # (packages, peer build) does not need the session, expert_session.sh waits for it if need be.
+  set_tests_properties(determinism.cross_build PROPERTIES TIMEOUT 1500 COST 4000)
   # Replay across architectures, x86-64 <-> aarch64 under qemu-user (cmake/toolchain-aarch64.cmake);
   # skipped (77) only where scripts/cross_deps.sh cannot install the cross packages.
   add_test(NAME determinism.cross_arch
            COMMAND bash ${PROJECT_SOURCE_DIR}/tests/determinism_peer/cross_arch.sh ${PROJECT_BINARY_DIR})
-  set_tests_properties(determinism.cross_arch PROPERTIES TIMEOUT 1500 SKIP_RETURN_CODE 77)
+  set_tests_properties(determinism.cross_arch PROPERTIES TIMEOUT 1500 SKIP_RETURN_CODE 77 COST 10000)
 endif()

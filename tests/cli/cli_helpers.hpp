@@ -45,4 +45,27 @@ inline int sh(const std::string& cmd) {
   return WIFEXITED(st) ? WEXITSTATUS(st) : 128;
 }
 
+// The shipped expert session, recorded once per build of the executable for all test binaries and
+// the determinism tests (tests/tools/expert_session.sh; ctest's fixture `sessions.expert`).
+// `db` is shared: copy it before changing it.
+struct SharedSession {
+  std::string db;          // the session file
+  std::string record_out;  // what `staplesim record` printed
+  std::string live_score;  // the score JSON `record --score` wrote (while the file was DB.tmp)
+};
+inline const SharedSession& expert_session() {
+  static const SharedSession s = [] {
+    SharedSession r;
+    const std::string out = testing::TempDir() + "/expert_session_" + std::to_string(getpid()) + ".txt";
+    const int code = sh("bash " + kSrc + "/tests/tools/expert_session.sh " + STAPLESIM_BINARY_DIR + " >" + out);
+    EXPECT_EQ(code, 0) << "tests/tools/expert_session.sh failed";
+    r.db = slurp(out);
+    while (!r.db.empty() && (r.db.back() == '\n' || r.db.back() == '\r')) r.db.pop_back();
+    r.record_out = slurp(r.db + ".out");
+    r.live_score = r.db + ".live.score.json";
+    return r;
+  }();
+  return s;
+}
+
 }  // namespace clitest

@@ -5,8 +5,8 @@
 #    they cannot be installed it prints why and exits 77 (ctest SKIP_RETURN_CODE).
 # 2. Builds the peer (sim/, record/, staplesim-peer-verify, staplesim-peer-record) for aarch64 with
 #    cmake/toolchain-aarch64.cmake, -O2 like the main build, and checks -ffp-contract=off reached it.
-# 3. x86-64 -> aarch64: the main build records the shipped expert session up to 0.5 s after its
-#    fire (48 s; the withdrawal adds nothing to check); under qemu-aarch64 the peer verifies (a) the
+# 3. x86-64 -> aarch64: the main build's recording of the shipped expert session (the one shared
+#    by the tests, tests/tools/expert_session.sh); under qemu-aarch64 the peer verifies (a) the
 #    first 4 s (grasp approach and settling: the tissue model makes a step ~8x the old cost) and (b) an excerpt (`staplesim excerpt`) from before the fire
 #    to after the join, times read from the session's events table (not hard-coded: the trajectory
 #    and the physics change). Both must be bit for bit without --force, with the architecture noted.
@@ -49,13 +49,14 @@ say "aarch64 peer built (packages included)"
 
 work="$main_build/cross_arch"
 rm -rf "$work" && mkdir -p "$work"
-db="$work/expert_x86_64.db"
+# The expert session recorded by the main x86-64 build: the one shared with the other tests (recorded
+# once per build: tests/tools/expert_session.sh, ctest fixture sessions.expert). Never modified here.
+db=$(bash "$src/tests/tools/expert_session.sh" "$main_build")
 st="$main_build/staplesim"
 scene="$src/sessions/side_to_side.json"
 traj="$src/sessions/expert.trajectory.json"
 
 # --- x86-64 -> aarch64 -----------------------------------------------------------------------
-"$st" record --scene "$scene" --input "$traj" --seconds 48.5 --out "$db" >/dev/null
 meta() { sqlite3 "$1" "SELECT value FROM meta WHERE key = '$2'"; }
 steps=$(meta "$db" steps)
 dt=$(meta "$db" dt)

@@ -14,9 +14,14 @@ if [ -z "$cxx" ]; then cxx=$(command -v g++); fi   # still a different -O level
 cmake -S "$src" -B "$peer" -DSTAPLESIM_ONLY_SIM=ON -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_COMPILER="$cxx" \
       -DCMAKE_CXX_FLAGS_DEBUG="$opt" >/dev/null
 cmake --build "$peer" --target staplesim-peer-verify -j"$(nproc)" >/dev/null
-db="$main_build/determinism_expert.db"
-rm -f "$db" "$db-wal" "$db-shm"
-"$main_build/staplesim" record --scene "$src/sessions/side_to_side.json" \
-    --input "$src/sessions/expert.trajectory.json" --seconds 48.5 --out "$db" >/dev/null
-"$main_build/staplesim" replay "$db"
-"$peer/staplesim-peer-verify" "$db"
+# The expert session as the main build recorded it, shared with the other tests (recorded once per
+# build: tests/tools/expert_session.sh, ctest fixture sessions.expert); the peer verifies its first
+# 48.5 s (the withdrawal after the join adds nothing to check).
+db=$(bash "$src/tests/tools/expert_session.sh" "$main_build")
+if ! "$peer/staplesim-peer-verify" --seconds 48.5 "$db"; then
+  # Which build is wrong: the main build's own replay of the same steps (test_replay checks it on
+  # every run as ReplayCli.RecordedSessionReplaysBitForBit; here only to label the failure).
+  echo "run.sh: the peer did not reproduce the session; the main build's replay of it:" >&2
+  "$main_build/staplesim" replay "$db" >&2 || true
+  exit 1
+fi

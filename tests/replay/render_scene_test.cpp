@@ -4,8 +4,8 @@
 // session fires), and `staplesim render` end to end: byte-identical repeats, the same frame whether
 // reached from the start or by seeking through a later checkpoint, --video without ffmpeg.
 //
-// Sessions: the expert trajectory recorded once per build of the executable (cached under the build
-// directory, shared with tests/replay/export_test.cpp) and an excerpt of it around the join (from
+// Sessions: the expert trajectory recorded once per build of the executable for all suites
+// (tests/tools/expert_session.sh) and an excerpt of it around the join (from
 // the checkpoint before the fire to 0.4 s after the checkpoint after it), which is what the CLI
 // renders: a small repro-sized file, seeking stays short.
 #include <fcntl.h>
@@ -94,19 +94,15 @@ const ExpertSession& expert_session() {
   const std::string key = bin_key + "_" + hex16(h.digest());
   const std::string dir = std::string(STAPLESIM_BINARY_DIR) + "/test_sessions";
   fs::create_directories(dir);
-  s.full = dir + "/vis_" + key + ".db";
+  // The whole session: the one recorded once for all suites (tests/tools/expert_session.sh).
+  s.full = clitest::expert_session().db;
   s.excerpt = dir + "/vis_" + key + ".excerpt.db";
   once_locked(dir, [&] {
-    if (fs::exists(s.full)) return;
-    for (const auto& e : fs::directory_iterator(dir)) {  // sessions of an earlier executable
+    if (fs::exists(s.excerpt)) return;
+    for (const auto& e : fs::directory_iterator(dir)) {  // excerpts of an earlier executable
       const std::string name = e.path().filename().string();
       if (name.rfind("vis_", 0) == 0 && name.rfind("vis_" + bin_key, 0) != 0) fs::remove(e.path());
     }
-    const std::string tmp = s.full + ".tmp";
-    for (const char* x : {"", "-wal", "-shm"}) fs::remove(tmp + x);
-    const clitest::Result r = clitest::run("record --scene " + scene_path() + " --input " + traj + " --out " + tmp);
-    ASSERT_EQ(r.code, 0) << r.out << r.err;
-    fs::rename(tmp, s.full);
   });
   const record::SessionReader rd(s.full);
   s.dt = rd.session_meta().dt;

@@ -123,8 +123,12 @@ const Recorded& recorded(double seconds) {
   fs::create_directories(dir);
   Recorded r;
   r.db = dir + "/rr_" + key + ".db";
-  const std::string log = r.db + ".out";
-  if (!fs::exists(r.db) || !fs::exists(log)) {
+  std::string log = r.db + ".out";
+  if (seconds < 0 && using_expert()) {
+    // The whole expert session: the one recorded once for all suites (tests/tools/expert_session.sh).
+    r.db = clitest::expert_session().db;
+    log = r.db + ".out";
+  } else if (!fs::exists(r.db) || !fs::exists(log)) {
     // Sessions of an earlier executable are stale: remove them.
     const std::string mine = std::string("rr_") + std::string(key).substr(0, 16);
     for (const auto& e : fs::directory_iterator(dir)) {
@@ -142,7 +146,9 @@ const Recorded& recorded(double seconds) {
     fs::rename(tmp, r.db);
   }
   r.record_out = clitest::slurp(log);
-  // "recorded PATH: N steps (T s), S samples, R rejected, E events, status completed"
+  // The line "recorded PATH: N steps (T s), S samples, R rejected, E events, status completed" (the
+  // shared expert session is recorded with --score, which prints its score line first).
+  if (const size_t at = r.record_out.find("recorded "); at != std::string::npos && at > 0) r.record_out.erase(0, at);
   long long steps = -1, samples = -1, rejected = -1, events = -1;
   double secs = 0;
   const int got = std::sscanf(r.record_out.c_str(), "recorded %*s %lld steps (%lf s), %lld samples, %lld rejected, %lld events",

@@ -30,7 +30,7 @@ std::string tmp(const std::string& name) { return testing::TempDir() + "/" + std
 }  // namespace
 
 TEST(ScoringExpert, ExpertScoresInTheLowBand) {
-  const json s = score_json(expert());
+  const json s = json::parse(score_cached(expert()), nullptr, false);
   ASSERT_TRUE(s.is_object());
   EXPECT_EQ(s["leak_risk"]["band"], "low") << s["leak_risk"].dump(1);
   EXPECT_LT(s["leak_risk"]["index"].get<double>(), 25);
@@ -128,24 +128,27 @@ TEST(ScoringExpert, JsonValidatesAndIsTheSameOnEveryRunAndWithAnyJobs) {
     const std::string v = validate("score.schema.json", d1 + "/" + name);
     EXPECT_EQ(v.rfind("ok ", 0), 0u) << v;
   }
-  // With the replay, twice: the same bytes, valid.
-  const std::string r1 = tmp("replay1.json"), r2 = tmp("replay2.json");
+  // With the replay, twice: the same bytes, valid. The other run is the cached one (score_cached:
+  // made by another test process, or here when this test runs alone), so that a whole replay of the
+  // expert session is not paid twice more per ctest run; it is still two separate runs.
+  const std::string r1 = tmp("replay1.json");
   ASSERT_EQ(clitest::run("score " + expert() + " --quiet --json " + r1).code, 0);
-  ASSERT_EQ(clitest::run("score " + expert() + " --quiet --json " + r2).code, 0);
-  EXPECT_EQ(clitest::slurp(r1), clitest::slurp(r2));
+  EXPECT_EQ(clitest::slurp(r1), score_cached(expert()));
   const std::string v = validate("score.schema.json", r1);
   EXPECT_EQ(v.rfind("ok ", 0), 0u) << v;
 }
 
-// record --score runs the same observers live: the score equals the one from the replay.
+// record --score runs the same observers live: the score equals the one from the replay. The shared
+// expert session is recorded with --score (tests/tools/expert_session.sh): its live score is that
+// recording's, the replay score is score_cached()'s of the same file.
 TEST(ScoringExpert, LiveScoreDuringRecordEqualsTheReplayScore) {
-  const std::string live = cache_dir() + "/live.score.json";
-  const std::string db = recorded("live", scene(), trajectory("expert", ""), "--score " + live);
+  const std::string live = clitest::expert_session().live_score;
+  const std::string db = expert();
   ASSERT_TRUE(fs::exists(live));
   const std::string replayed = tmp("replayed.json");
-  ASSERT_EQ(clitest::run("score " + db + " --quiet --json " + replayed).code, 0);
+  std::ofstream(replayed, std::ios::binary) << score_cached(db);
   // Equal bytes, but for the file name: the live score was written while the file had its temporary
-  // name (recorded() renames it when the recording is complete).
+  // name (expert_session.sh renames it when the recording is complete).
   std::string l = clitest::slurp(live);
   const std::string tmpname = fs::path(db).filename().string() + ".tmp";
   const size_t at = l.find("\"file\": \"" + tmpname + "\"");

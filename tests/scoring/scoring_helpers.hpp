@@ -83,10 +83,32 @@ inline std::string rotated_scene() {
   return p;
 }
 
-inline std::string expert() { return recorded("expert", scene(), trajectory("expert", "")); }
+// The expert session: the one recorded once for all suites (tests/tools/expert_session.sh).
+inline std::string expert() { return clitest::expert_session().db; }
 inline std::string shallow() { return recorded("shallow", scene(), trajectory("shallow", "--tip-depth-mm 30")); }
 inline std::string fired_at_lock() { return recorded("fast", scene(), trajectory("fast", "--fire-after-lock 0.3")); }
 inline std::string rotated() { return recorded("rotated", rotated_scene(), trajectory("expert", "")); }
+
+// `staplesim score DB --quiet --json F OPTS` once per build for all test processes (cached under the
+// build tree next to the sessions, keyed like recorded()): a scoring with the replay is a whole
+// replay of the session. Returns the score file's bytes.
+inline std::string score_cached(const std::string& db, const std::string& opts = "") {
+  sim::Hasher h;
+  h.bytes(clitest::slurp(kBin));
+  h.bytes(db);
+  h.bytes(opts);
+  const std::string out = cache_dir() + "/" + fs::path(db).stem().string() + "_" + hex16(h.digest()) + ".score.json";
+  const int fd = ::open((cache_dir() + "/score.lock").c_str(), O_CREAT | O_RDWR, 0644);
+  ::flock(fd, LOCK_EX);
+  if (!fs::exists(out)) {
+    const clitest::Result r = clitest::run("score " + db + " --quiet --json " + out + ".tmp " + opts);
+    EXPECT_EQ(r.code, 0) << r.out << r.err;
+    if (r.code == 0) fs::rename(out + ".tmp", out);
+  }
+  ::flock(fd, LOCK_UN);
+  ::close(fd);
+  return clitest::slurp(out);
+}
 
 // Scores a session through the executable (--json), returns the parsed score.
 inline nlohmann::json score_json(const std::string& db, const std::string& opts = "") {

@@ -347,6 +347,42 @@ TEST(Trajectory, SchemasAgreeWithTheLoader) {
   fs::remove_all(dir);
 }
 
+// The shipped expert trajectory read to its end through the input source, without the physics: what
+// the sanitizer stage (scripts/ci_stages/20-sanitizers.sh) runs on the shipped file instead of the
+// whole simulation below (a minute of stepping there is minutes under ASan and adds nothing to the
+// input path). Every step's frame: finite values on the sample grid's ranges, device time
+// increasing per tool, the last sample at the file's end time; the fire button is pressed.
+TEST(Trajectory, ExpertTrajectoryStreamsToItsEnd) {
+  auto sc = std::make_shared<const sim::Scene>(sim::load_scene(kSrc + "/sessions/side_to_side.json"));
+  auto src = sim::open_trajectory(kSrc + "/sessions/expert.trajectory.json", *sc);
+  const int64_t end_us = src->end_time_us();
+  EXPECT_GE(end_us, 40000000);
+  const auto all = drain(*src);
+  EXPECT_TRUE(src->take_malformed().empty());
+  ASSERT_GT(all.size(), 40000u);
+  std::map<std::string, int64_t> last_t;
+  int64_t last_step = -1, max_t = -1;
+  bool fired = false;
+  for (const auto& [k, smp] : all) {
+    EXPECT_GE(k, last_step);
+    last_step = k;
+    auto it = last_t.find(smp.tool);
+    if (it != last_t.end()) EXPECT_GT(smp.device_time_us, it->second) << smp.tool << " at step " << k;
+    last_t[smp.tool] = smp.device_time_us;
+    max_t = std::max(max_t, smp.device_time_us);
+    for (double c : {smp.position_mm.x, smp.position_mm.y, smp.position_mm.z}) ASSERT_TRUE(std::isfinite(c)) << k;
+    const double qn = smp.orientation.w * smp.orientation.w + smp.orientation.x * smp.orientation.x +
+                      smp.orientation.y * smp.orientation.y + smp.orientation.z * smp.orientation.z;
+    EXPECT_NEAR(qn, 1.0, 1e-6) << k;
+    EXPECT_GE(smp.jaw, 0.0);
+    EXPECT_LE(smp.jaw, 1.0);
+    fired = fired || (smp.buttons & 1u);
+  }
+  EXPECT_EQ(max_t, end_us);
+  EXPECT_GE(last_t.size(), 3u);  // forceps and the two stapler halves
+  EXPECT_TRUE(fired);
+}
+
 // The shipped expert performance on the default scene: passes the schema, runs through without
 // instability, grasps and releases, inserts both forks, locks and fires once with 5..10 layers cut,
 // and both forks come out again.
