@@ -7,7 +7,17 @@ start=$(date +%s)
 bash scripts/build.sh
 bash scripts/test_deps.sh  # test-only packages (chromium for the report test)
 jobs=$(nproc 2>/dev/null || echo 2)
+# A clean clone has no ctest cost data, and ctest -j then starts the tests in registration order:
+# the few long ones last, alone on the machine. The checked-in per-test times (a ctest run on the
+# 2-core machine; refresh with: cp build/Testing/Temporary/CTestCostData.txt tests/ctest_cost_data.txt)
+# make ctest start the longest first. A build tree's own cost data, once there, takes over.
+if [ ! -e build/Testing/Temporary/CTestCostData.txt ] && [ -e tests/ctest_cost_data.txt ]; then
+  mkdir -p build/Testing/Temporary
+  cp tests/ctest_cost_data.txt build/Testing/Temporary/CTestCostData.txt
+fi
+ctest_start=$(date +%s)
 ctest --test-dir build --output-on-failure -j"$jobs" --timeout 900
+echo "scripts/test.sh: ctest finished in $(( $(date +%s) - ctest_start )) s" >&2
 # Further CI stages (sanitizer build, fuzzers, ...), one script each, run in name order; each
 # installs what it needs and exits non-zero on failure.
 for stage in scripts/ci_stages/*.sh; do

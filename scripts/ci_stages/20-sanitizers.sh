@@ -18,9 +18,8 @@ echo "20-sanitizers: build $(( $(date +%s) - start )) s" >&2
 export ASAN_OPTIONS=detect_leaks=0:abort_on_error=0:strict_string_checks=1:detect_stack_use_after_return=1
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 run_start=$(date +%s)
-# Not here: Trajectory.ExpertRunsThroughTheDefaultScene, the whole minute of expert simulation
-# (~1 CPU-minute in the Release ctest, several under ASan): its physics assertions run in ctest;
-# the shipped file's input path runs here as Trajectory.ExpertTrajectoryStreamsToItsEnd (every frame
-# of it read through the input source), and the other trajectory/input tests step worlds with it.
-(cd build-san && ./tests/fuzz/san_tests --gtest_brief=1 --gtest_filter=-Trajectory.ExpertRunsThroughTheDefaultScene)
+# The shipped expert file's input path runs here as Trajectory.ExpertTrajectoryStreamsToItsEnd (every
+# frame read through the input source); the minute of expert physics is checked in ctest on the
+# shared recording (ExpertSession.RunsThroughTheDefaultScene), not stepped again under ASan.
+(cd build-san && ./tests/fuzz/san_tests --gtest_brief=1)
 echo "20-sanitizers: san_tests $(( $(date +%s) - run_start )) s, stage $(( $(date +%s) - start )) s" >&2

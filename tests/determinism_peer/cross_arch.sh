@@ -6,17 +6,23 @@
 # 2. Builds the peer (sim/, record/, staplesim-peer-verify, staplesim-peer-record) for aarch64 with
 #    cmake/toolchain-aarch64.cmake, -O2 like the main build, and checks -ffp-contract=off reached it.
 # 3. x86-64 -> aarch64: the main build's recording of the shipped expert session (the one shared
-#    by the tests, tests/tools/expert_session.sh); under qemu-aarch64 the peer verifies (a) the
-#    first 4 s (grasp approach and settling: the tissue model makes a step ~8x the old cost) and (b) an excerpt (`staplesim excerpt`) from before the fire
-#    to after the join, times read from the session's events table (not hard-coded: the trajectory
-#    and the physics change). Both must be bit for bit without --force, with the architecture noted.
-# 4. aarch64 -> x86-64: the peer records the first seconds of the same session under qemu; the main
-#    build's `staplesim replay` must verify it bit for bit without --force.
+#    by the tests, tests/tools/expert_session.sh); under qemu-aarch64 the peer verifies (a) an
+#    excerpt (`staplesim excerpt`) around the forceps' grasp: from the checkpoint before it to 1 s
+#    after it (1.2-2.2 thousand steps: tool contact, the grasp constraint, the rim lifted) and (b)
+#    an excerpt from before the fire to after the join, times read from the session's events table
+#    (not hard-coded: the trajectory and the physics change). Both must be bit for bit without
+#    --force, with the architecture noted.
+# 4. aarch64 -> x86-64: the peer records the first second of the same session under qemu (the
+#    initial state built on aarch64 and 1000 steps); the main build's `staplesim replay` must verify
+#    it bit for bit without --force.
+# Emulated stepping is 30-50x slower than native (a step of the tissue model costs ~1 ms natively),
+# so the emulated windows are these few thousand steps; with CROSS_ARCH_FULL=1 (by hand, not in
+# CI: tens of CPU-minutes) (a) verifies the whole session from step 0 and (4) records 4 s.
 # 5. The emulated verifier reports a divergence (a tampered hash) at once, with one worker: it
 #    detects qemu-user itself (record::emulation(): the host's /proc/cpuinfo shows through). (a)
 #    and (b) pass --jobs 1 anyway, so a qemu that hides the host does not make them crawl.
-# Wall time: printed at the end (about 3 min on 2 idle cores, most of it emulated stepping); the
-# 4 s check runs in the background while the others run.
+# Wall time: printed at the end (most of it emulated stepping); check (a) runs in the background
+# while the others run.
 set -euo pipefail
 main_build=$(cd "$1" && pwd)
 src=$(cd "$(dirname "$0")/../.." && pwd)
@@ -62,10 +68,11 @@ steps=$(meta "$db" steps)
 dt=$(meta "$db" dt)
 [ -n "$steps" ] && [ -n "$dt" ] || fail "the recording has no meta steps/dt"
 first_step() { sqlite3 "$db" "SELECT min(step) FROM events WHERE kind = '$1'"; }
-fire=$(first_step fire); split=$(first_step split); join=$(first_step join)
-[ -n "$fire" ] && [ -n "$split" ] && [ -n "$join" ] ||
-  fail "the expert session has no fire/split/join (fire '$fire', split '$split', join '$join')"
-say "recorded on x86-64: $steps steps; fire at step $fire, split $split, join $join (dt $dt s)"
+fire=$(first_step fire); split=$(first_step split); join=$(first_step join); grasp=$(first_step grasp)
+[ -n "$fire" ] && [ -n "$split" ] && [ -n "$join" ] && [ -n "$grasp" ] ||
+  fail "the expert session has no grasp/fire/split/join (grasp '$grasp', fire '$fire', split '$split', join '$join')"
+say "recorded on x86-64: $steps steps; grasp at step $grasp, fire $fire, split $split, join $join (dt $dt s)"
+full=${CROSS_ARCH_FULL:-0}
 
 check_verified() {  # LOG WHAT: bit for bit, architecture noted, no refusal
   grep -q "^bit-for-bit: " "$1" || { cat "$1"; fail "$2 did not verify bit for bit on aarch64"; }
@@ -74,8 +81,21 @@ check_verified() {  # LOG WHAT: bit for bit, architecture noted, no refusal
   say "$2: $(grep '^bit-for-bit: ' "$1")"
 }
 
-# (a) the first 4 s, in the background (one emulated thread): the other checks use the second core.
-"${qemu[@]}" "$peer/staplesim-peer-verify" --jobs 1 --seconds 4 "$db" >"$work/verify_10s.log" 2>&1 &
+# (a) in the background (one emulated thread): the other checks use the second core. The excerpt
+# around the grasp: from 0.2 s before it (the excerpt starts at the checkpoint at or before that) to
+# 1 s after it; CROSS_ARCH_FULL=1: the whole session from step 0.
+if [ "$full" = 1 ]; then
+  a_db=$db; a_what="x86-64 recording, the whole session"
+else
+  g_from=$(python3 -c "print(max(0.0, $grasp * $dt - 0.2))")
+  g_to=$(python3 -c "print(min($steps * $dt, $grasp * $dt + 1.0))")
+  a_db="$work/grasp.db"
+  "$st" excerpt "$db" --from "$g_from" --to "$g_to" --out "$a_db" >/dev/null
+  [ "$(sqlite3 "$a_db" "SELECT count(*) FROM events WHERE kind = 'grasp'")" -ge 1 ] ||
+    fail "the excerpt $g_from..$g_to s holds no 'grasp' event"
+  a_what="x86-64 excerpt $g_from..$g_to s (grasp)"
+fi
+"${qemu[@]}" "$peer/staplesim-peer-verify" --jobs 1 "$a_db" >"$work/verify_a.log" 2>&1 &
 pid_a=$!
 trap 'kill "$pid_a" 2>/dev/null || true' EXIT
 
@@ -115,26 +135,33 @@ say "tampered hash at step 300: reported at once, exit 3, emulation detected"
 
 # --- aarch64 -> x86-64 -----------------------------------------------------------------------
 adb="$work/expert_aarch64.db"
+rec_s=1; [ "$full" = 1 ] && rec_s=4
 run "$work/record_aarch64.log" "${qemu[@]}" "$peer/staplesim-peer-record" --scene "$scene" --input "$traj" \
-    --seconds 2 --out "$adb"
+    --seconds "$rec_s" --out "$adb"
 [ "$code" -eq 0 ] || { cat "$work/record_aarch64.log"; fail "the aarch64 recorder exited $code"; }
 [ "$(meta "$adb" build_system)" = "Linux aarch64" ] ||
   fail "the aarch64 recording does not say it was recorded on Linux aarch64"
 run "$work/replay_aarch64.log" "$st" replay "$adb"
 [ "$code" -eq 0 ] || { cat "$work/replay_aarch64.log"; fail "staplesim replay of the aarch64 recording exited $code"; }
-n2=$(python3 -c "print(round(2 / $(meta "$adb" dt)))")
+n2=$(python3 -c "print(round($rec_s / $(meta "$adb" dt)))")
 [ "$(meta "$adb" steps)" = "$n2" ] || fail "the aarch64 recording holds $(meta "$adb" steps) steps, not $n2"
 grep -q "^bit-for-bit: $n2 steps" "$work/replay_aarch64.log" ||
   { cat "$work/replay_aarch64.log"; fail "the aarch64 recording did not verify bit for bit on x86-64"; }
 grep -q "architecture: recorded on Linux aarch64, verified on Linux x86_64" "$work/replay_aarch64.log" ||
   { cat "$work/replay_aarch64.log"; fail "staplesim replay does not note the architecture"; }
-say "aarch64 recording, 2 s: $(grep '^bit-for-bit: ' "$work/replay_aarch64.log") on x86-64"
+say "aarch64 recording, $rec_s s: $(grep '^bit-for-bit: ' "$work/replay_aarch64.log") on x86-64"
 
 set +e; wait "$pid_a"; code=$?; set -e
 trap - EXIT
-[ "$code" -eq 0 ] || { cat "$work/verify_10s.log"; fail "first 4 s: the aarch64 verifier exited $code"; }
-check_verified "$work/verify_10s.log" "x86-64 recording, first 4 s"
-n10=$(python3 -c "print(min($steps, round(4 / $dt)))")
-grep -q "^bit-for-bit: $n10 steps (from step 0)" "$work/verify_10s.log" ||
-  { cat "$work/verify_10s.log"; fail "first 4 s: not the $n10 steps of the first 4 s"; }
+[ "$code" -eq 0 ] || { cat "$work/verify_a.log"; fail "$a_what: the aarch64 verifier exited $code"; }
+check_verified "$work/verify_a.log" "$a_what"
+if [ "$full" = 1 ]; then
+  grep -q "^bit-for-bit: $steps steps (from step 0)" "$work/verify_a.log" ||
+    { cat "$work/verify_a.log"; fail "$a_what: not the $steps steps from step 0"; }
+else
+  a_n=$(sqlite3 "$a_db" "SELECT count(*) FROM hashes")
+  grep -q "^bit-for-bit: $a_n steps" "$work/verify_a.log" ||
+    { cat "$work/verify_a.log"; fail "$a_what: not the excerpt's $a_n steps"; }
+  [ "$a_n" -ge 1000 ] || fail "$a_what: only $a_n steps"
+fi
 say "passed in $(( $(date +%s) - t_start )) s"

@@ -176,8 +176,15 @@ inline std::string base_session() {
     const std::string tmp = path + ".tmp" + std::to_string(getpid());
     std::remove(tmp.c_str());
     const Result r = run({"record", "--scene", kScene, "--input", kTrajectory, "--seconds", "1.5", "--out", tmp});
-    if (r.code != 0) ADD_FAILURE() << "recording the base session failed: " << r.err;
-    std::rename(tmp.c_str(), path.c_str());
+    // Only a complete recording is installed (on a loaded machine the 10 s limit of run() can kill
+    // it; a cut file would be used by every later test process): the next caller tries again.
+    if (r.code != 0 || r.timed_out) {
+      ADD_FAILURE() << "recording the base session failed (exit " << r.code << (r.timed_out ? ", timed out" : "")
+                    << "): " << r.err;
+      for (const char* x : {"", "-wal", "-shm", "-journal"}) std::remove((tmp + x).c_str());
+    } else {
+      std::rename(tmp.c_str(), path.c_str());
+    }
   }
   flock(fd, LOCK_UN);
   close(fd);

@@ -147,11 +147,17 @@ void expect_same(const replay::VerifyReport& a, const replay::VerifyReport& b) {
 }
 
 // Verifies with jobs 1, 2 and 3; every report equals the serial one, which is returned.
-replay::VerifyReport verify_all(const std::string& db, const std::string& what, replay::VerifyOptions o = {}) {
+// Where a divergence is found and the workers race (a later segment can find its own first, a
+// worker takes a second segment), both 2 and 3 workers run (kRacing). For a clean variant or one
+// whose outcome the segment layout fixes, 3 workers (one per segment, all at once) is the
+// comparison: jobs 2 adds a third replay of the same steps that proves nothing more (kOneParallel).
+const std::vector<int> kRacing = {2, 3}, kOneParallel = {3};
+replay::VerifyReport verify_all(const std::string& db, const std::string& what, replay::VerifyOptions o = {},
+                                const std::vector<int>& parallel = kRacing) {
   const replay::VerifyReport serial = verify(db, 1, o);
   std::printf("[%s] %s\n", what.c_str(), describe(serial).c_str());
   EXPECT_EQ(serial.jobs, 1);
-  for (int jobs : {2, 3}) {
+  for (int jobs : parallel) {
     SCOPED_TRACE(what + ", jobs " + std::to_string(jobs));
     const replay::VerifyReport par = verify(db, jobs, o);
     expect_same(serial, par);
@@ -204,7 +210,7 @@ TEST(ParallelVerify, CleanSessionSameReportForEveryJobCount) {
   // --from 1.5 s: from checkpoint 1000, two segments.
   replay::VerifyOptions from;
   from.from_step = 1500;
-  const replay::VerifyReport f = verify_all(s.db, "from 1500", from);
+  const replay::VerifyReport f = verify_all(s.db, "from 1500", from, kOneParallel);
   EXPECT_TRUE(f.ok);
   EXPECT_EQ(f.start_step, 1000);
   EXPECT_EQ(f.steps_checked, 2000);
@@ -212,7 +218,7 @@ TEST(ParallelVerify, CleanSessionSameReportForEveryJobCount) {
   // to_step inside a segment: the last one ends there without a chain link.
   replay::VerifyOptions to;
   to.to_step = 2345;
-  const replay::VerifyReport t = verify_all(s.db, "to 2345", to);
+  const replay::VerifyReport t = verify_all(s.db, "to 2345", to, kOneParallel);
   EXPECT_TRUE(t.ok);
   EXPECT_EQ(t.steps_checked, 2345);
   EXPECT_EQ(t.segments, 3);
@@ -266,7 +272,7 @@ TEST(ParallelVerify, ChangedHashReportedAtItsStep) {
     if (k == 1234) h ^= 1;
   };
   const std::string db = rewrite(s.db, "hash", e);
-  const replay::VerifyReport r = verify_all(db, "hash at 1234");
+  const replay::VerifyReport r = verify_all(db, "hash at 1234", {}, kOneParallel);
   EXPECT_EQ(r.first_divergent_step, 1234);
   EXPECT_EQ(r.steps_checked, 1235);
   EXPECT_EQ(r.compared_checkpoint, 2000);
@@ -404,7 +410,7 @@ TEST(ParallelVerify, LastPartialSegment) {
     const record::SessionReader rd(db);
     ASSERT_EQ(rd.checkpoints().size(), 3u);
   }
-  const replay::VerifyReport r = verify_all(db, "2500 steps");
+  const replay::VerifyReport r = verify_all(db, "2500 steps", {}, kOneParallel);
   EXPECT_TRUE(r.ok);
   EXPECT_EQ(r.steps_checked, 2500);
   EXPECT_EQ(r.segments, 3);
@@ -423,7 +429,7 @@ TEST(ParallelVerify, NoCheckpointAfterTheStart) {
   Edit e;
   e.checkpoint = [](int64_t step, std::string&) { return step == 0; };
   const std::string db = rewrite(s.db, "cp0", e);
-  const replay::VerifyReport r = verify_all(db, "checkpoint 0 only");
+  const replay::VerifyReport r = verify_all(db, "checkpoint 0 only", {}, kOneParallel);
   EXPECT_TRUE(r.ok);
   EXPECT_EQ(r.steps_checked, 3000);
   EXPECT_EQ(r.segments, 1);
@@ -431,7 +437,7 @@ TEST(ParallelVerify, NoCheckpointAfterTheStart) {
   const int64_t k = applied_step_near(s.db, 1500);
   Edit t = move_sample(k);
   t.checkpoint = e.checkpoint;
-  const replay::VerifyReport d = verify_all(rewrite(s.db, "cp0_sample", t), "checkpoint 0 only, sample");
+  const replay::VerifyReport d = verify_all(rewrite(s.db, "cp0_sample", t), "checkpoint 0 only, sample", {}, kOneParallel);
   EXPECT_EQ(d.first_divergent_step, k);
   EXPECT_EQ(d.compared_checkpoint, -1);
 }
@@ -448,7 +454,7 @@ TEST(ParallelVerify, RecordingFileVerifiesEveryCommittedStep) {
     const record::SessionReader rd(db);
     ASSERT_EQ(rd.status(), "recording");
   }
-  const replay::VerifyReport r = verify_all(db, "recording, 2950 steps");
+  const replay::VerifyReport r = verify_all(db, "recording, 2950 steps", {}, kOneParallel);
   EXPECT_TRUE(r.ok);
   EXPECT_EQ(r.steps_checked, 2950);
   EXPECT_EQ(r.segments, 3);

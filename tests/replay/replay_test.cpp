@@ -19,10 +19,12 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "record/event_json.hpp"
 #include "record/session_reader.hpp"
 #include "replay/session_replay.hpp"
 #include "sim/error.hpp"
 #include "sim/hash.hpp"
+#include "sim/input_source.hpp"
 #include "sim/serialize.hpp"
 #include "tests/cli/cli_helpers.hpp"
 #include "tests/replay/fixtures.hpp"
@@ -238,6 +240,66 @@ TEST(ReplayCli, RecordedSessionReplaysBitForBit) {
   EXPECT_EQ(p2.code, 0);
   EXPECT_NE(p2.out.find("reproduced exactly (3 checkpoint segments, 2 workers)"), std::string::npos) << p2.out;
   EXPECT_EQ(run("replay " + sh.db + " --jobs -1").code, 1);
+}
+
+// The shipped expert performance on the default scene, from its recording (the session recorded once
+// for all suites by `staplesim record`; RecordedSessionReplaysBitForBit shows it is the simulation,
+// step for step): it ran through to the trajectory's end without instability (status 'completed'),
+// no sample was rejected, it grasps and releases, inserts both forks, locks and fires once with
+// 5..10 layers cut, and both forks come out again. (Formerly Trajectory.ExpertRunsThroughTheDefault-
+// Scene in test_sim, which stepped the whole minute again in-process; the assertions are the same.)
+TEST(ExpertSession, RunsThroughTheDefaultScene) {
+  ASSERT_TRUE(using_expert());
+  const Recorded& s = full_session();
+  const record::SessionReader rd(s.db);
+  EXPECT_EQ(rd.status(), "completed");  // 'failed:instability at step N' otherwise
+  auto sc = std::make_shared<const sim::Scene>(sim::load_scene(scene_path()));
+  const int64_t end_us = sim::open_trajectory(trajectory_path(), *sc)->end_time_us();
+  EXPECT_GE(static_cast<double>(s.steps) * sc->dt, end_us * 1e-6 - sc->dt);  // the source ran out
+  EXPECT_EQ(s.rejected, 0);
+  EXPECT_EQ(sqlite_count(s.db, "SELECT count(*) FROM rejected_samples"), 0);
+  std::map<std::string, int> kinds;
+  json fire;
+  int64_t lock_step = -1, fire_step = -1;
+  for (const sim::Event& e : rd.events()) {
+    ++kinds[std::string(e.kind())];
+    if (e.kind() == "lock" && lock_step < 0) lock_step = e.step;
+    if (e.kind() == "fire") {
+      fire_step = e.step;
+      fire = json::parse(record::event_payload(e));
+    }
+    if (e.kind() != "rejected-sample")
+      std::printf("[expert] %8.3f s  %-12s %s\n", e.step * sc->dt, std::string(e.kind()).c_str(),
+                  record::event_payload(e).c_str());
+  }
+  EXPECT_EQ(kinds["grasp"], 1);
+  EXPECT_EQ(kinds["release"], 1);
+  EXPECT_EQ(kinds["insert"], 2);
+  EXPECT_EQ(kinds["withdraw"], 2);
+  EXPECT_EQ(kinds["lock"], 1);
+  EXPECT_EQ(kinds["unlock"], 1);
+  EXPECT_EQ(kinds["fire"], 1);
+  EXPECT_EQ(kinds["fire-refused"], 0);
+  EXPECT_EQ(kinds["rejected-sample"], 0);
+  ASSERT_GT(fire_step, lock_step);
+  ASSERT_GE(lock_step, 0);
+  const int lc = fire["layers_cut"];
+  EXPECT_GE(lc, 5);
+  EXPECT_LE(lc, 10);
+  // The must-show of issue 12: at least 9 layers in both limbs.
+  EXPECT_GE(fire["layers_anvil"].get<int>(), 9);
+  EXPECT_GE(fire["layers_cartridge"].get<int>(), 9);
+  // The cut runs near the antimesenteric borders (A: j = 15, B: j = 5): the cut link (jc, jc + 1)
+  // within one particle of the border particle (the forks lie in the sagging lumens just above the
+  // border particles, and the plane through the forks crosses the walls that face each other).
+  const int ja = fire["jc_a"], jb = fire["jc_b"];
+  EXPECT_GE(ja, 15 - 2);
+  EXPECT_LE(ja, 15 + 1);
+  EXPECT_GE(jb, 5 - 2);
+  EXPECT_LE(jb, 5 + 1);
+  EXPECT_EQ(fire["limb_a"], "A");
+  EXPECT_EQ(fire["limb_b"], "B");
+  EXPECT_LT(fire["angle_deg"].get<double>(), 1.0);
 }
 
 // One applied sample moved by 1 mm: replay diverges at exactly its step and names what differs at

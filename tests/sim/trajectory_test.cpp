@@ -383,10 +383,13 @@ TEST(Trajectory, ExpertTrajectoryStreamsToItsEnd) {
   EXPECT_TRUE(fired);
 }
 
-// The shipped expert performance on the default scene: passes the schema, runs through without
-// instability, grasps and releases, inserts both forks, locks and fires once with 5..10 layers cut,
-// and both forks come out again.
-TEST(Trajectory, ExpertRunsThroughTheDefaultScene) {
+// The shipped expert performance: passes the schema and lasts 40-90 s. What it does on the default
+// scene (runs through without instability, grasps and releases, inserts both forks, locks and fires
+// once with 5..10 layers cut and >= 9 layers in both limbs, both forks out again) is checked on its
+// recording, ExpertSession.RunsThroughTheDefaultScene (tests/replay/replay_test.cpp): the session
+// recorded once for all suites (tests/tools/expert_session.sh) is that simulation, step for step
+// (ReplayCli.RecordedSessionReplaysBitForBit), so the minute of stepping is not paid again here.
+TEST(Trajectory, ExpertPassesTheSchemaAndLastsFortyToNinetySeconds) {
   const std::string traj = kSrc + "/sessions/expert.trajectory.json";
   const auto v = validate(kSrc + "/schemas/trajectory.schema.json", {traj});
   ASSERT_EQ(v.size(), 1u);
@@ -396,60 +399,4 @@ TEST(Trajectory, ExpertRunsThroughTheDefaultScene) {
   const double duration = src->end_time_us() * 1e-6;
   EXPECT_GE(duration, 40);
   EXPECT_LE(duration, 90);
-  sim::World w(sc);
-  std::map<std::string, int> kinds;
-  json fire;
-  int64_t lock_step = -1, fire_step = -1;
-  double max_speed = 0;
-  int64_t rejected = 0;
-  sim::CallbackObserver watch([&](const sim::World& w, const InputFrame&, const sim::StepResult& r) {
-    const int64_t k = w.step_count() - 1;
-    EXPECT_TRUE(r.stable) << "step " << k << ": " << r.stability.reason;
-    for (const sim::SampleOutcome& o : r.samples)
-      if (!o.accepted && ++rejected <= 5) ADD_FAILURE() << k << ": " << o.reason;
-    for (const sim::Event& e : r.events) {
-      ++kinds[std::string(e.kind())];
-      if (e.kind() == "lock" && lock_step < 0) lock_step = e.step;
-      if (e.kind() == "fire") {
-        fire_step = e.step;
-        fire = json::parse(record::event_payload(e));
-      }
-      if (e.kind() != "rejected-sample")
-        std::printf("[expert] %8.3f s  %-12s %s\n", e.step * sc->dt, std::string(e.kind()).c_str(),
-                    record::event_payload(e).c_str());
-    }
-    for (const Vec3& vel : w.state().v) max_speed = std::max(max_speed, norm(vel));
-  });
-  const sim::RunOutcome run = sim::run_steps(w, src.get(), {&watch}, {});
-  ASSERT_TRUE(run.stable && run.source_ended);
-  EXPECT_EQ(rejected, 0);
-  std::printf("[expert] duration %.1f s, lock at step %lld, fire at step %lld, max particle speed %.1f mm/s\n",
-              duration, static_cast<long long>(lock_step), static_cast<long long>(fire_step), max_speed * 1e3);
-  EXPECT_EQ(kinds["grasp"], 1);
-  EXPECT_EQ(kinds["release"], 1);
-  EXPECT_EQ(kinds["insert"], 2);
-  EXPECT_EQ(kinds["withdraw"], 2);
-  EXPECT_EQ(kinds["lock"], 1);
-  EXPECT_EQ(kinds["unlock"], 1);
-  EXPECT_EQ(kinds["fire"], 1);
-  EXPECT_EQ(kinds["fire-refused"], 0);
-  ASSERT_GT(fire_step, lock_step);
-  ASSERT_GE(lock_step, 0);
-  const int lc = fire["layers_cut"];
-  EXPECT_GE(lc, 5);
-  EXPECT_LE(lc, 10);
-  // The cut runs near the antimesenteric borders (A: j = 15, B: j = 5): the cut link (jc, jc + 1)
-  // within one particle of the border particle (the forks lie in the sagging lumens just above the
-  // border particles, and the plane through the forks crosses the walls that face each other).
-  // The must-show of issue 12: at least 9 layers in both limbs.
-  EXPECT_GE(fire["layers_anvil"].get<int>(), 9);
-  EXPECT_GE(fire["layers_cartridge"].get<int>(), 9);
-  const int ja = fire["jc_a"], jb = fire["jc_b"];
-  EXPECT_GE(ja, 15 - 2);
-  EXPECT_LE(ja, 15 + 1);
-  EXPECT_GE(jb, 5 - 2);
-  EXPECT_LE(jb, 5 + 1);
-  EXPECT_EQ(fire["limb_a"], "A");
-  EXPECT_EQ(fire["limb_b"], "B");
-  EXPECT_LT(fire["angle_deg"].get<double>(), 1.0);
 }
