@@ -4,8 +4,20 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 start=$(date +%s)
+bash scripts/deps.sh  # the build's packages first (the build needs them)
+# The test-only packages (chromium for the report test, GNU parallel) and the aarch64 cross packages
+# of determinism.cross_arch (scripts/cross_deps.sh; the test installs them itself if this failed)
+# are downloaded and installed while the build compiles: on a fresh machine that is minutes of
+# apt that would otherwise come before ctest or inside it. Its output: build/test_deps.log.
+mkdir -p build
+( bash scripts/test_deps.sh; bash scripts/cross_deps.sh || echo "cross_deps.sh failed: cross_arch retries" ) \
+  >build/test_deps.log 2>&1 &
+deps_pid=$!
+build_start=$(date +%s)
 bash scripts/build.sh
-bash scripts/test_deps.sh  # test-only packages (chromium for the report test)
+echo "scripts/test.sh: build finished in $(( $(date +%s) - build_start )) s" >&2
+wait "$deps_pid" || true
+tail -3 build/test_deps.log >&2 || true
 jobs=$(nproc 2>/dev/null || echo 2)
 # A clean clone has no ctest cost data, and ctest -j then starts the tests in registration order:
 # the few long ones last, alone on the machine. The checked-in per-test times (a ctest run on the
