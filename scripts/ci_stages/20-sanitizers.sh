@@ -11,8 +11,10 @@ bash scripts/deps.sh
 export CCACHE_BASEDIR="$PWD"
 start=$(date +%s)
 SAN="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
+# -gline-tables-only: file:line in every sanitizer report, without the full debug info that makes
+# the compile and the link slower (30-fuzz.sh uses the same flags: one build directory).
 cmake -S . -B build-san -DCMAKE_BUILD_TYPE=Sanitize -DCMAKE_CXX_COMPILER=clang++ -DSTAPLESIM_FUZZ=ON \
-  -DSTAPLESIM_BUILD_TESTS=OFF "-DCMAKE_CXX_FLAGS=-O1 -g $SAN -fsanitize=fuzzer-no-link" >/dev/null
+  -DSTAPLESIM_BUILD_TESTS=OFF "-DCMAKE_CXX_FLAGS=-O1 -gline-tables-only $SAN -fsanitize=fuzzer-no-link" >/dev/null
 cmake --build build-san -j2 --target san_tests fuzz_scene fuzz_trajectory fuzz_ndjson fuzz_mesh fuzz_session
 echo "20-sanitizers: build $(( $(date +%s) - start )) s" >&2
 export ASAN_OPTIONS=detect_leaks=0:abort_on_error=0:strict_string_checks=1:detect_stack_use_after_return=1

@@ -20,7 +20,7 @@ if [ ! -x build-san/tests/fuzz/fuzz_session ]; then
   export CCACHE_BASEDIR="$PWD"
   SAN="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
   cmake -S . -B build-san -DCMAKE_BUILD_TYPE=Sanitize -DCMAKE_CXX_COMPILER=clang++ -DSTAPLESIM_FUZZ=ON \
-    -DSTAPLESIM_BUILD_TESTS=OFF "-DCMAKE_CXX_FLAGS=-O1 -g $SAN -fsanitize=fuzzer-no-link" >/dev/null
+    -DSTAPLESIM_BUILD_TESTS=OFF "-DCMAKE_CXX_FLAGS=-O1 -gline-tables-only $SAN -fsanitize=fuzzer-no-link" >/dev/null
   cmake --build build-san -j2 --target fuzz_scene fuzz_trajectory fuzz_ndjson fuzz_mesh fuzz_session
 fi
 export ASAN_OPTIONS=detect_leaks=0:abort_on_error=0
