@@ -302,6 +302,45 @@ TEST(ExpertSession, RunsThroughTheDefaultScene) {
   EXPECT_LT(fire["angle_deg"].get<double>(), 1.0);
 }
 
+// The demo's frame at 30 s of the shipped expert session on the default scene (the world restored
+// from the recording's checkpoint at 30 s: the state the simulation had there, bit for bit): each
+// limb's skinned mesh, over 60-90 % of its length (between the stapled part and the pinned end),
+// seen from the side (projected onto the vertical), is at least 60 % of its diameter high, and the
+// two limbs do not overlap across (their silhouettes side by side). (Formerly in
+// tests/sim/tissue_shape_test.cpp, which stepped the 30 s again.)
+TEST(ExpertSession, DemoFrameAtThirtySecondsShowsTwoRoundLimbs) {
+  ASSERT_TRUE(using_expert());
+  auto sc = std::make_shared<const sim::Scene>(sim::load_scene(scene_path()));
+  const int64_t steps = static_cast<int64_t>(30.0 / sc->dt + 0.5);
+  replay::Replayer rp(full_session().db);
+  const std::unique_ptr<sim::World> w = rp.world_at(steps);
+  ASSERT_TRUE(w);
+  ASSERT_EQ(w->step_count(), steps);
+  std::vector<std::pair<double, double>> across(2);
+  for (size_t l = 0; l < 2; ++l) {
+    const sim::LimbLayout& lay = w->limbs()[l];
+    std::vector<sim::Vec3> v;
+    w->skinned_vertices(l, v);
+    const double len = lay.layer_spacing * (lay.layers - 1);
+    double zlo = 1e9, zhi = -1e9, ylo = 1e9, yhi = -1e9;
+    for (const sim::Vec3& p : v) {
+      const double a = sim::dot(p - lay.origin, lay.axis);
+      if (a < 0.6 * len || a > 0.9 * len) continue;
+      zlo = std::min(zlo, p.z);
+      zhi = std::max(zhi, p.z);
+      ylo = std::min(ylo, p.y);
+      yhi = std::max(yhi, p.y);
+    }
+    const double h = zhi - zlo, d = 2 * lay.radius;
+    std::printf("[demo 30 s] limb %zu: silhouette height %.1f mm, diameter %.1f mm (%.2f)\n", l, h * 1e3, d * 1e3, h / d);
+    EXPECT_GE(h / d, 0.6) << "limb " << l;
+    EXPECT_LE(h / d, 1.3) << "limb " << l;
+    across[l] = {ylo, yhi};
+  }
+  // A lies at +y, B at -y: the silhouettes across do not overlap by more than the contact thickness.
+  EXPECT_GE(across[0].first - across[1].second, -sc->limbs[0].particle_radius * 2);
+}
+
 // One applied sample moved by 1 mm: replay diverges at exactly its step and names what differs at
 // the next checkpoint. The sample is taken at the last step before a checkpoint, so that the
 // changed tool pose is in the compared state itself.

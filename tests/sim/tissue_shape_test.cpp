@@ -149,46 +149,7 @@ TEST(TissueShape, DefaultLimbsStayRoundForTenSecondsAtRest) {
 
 }  // namespace
 
-namespace {
-
-// The demo's frame at 30 s (the shipped expert session on the default scene): each limb's skinned
-// mesh, over 60-90 % of its length (between the stapled part and the pinned end), seen
-// from the side (projected onto the vertical), is at least 60 % of its diameter high, and the two
-// limbs do not overlap across (their silhouettes side by side).
-TEST(TissueShape, DemoFrameAtThirtySecondsShowsTwoRoundLimbs) {
-  auto sc = default_scene();
-  auto src = sim::open_trajectory(std::string(STAPLESIM_SOURCE_DIR) + "/sessions/expert.trajectory.json", *sc);
-  sim::World w(sc);
-  const int64_t steps = static_cast<int64_t>(30.0 / sc->dt + 0.5);
-  for (int64_t k = 0; k < steps; ++k) {
-    sim::InputFrame f;
-    if (!src->next(k, f)) break;
-    ASSERT_TRUE(w.step(f).stable) << "step " << k;
-  }
-  ASSERT_EQ(w.step_count(), steps);
-  std::vector<std::pair<double, double>> across(2);
-  for (size_t l = 0; l < 2; ++l) {
-    const sim::LimbLayout& lay = w.limbs()[l];
-    std::vector<Vec3> v;
-    w.skinned_vertices(l, v);
-    const double len = lay.layer_spacing * (lay.layers - 1);
-    double zlo = 1e9, zhi = -1e9, ylo = 1e9, yhi = -1e9;
-    for (const Vec3& p : v) {
-      const double a = sim::dot(p - lay.origin, lay.axis);
-      if (a < 0.6 * len || a > 0.9 * len) continue;
-      zlo = std::min(zlo, p.z);
-      zhi = std::max(zhi, p.z);
-      ylo = std::min(ylo, p.y);
-      yhi = std::max(yhi, p.y);
-    }
-    const double h = zhi - zlo, d = 2 * lay.radius;
-    std::printf("[demo 30 s] limb %zu: silhouette height %.1f mm, diameter %.1f mm (%.2f)\n", l, h * 1e3, d * 1e3, h / d);
-    EXPECT_GE(h / d, 0.6) << "limb " << l;
-    EXPECT_LE(h / d, 1.3) << "limb " << l;
-    across[l] = {ylo, yhi};
-  }
-  // A lies at +y, B at -y: the silhouettes across do not overlap by more than the contact thickness.
-  EXPECT_GE(across[0].first - across[1].second, -sc->limbs[0].particle_radius * 2);
-}
-
-}  // namespace
+// The demo's frame at 30 s (the limbs stay round in the expert session) is checked on the recorded
+// expert session's checkpoint at 30 s: ExpertSession.DemoFrameAtThirtySecondsShowsTwoRoundLimbs in
+// tests/replay/replay_test.cpp (the session recorded once for all suites; stepping 30 s again here
+// cost half a CPU-minute per ctest run).
