@@ -465,7 +465,11 @@ TEST(ReplayCli, CheckpointReplayEqualsFullReplay) {
   EXPECT_EQ(cps.front().step, 0);
   sim::World full(rp.scene());  // the full replay, from the scene
   EXPECT_EQ(sim::serialize_state(full.state()), rd.load_checkpoint(0));
-  int compared = 0;
+  int64_t join_step = -1;
+  for (const sim::Event& e : rd.events())
+    if (e.kind() == "join") join_step = e.step;
+  int compared = 0, stepped_on = 0;
+  bool stepped_after_join = false;
   for (const record::CheckpointInfo& c : cps) {
     if (c.step == 0) continue;
     rp.advance(full, c.step);
@@ -476,15 +480,25 @@ TEST(ReplayCli, CheckpointReplayEqualsFullReplay) {
     const auto w = rp.world_at(c.step);  // restored, no step taken
     EXPECT_EQ(w->step_count(), c.step);
     EXPECT_EQ(w->hash(), *h) << c.step;
-    // And it steps on exactly like the full replay: 250 steps later the recorded hash.
-    if (c.step + 250 <= s.steps) {
+    // And it steps on exactly like the full replay: 250 steps later the recorded hash. From every
+    // 10th checkpoint and from the first one after the join (the topology changed): that a restored
+    // checkpoint steps on like the full replay is shown for every checkpoint by the CLI replay with
+    // two workers (RecordedSessionReplaysBitForBit: each of its segments starts from one), so this
+    // in-process path need not step 250 more from all sixty.
+    const bool after_join = join_step >= 0 && c.step > join_step && !stepped_after_join;
+    if (c.step + 250 <= s.steps && (c.step % 10000 == 0 || after_join)) {
+      stepped_after_join = stepped_after_join || after_join;
+      ++stepped_on;
       const auto w2 = rp.world_at(c.step + 250);
       EXPECT_EQ(w2->hash(), *rd.hash_at(c.step + 249)) << c.step;
     }
     ++compared;
   }
-  std::printf("[checkpoints] %d checkpoints restored with the recorded hash and bytes\n", compared);
+  std::printf("[checkpoints] %d checkpoints restored with the recorded hash and bytes, %d stepped on 250 steps\n",
+              compared, stepped_on);
   EXPECT_EQ(compared, static_cast<int>(cps.size()) - 1);
+  EXPECT_GE(stepped_on, 2);
+  if (using_expert()) EXPECT_TRUE(stepped_after_join);
 }
 
 // Live NDJSON samples on a pipe; SIGKILL while the recorder still waits for input. The file is a
