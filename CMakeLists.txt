@@ -146,7 +146,15 @@ if(STAPLESIM_BUILD_TESTS AND NOT STAPLESIM_ONLY_SIM)
   # suites that use it wait for it (the others run meanwhile).
   add_test(NAME sessions.expert
            COMMAND bash ${PROJECT_SOURCE_DIR}/tests/tools/expert_session.sh ${PROJECT_BINARY_DIR})
-  set_tests_properties(sessions.expert PROPERTIES FIXTURES_SETUP expert_session TIMEOUT 900 COST 5000)
+  set_tests_properties(sessions.expert PROPERTIES FIXTURES_SETUP "expert_session;scoring_sessions"
+                       TIMEOUT 900 COST 5000)
+  # The scoring suite's three perturbed sessions (tests/scoring/expert_test.cpp ScoringSessions.*),
+  # one fixture test each, so they are recorded side by side with other tests.
+  foreach(_s Shallow FiredAtLock Rotated)
+    add_test(NAME sessions.scoring_${_s} COMMAND test_scoring --gtest_filter=ScoringSessions.${_s}
+             WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
+    set_tests_properties(sessions.scoring_${_s} PROPERTIES FIXTURES_SETUP scoring_sessions TIMEOUT 900 COST 3000)
+  endforeach()
   foreach(suite sim record replay scoring study hardening cli)
     file(GLOB _t CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/${suite}/*.cpp)
     if(_t)
@@ -160,8 +168,10 @@ if(STAPLESIM_BUILD_TESTS AND NOT STAPLESIM_ONLY_SIM)
         add_dependencies(test_${suite} staplesim)  # they run the executable
       endif()
       set(_props TIMEOUT 600)
-      if(suite STREQUAL "replay" OR suite STREQUAL "scoring")
+      if(suite STREQUAL "replay")
         list(APPEND _props FIXTURES_REQUIRED expert_session)  # clitest::expert_session()
+      elseif(suite STREQUAL "scoring")
+        list(APPEND _props FIXTURES_REQUIRED scoring_sessions)  # sessions.expert is one of its setups
       endif()
       gtest_discover_tests(test_${suite} WORKING_DIRECTORY ${PROJECT_BINARY_DIR}
                            DISCOVERY_TIMEOUT 60 PROPERTIES ${_props})

@@ -29,6 +29,13 @@ std::string tmp(const std::string& name) { return testing::TempDir() + "/" + std
 
 }  // namespace
 
+// The three perturbed sessions, each a whole simulation: ctest runs these first, as the fixtures
+// sessions.scoring_* (CMakeLists.txt), so that they are recorded side by side with other tests
+// instead of one after the other inside the first scoring test that needs them.
+TEST(ScoringSessions, Shallow) { EXPECT_TRUE(fs::exists(shallow())); }
+TEST(ScoringSessions, FiredAtLock) { EXPECT_TRUE(fs::exists(fired_at_lock())); }
+TEST(ScoringSessions, Rotated) { EXPECT_TRUE(fs::exists(rotated())); }
+
 TEST(ScoringExpert, ExpertScoresInTheLowBand) {
   const json s = json::parse(score_cached(expert()), nullptr, false);
   ASSERT_TRUE(s.is_object());

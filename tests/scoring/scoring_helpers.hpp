@@ -35,7 +35,8 @@ inline std::string cache_dir() {
   return d;
 }
 
-// Records `scene` driven by `traj` once (several test processes may ask at once: a file lock).
+// Records `scene` driven by `traj` once (several test processes may ask at once: a file lock per
+// name, so that different sessions are recorded side by side: ctest's fixtures sessions.scoring_*).
 inline std::string recorded(const std::string& name, const std::string& scene, const std::string& traj,
                             const std::string& extra = "") {
   sim::Hasher h;
@@ -44,7 +45,7 @@ inline std::string recorded(const std::string& name, const std::string& scene, c
   h.bytes(clitest::slurp(traj));
   h.bytes(extra);
   const std::string db = cache_dir() + "/" + name + "_" + hex16(h.digest()) + ".db";
-  const int fd = ::open((cache_dir() + "/lock").c_str(), O_CREAT | O_RDWR, 0644);
+  const int fd = ::open((cache_dir() + "/" + name + ".lock").c_str(), O_CREAT | O_RDWR, 0644);  // one per session
   ::flock(fd, LOCK_EX);
   if (!fs::exists(db)) {
     const std::string tmp = db + ".tmp";
