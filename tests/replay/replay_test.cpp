@@ -19,10 +19,12 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "record/event_json.hpp"
 #include "record/session_reader.hpp"
 #include "replay/session_replay.hpp"
 #include "sim/error.hpp"
 #include "sim/hash.hpp"
+#include "sim/input_source.hpp"
 #include "sim/serialize.hpp"
 #include "tests/cli/cli_helpers.hpp"
 #include "tests/replay/fixtures.hpp"
@@ -123,8 +125,12 @@ const Recorded& recorded(double seconds) {
   fs::create_directories(dir);
   Recorded r;
   r.db = dir + "/rr_" + key + ".db";
-  const std::string log = r.db + ".out";
-  if (!fs::exists(r.db) || !fs::exists(log)) {
+  std::string log = r.db + ".out";
+  if (seconds < 0 && using_expert()) {
+    // The whole expert session: the one recorded once for all suites (tests/tools/expert_session.sh).
+    r.db = clitest::expert_session().db;
+    log = r.db + ".out";
+  } else if (!fs::exists(r.db) || !fs::exists(log)) {
     // Sessions of an earlier executable are stale: remove them.
     const std::string mine = std::string("rr_") + std::string(key).substr(0, 16);
     for (const auto& e : fs::directory_iterator(dir)) {
@@ -142,7 +148,9 @@ const Recorded& recorded(double seconds) {
     fs::rename(tmp, r.db);
   }
   r.record_out = clitest::slurp(log);
-  // "recorded PATH: N steps (T s), S samples, R rejected, E events, status completed"
+  // The line "recorded PATH: N steps (T s), S samples, R rejected, E events, status completed" (the
+  // shared expert session is recorded with --score, which prints its score line first).
+  if (const size_t at = r.record_out.find("recorded "); at != std::string::npos && at > 0) r.record_out.erase(0, at);
   long long steps = -1, samples = -1, rejected = -1, events = -1;
   double secs = 0;
   const int got = std::sscanf(r.record_out.c_str(), "recorded %*s %lld steps (%lf s), %lld samples, %lld rejected, %lld events",
@@ -232,6 +240,105 @@ TEST(ReplayCli, RecordedSessionReplaysBitForBit) {
   EXPECT_EQ(p2.code, 0);
   EXPECT_NE(p2.out.find("reproduced exactly (3 checkpoint segments, 2 workers)"), std::string::npos) << p2.out;
   EXPECT_EQ(run("replay " + sh.db + " --jobs -1").code, 1);
+}
+
+// The shipped expert performance on the default scene, from its recording (the session recorded once
+// for all suites by `staplesim record`; RecordedSessionReplaysBitForBit shows it is the simulation,
+// step for step): it ran through to the trajectory's end without instability (status 'completed'),
+// no sample was rejected, it grasps and releases, inserts both forks, locks and fires once with
+// 5..10 layers cut, and both forks come out again. (Formerly Trajectory.ExpertRunsThroughTheDefault-
+// Scene in test_sim, which stepped the whole minute again in-process; the assertions are the same.)
+TEST(ExpertSession, RunsThroughTheDefaultScene) {
+  ASSERT_TRUE(using_expert());
+  const Recorded& s = full_session();
+  const record::SessionReader rd(s.db);
+  EXPECT_EQ(rd.status(), "completed");  // 'failed:instability at step N' otherwise
+  auto sc = std::make_shared<const sim::Scene>(sim::load_scene(scene_path()));
+  const int64_t end_us = sim::open_trajectory(trajectory_path(), *sc)->end_time_us();
+  EXPECT_GE(static_cast<double>(s.steps) * sc->dt, end_us * 1e-6 - sc->dt);  // the source ran out
+  EXPECT_EQ(s.rejected, 0);
+  EXPECT_EQ(sqlite_count(s.db, "SELECT count(*) FROM rejected_samples"), 0);
+  std::map<std::string, int> kinds;
+  json fire;
+  int64_t lock_step = -1, fire_step = -1;
+  for (const sim::Event& e : rd.events()) {
+    ++kinds[std::string(e.kind())];
+    if (e.kind() == "lock" && lock_step < 0) lock_step = e.step;
+    if (e.kind() == "fire") {
+      fire_step = e.step;
+      fire = json::parse(record::event_payload(e));
+    }
+    if (e.kind() != "rejected-sample")
+      std::printf("[expert] %8.3f s  %-12s %s\n", e.step * sc->dt, std::string(e.kind()).c_str(),
+                  record::event_payload(e).c_str());
+  }
+  EXPECT_EQ(kinds["grasp"], 1);
+  EXPECT_EQ(kinds["release"], 1);
+  EXPECT_EQ(kinds["insert"], 2);
+  EXPECT_EQ(kinds["withdraw"], 2);
+  EXPECT_EQ(kinds["lock"], 1);
+  EXPECT_EQ(kinds["unlock"], 1);
+  EXPECT_EQ(kinds["fire"], 1);
+  EXPECT_EQ(kinds["fire-refused"], 0);
+  EXPECT_EQ(kinds["rejected-sample"], 0);
+  ASSERT_GT(fire_step, lock_step);
+  ASSERT_GE(lock_step, 0);
+  const int lc = fire["layers_cut"];
+  EXPECT_GE(lc, 5);
+  EXPECT_LE(lc, 10);
+  // The must-show of issue 12: at least 9 layers in both limbs.
+  EXPECT_GE(fire["layers_anvil"].get<int>(), 9);
+  EXPECT_GE(fire["layers_cartridge"].get<int>(), 9);
+  // The cut runs near the antimesenteric borders (A: j = 15, B: j = 5): the cut link (jc, jc + 1)
+  // within one particle of the border particle (the forks lie in the sagging lumens just above the
+  // border particles, and the plane through the forks crosses the walls that face each other).
+  const int ja = fire["jc_a"], jb = fire["jc_b"];
+  EXPECT_GE(ja, 15 - 2);
+  EXPECT_LE(ja, 15 + 1);
+  EXPECT_GE(jb, 5 - 2);
+  EXPECT_LE(jb, 5 + 1);
+  EXPECT_EQ(fire["limb_a"], "A");
+  EXPECT_EQ(fire["limb_b"], "B");
+  EXPECT_LT(fire["angle_deg"].get<double>(), 1.0);
+}
+
+// The demo's frame at 30 s of the shipped expert session on the default scene (the world restored
+// from the recording's checkpoint at 30 s: the state the simulation had there, bit for bit): each
+// limb's skinned mesh, over 60-90 % of its length (between the stapled part and the pinned end),
+// seen from the side (projected onto the vertical), is at least 60 % of its diameter high, and the
+// two limbs do not overlap across (their silhouettes side by side). (Formerly in
+// tests/sim/tissue_shape_test.cpp, which stepped the 30 s again.)
+TEST(ExpertSession, DemoFrameAtThirtySecondsShowsTwoRoundLimbs) {
+  ASSERT_TRUE(using_expert());
+  auto sc = std::make_shared<const sim::Scene>(sim::load_scene(scene_path()));
+  const int64_t steps = static_cast<int64_t>(30.0 / sc->dt + 0.5);
+  replay::Replayer rp(full_session().db);
+  const std::unique_ptr<sim::World> w = rp.world_at(steps);
+  ASSERT_TRUE(w);
+  ASSERT_EQ(w->step_count(), steps);
+  std::vector<std::pair<double, double>> across(2);
+  for (size_t l = 0; l < 2; ++l) {
+    const sim::LimbLayout& lay = w->limbs()[l];
+    std::vector<sim::Vec3> v;
+    w->skinned_vertices(l, v);
+    const double len = lay.layer_spacing * (lay.layers - 1);
+    double zlo = 1e9, zhi = -1e9, ylo = 1e9, yhi = -1e9;
+    for (const sim::Vec3& p : v) {
+      const double a = sim::dot(p - lay.origin, lay.axis);
+      if (a < 0.6 * len || a > 0.9 * len) continue;
+      zlo = std::min(zlo, p.z);
+      zhi = std::max(zhi, p.z);
+      ylo = std::min(ylo, p.y);
+      yhi = std::max(yhi, p.y);
+    }
+    const double h = zhi - zlo, d = 2 * lay.radius;
+    std::printf("[demo 30 s] limb %zu: silhouette height %.1f mm, diameter %.1f mm (%.2f)\n", l, h * 1e3, d * 1e3, h / d);
+    EXPECT_GE(h / d, 0.6) << "limb " << l;
+    EXPECT_LE(h / d, 1.3) << "limb " << l;
+    across[l] = {ylo, yhi};
+  }
+  // A lies at +y, B at -y: the silhouettes across do not overlap by more than the contact thickness.
+  EXPECT_GE(across[0].first - across[1].second, -sc->limbs[0].particle_radius * 2);
 }
 
 // One applied sample moved by 1 mm: replay diverges at exactly its step and names what differs at
@@ -358,7 +465,11 @@ TEST(ReplayCli, CheckpointReplayEqualsFullReplay) {
   EXPECT_EQ(cps.front().step, 0);
   sim::World full(rp.scene());  // the full replay, from the scene
   EXPECT_EQ(sim::serialize_state(full.state()), rd.load_checkpoint(0));
-  int compared = 0;
+  int64_t join_step = -1;
+  for (const sim::Event& e : rd.events())
+    if (e.kind() == "join") join_step = e.step;
+  int compared = 0, stepped_on = 0;
+  bool stepped_after_join = false;
   for (const record::CheckpointInfo& c : cps) {
     if (c.step == 0) continue;
     rp.advance(full, c.step);
@@ -369,15 +480,25 @@ TEST(ReplayCli, CheckpointReplayEqualsFullReplay) {
     const auto w = rp.world_at(c.step);  // restored, no step taken
     EXPECT_EQ(w->step_count(), c.step);
     EXPECT_EQ(w->hash(), *h) << c.step;
-    // And it steps on exactly like the full replay: 250 steps later the recorded hash.
-    if (c.step + 250 <= s.steps) {
+    // And it steps on exactly like the full replay: 250 steps later the recorded hash. From every
+    // 10th checkpoint and from the first one after the join (the topology changed): that a restored
+    // checkpoint steps on like the full replay is shown for every checkpoint by the CLI replay with
+    // two workers (RecordedSessionReplaysBitForBit: each of its segments starts from one), so this
+    // in-process path need not step 250 more from all sixty.
+    const bool after_join = join_step >= 0 && c.step > join_step && !stepped_after_join;
+    if (c.step + 250 <= s.steps && (c.step % 10000 == 0 || after_join)) {
+      stepped_after_join = stepped_after_join || after_join;
+      ++stepped_on;
       const auto w2 = rp.world_at(c.step + 250);
       EXPECT_EQ(w2->hash(), *rd.hash_at(c.step + 249)) << c.step;
     }
     ++compared;
   }
-  std::printf("[checkpoints] %d checkpoints restored with the recorded hash and bytes\n", compared);
+  std::printf("[checkpoints] %d checkpoints restored with the recorded hash and bytes, %d stepped on 250 steps\n",
+              compared, stepped_on);
   EXPECT_EQ(compared, static_cast<int>(cps.size()) - 1);
+  EXPECT_GE(stepped_on, 2);
+  if (using_expert()) EXPECT_TRUE(stepped_after_join);
 }
 
 // Live NDJSON samples on a pipe; SIGKILL while the recorder still waits for input. The file is a
