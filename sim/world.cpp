@@ -124,12 +124,23 @@ StepResult World::step(const InputFrame& frame) {
   }
   integrator_->advance(*scene_, state_, &r.integrator, &terms_);
   if (!scene_->contact.present) resolve_table_contact(*scene_, radius_, state_);
+  // A tool collider that pushes a particle does work even when the contact's velocity impulse (the
+  // tool force) is zero: a forceps jaw that opens or closes sweeps particles out of its capsule by
+  // position, and the tool's rotation within the step is not in the relative velocity.
+  std::vector<Vec3> before_tools;
+  if (check_energy) before_tools = state_.x;
   resolve_tool_contacts(ctx, state_);
+  bool tool_pushed = false;
+  for (size_t i = 0; i < before_tools.size() && !tool_pushed; ++i) {
+    const Vec3& a = before_tools[i];
+    const Vec3& b = state_.x[i];
+    tool_pushed = a.x != b.x || a.y != b.y || a.z != b.z;
+  }
   r.stability = check_stability(*scene_, state_);
   r.stability.cg_capped = r.integrator.capped;
   if (check_energy && r.stability.stable) {
     // Without tool work (no grasp, no tool moved a particle, no firing) the energy may not grow.
-    bool tool_moved = false;
+    bool tool_moved = tool_pushed;
     for (const ToolState& t : state_.tools) tool_moved = tool_moved || norm2(t.force) > 0;
     const double e1 = mechanical_energy();
     if (anchors0 == 0 && state_.anchors.empty() && !tool_moved && !driven && topo0 == state_.topology_version &&
