@@ -39,6 +39,7 @@
 #include "replay/session_replay.hpp"
 #include "sim/input_source.hpp"
 #include "sim/split_join.hpp"
+#include "sim/state_editor.hpp"
 #include "sim/world.hpp"
 
 namespace fs = std::filesystem;
@@ -341,7 +342,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   // expert session's count), then 0.2 s of settling with no input.
   auto scene = std::make_shared<const sim::Scene>(sim::load_scene(common::data_dir() + "/side_to_side.json"));
   sim::World w(scene);
-  sim::split_and_join(w.mutable_state(), w.limbs(), bench::facing_fire(w.state(), w.limbs(), 9));
+  sim::split_and_join(sim::testing::edit_state(w), w.limbs(), bench::facing_fire(w.state(), w.limbs(), 9));
   bench::step_n(w, 200);
   const replay::Camera cam = replay::camera_for(*scene, "");
   replay::FrameGeometry geo;

@@ -17,6 +17,7 @@
 #include "record/session_reader.hpp"
 #include "sim/forces.hpp"
 #include "sim/serialize.hpp"
+#include "sim/state_editor.hpp"
 #include "sim/tool_geometry.hpp"
 
 namespace {
@@ -286,7 +287,7 @@ std::vector<Case> cases(bool quick) {
              "length; in-layer links unchanged), released";
     c.setup = [](sim::World& w) {
       const sim::LimbLayout& lay = w.limbs()[0];
-      sim::State& s = w.mutable_state();
+      sim::State& s = sim::testing::edit_state(w);
       const double x_pin = s.x[lay.particle(lay.layers - 1, 0)].x;
       for (uint32_t p = 0; p < lay.particle_count(); ++p) {
         Vec3& x = s.x[lay.first_particle + p];
@@ -329,7 +330,7 @@ std::vector<Case> cases(bool quick) {
              "the place of C - j): their quads point inwards; released";
     c.setup = [](sim::World& w) {
       const sim::LimbLayout& lay = w.limbs()[0];
-      sim::State& s = w.mutable_state();
+      sim::State& s = sim::testing::edit_state(w);
       const std::vector<Vec3> x0 = s.x;
       for (int i = 0; i < 5; ++i)
         for (int j = 0; j < lay.per_layer; ++j) s.x[lay.particle(i, j)] = x0[lay.particle(i, lay.per_layer - j)];
@@ -346,7 +347,7 @@ std::vector<Case> cases(bool quick) {
                         factor, 62.5e-6 * factor);
     c.setup = [factor](sim::World& w) {
       const sim::LimbLayout& lay = w.limbs()[0];
-      sim::State& s = w.mutable_state();
+      sim::State& s = sim::testing::edit_state(w);
       for (int j = 0; j < lay.per_layer; ++j) {
         const uint32_t p = lay.particle(10, j);
         s.mass[p] *= factor;

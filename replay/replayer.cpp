@@ -1,5 +1,5 @@
 // replay::Replayer: a session's scene rebuilt from the file alone and worlds at any step, restored
-// from the latest checkpoint and stepped with the recorded frames through sim::run_steps.
+// from the latest checkpoint (on the one compiled sim::Model) and stepped with the recorded frames through sim::run_steps.
 #include "replay/session_replay.hpp"
 
 #include "sim/error.hpp"
@@ -14,7 +14,7 @@ std::shared_ptr<const sim::Scene> scene_of(const record::SessionReader& r) {
       sim::parse_scene(r.scene_json(), r.path() + ":meta.scene_json", ".", &blobs));
 }
 
-Replayer::Replayer(const std::string& path) : reader_(path), scene_(scene_of(reader_)), feed_(reader_) {
+Replayer::Replayer(const std::string& path) : reader_(path), model_(sim::Model::compile(scene_of(reader_))), feed_(reader_) {
   const auto h = reader_.hashes();
   steps_ = h.empty() ? 0 : h.back().step + 1;
 }
@@ -31,7 +31,7 @@ sim::RunOutcome Replayer::advance(sim::World& w, int64_t to_step, const std::vec
 std::unique_ptr<sim::World> Replayer::world_at(int64_t step) {
   std::unique_ptr<sim::World> w;
   const auto c = reader_.checkpoint_at_or_before(step);
-  if (c) w = std::make_unique<sim::World>(scene_, sim::deserialize_state(reader_.load_checkpoint(*c),
+  if (c) w = std::make_unique<sim::World>(model_, sim::deserialize_state(reader_.load_checkpoint(*c),
                                                                          reader_.path() + ":checkpoints@" +
                                                                              std::to_string(*c)));
   else if (const auto cps = reader_.checkpoints(); !cps.empty())
@@ -39,7 +39,7 @@ std::unique_ptr<sim::World> Replayer::world_at(int64_t step) {
     throw sim::InputError(reader_.path(), "checkpoints",
                           "the session starts at step " + std::to_string(cps.front().step) + " (an excerpt); step " +
                               std::to_string(step) + " is before it");
-  else w = std::make_unique<sim::World>(scene_);
+  else w = std::make_unique<sim::World>(model_);
   advance(*w, step);
   return w;
 }

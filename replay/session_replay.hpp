@@ -31,7 +31,9 @@ class Replayer {
   Replayer(const Replayer&) = delete;  // feed_ points at reader_
   Replayer& operator=(const Replayer&) = delete;
   const record::SessionReader& reader() const { return reader_; }
-  std::shared_ptr<const sim::Scene> scene() const { return scene_; }
+  std::shared_ptr<const sim::Scene> scene() const { return model_->scene_ptr(); }
+  // The scene compiled once (sim/model.hpp): every World this replayer makes shares it.
+  const std::shared_ptr<const sim::Model>& model() const { return model_; }
 
   // A world at State::step == step: restored from the latest checkpoint at or before `step` and
   // stepped forward with the recorded samples. step 0 without checkpoints builds from the scene.
@@ -45,7 +47,7 @@ class Replayer {
 
  private:
   record::SessionReader reader_;
-  std::shared_ptr<const sim::Scene> scene_;
+  std::shared_ptr<const sim::Model> model_;
   int64_t steps_ = 0;
   SampleFeed feed_;  // reads reader_
 };
@@ -67,7 +69,7 @@ class Replayer {
 // c_{i+1} stores), with the differing parts.
 //
 // Parallel (jobs > 1). Workers (the calling thread and jobs - 1 threads, each with its own
-// SessionReader and World, sharing the immutable Scene) take segments from a shared counter in step
+// SessionReader and World, sharing the replayer's immutable sim::Model) take segments from a shared counter in step
 // order. The outcome is that of the earliest segment that ends the verification (a divergence, an
 // unstable step, an error): segments after it are cancelled (their results could not be reported),
 // segments before it always finish. So the report is identical to the serial one (jobs = 1, which

@@ -99,7 +99,7 @@ struct Outcome {
 // State shared by the workers of one verify() call.
 struct Shared {
   const VerifyOptions* options = nullptr;
-  std::shared_ptr<const sim::Scene> scene;  // immutable: shared by every World
+  std::shared_ptr<const sim::Model> model;  // immutable: shared by every World (no grid is rebuilt)
   std::vector<Segment> segments;
   std::vector<int64_t> checkpoints;         // every checkpoint's step (locating a divergence)
   std::vector<Outcome> outcomes;            // one per segment, each written by one worker
@@ -242,7 +242,7 @@ class Worker {
     } else if (!world_ || world_->step_count() != seg.from) {
       // Trusted because segment i - 1's chain link compares the replayed state with these bytes.
       std::string bytes = rd_.load_checkpoint(seg.from);
-      world_ = std::make_unique<sim::World>(sh_.scene, sim::deserialize_state(bytes, where(rd_, seg.from)));
+      world_ = std::make_unique<sim::World>(sh_.model, sim::deserialize_state(bytes, where(rd_, seg.from)));
       sh_.offer_decoded(seg.from, std::move(bytes));
     }
     feed_.load(seg.from, seg.to);
@@ -344,7 +344,7 @@ VerifyReport verify(const std::string& path, const VerifyOptions& o) {
       return rep;
     }
   } else {
-    w = std::make_unique<sim::World>(rp.scene());
+    w = std::make_unique<sim::World>(rp.model());
     // The state built from the stored scene must be the recorded initial state, byte for byte.
     if (rd.checkpoint_at_or_before(0)) {
       const std::string s0 = rd.load_checkpoint(0);
@@ -362,7 +362,7 @@ VerifyReport verify(const std::string& path, const VerifyOptions& o) {
 
   Shared sh;
   sh.options = &o;
-  sh.scene = rp.scene();
+  sh.model = rp.model();
   for (const record::CheckpointInfo& c : cps) sh.checkpoints.push_back(c.step);
   for (int64_t from = rep.start_step; from < end;) {
     const auto c = std::upper_bound(sh.checkpoints.begin(), sh.checkpoints.end(), from);

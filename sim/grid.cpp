@@ -1,5 +1,7 @@
 #include "sim/grid.hpp"
 
+#include <atomic>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -33,7 +35,14 @@ uint32_t expected_cross_layer_links(int L, int C, int K) {
   return n;
 }
 
+namespace {
+std::atomic<uint64_t> g_build_limb_calls{0};
+}  // namespace
+
+uint64_t build_limb_calls() { return g_build_limb_calls.load(std::memory_order_relaxed); }
+
 LimbLayout build_limb(const LimbSpec& spec, const TriMesh& local_mesh, uint16_t limb_index, State& s) {
+  g_build_limb_calls.fetch_add(1, std::memory_order_relaxed);
   if (spec.layers < 2) throw InputError("", "limbs[" + spec.name + "].grid.layers", "need at least 2 layers");
   if (spec.per_layer < 3)
     throw InputError("", "limbs[" + spec.name + "].grid.particles_per_layer", "need at least 3 particles per layer");

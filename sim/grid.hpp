@@ -64,6 +64,9 @@ uint32_t expected_cross_layer_links(int L, int C, int K);
 // Appends one limb's particles, links and quads to the state. `local_mesh` is the limb's mesh in
 // its own frame (axis along z); the placement of `spec` maps it into the world.
 LimbLayout build_limb(const LimbSpec& spec, const TriMesh& local_mesh, uint16_t limb_index, State& s);
+// How many times build_limb ran in this process (sim::Model::compile is its only caller outside
+// tests): lets a test prove that restoring a checkpoint builds no grid.
+uint64_t build_limb_calls();
 
 // How far the particles of a limb lie from its mesh surface at rest (world_mesh: the rest mesh in the
 // world frame, the state at rest), mm. Brute force: for reports and tests, not for the step.

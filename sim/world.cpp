@@ -24,68 +24,36 @@ int64_t step_end_time_us(double dt, int64_t k) {
   return static_cast<int64_t>(std::floor(static_cast<double>(k + 1) * dt_us));
 }
 
-// The limbs' grids, with their wall material (links, shear links, masses) and hinges. Both
-// constructors run it, so the layouts (first link of each limb) are the same.
-void World::build_limbs(State& s) {
-  const Scene& sc = *scene_;
-  limbs_.clear();
-  std::vector<double> plate(sc.limbs.size(), 0), beta(sc.limbs.size(), 0);
-  for (size_t l = 0; l < sc.limbs.size(); ++l) {
-    limbs_.push_back(build_limb(sc.limbs[l], sc.local_meshes[l], static_cast<uint16_t>(l), s));
-    plate[l] = apply_wall_material(sc.limbs[l], limbs_.back(), s);
-    beta[l] = sc.limbs[l].wall.beta;
-  }
-  build_hinges(s, plate, beta);
-}
+World::World(std::shared_ptr<const Scene> scene) : World(Model::compile(std::move(scene))) {}
 
-World::World(std::shared_ptr<const Scene> scene) : scene_(std::move(scene)) {
-  const Scene& sc = *scene_;
-  build_limbs(state_);
-  for (size_t l = 0; l < sc.limbs.size(); ++l)
-    state_.meshes.push_back(bind_mesh(sc.rest_meshes[l], state_, limbs_[l]));
-  init_tools(sc, state_);
-  state_.warm_dv.assign(state_.x.size(), Vec3{});
-  build_static();
-}
+World::World(std::shared_ptr<const Model> model)
+    : model_(std::move(model)), state_(model_->initial_state()), integrator_(make_integrator(scene().integrator)) {}
 
-World::World(std::shared_ptr<const Scene> scene, State restored) : scene_(std::move(scene)) {
-  // Rebuild the layouts from the scene on a scratch state, then take the restored state whole.
-  State scratch;
-  const Scene& sc = *scene_;
-  build_limbs(scratch);
-  if (scratch.x.size() != restored.x.size() || restored.tools.size() != sc.tools.size())
+World::World(std::shared_ptr<const Model> model, State restored)
+    : model_(std::move(model)), integrator_(make_integrator(scene().integrator)) {
+  const Scene& sc = scene();
+  const State& init = model_->initial_state();
+  if (restored.x.size() != model_->particle_count() || restored.tools.size() != sc.tools.size() ||
+      restored.meshes.size() != init.meshes.size())
     throw InputError(sc.path, "checkpoint", "the restored state does not belong to this scene (" +
-                                                std::to_string(restored.x.size()) + " particles, scene has " +
-                                                std::to_string(scratch.x.size()) + ")");
+                                                std::to_string(restored.x.size()) + " particles, " +
+                                                std::to_string(restored.tools.size()) + " tools; scene has " +
+                                                std::to_string(model_->particle_count()) + " particles, " +
+                                                std::to_string(sc.tools.size()) + " tools)");
   state_ = std::move(restored);
-  build_static();
-}
-
-void World::build_static() {
-  radius_.assign(state_.x.size(), 0);
-  particle_limb_.assign(state_.x.size(), 0);
-  for (size_t l = 0; l < limbs_.size(); ++l)
-    for (uint32_t p = 0; p < limbs_[l].particle_count(); ++p) {
-      radius_[limbs_[l].first_particle + p] = scene_->limbs[l].particle_radius;
-      particle_limb_[limbs_[l].first_particle + p] = static_cast<uint16_t>(l);
-    }
-  integrator_ = make_integrator(scene_->integrator);
-  double m = 0, len = 0;
-  for (size_t i = 0; i < state_.x.size(); ++i)
-    if (state_.inv_mass[i] > 0) m += state_.mass[i];
-  for (const LimbLayout& l : limbs_) len = std::max(len, l.layer_spacing * (l.layers - 1));
-  energy_scale_ = m * norm(scene_->gravity) * len;
 }
 
 double World::mechanical_energy() const {
+  const Scene& sc = scene();
+  const std::vector<double>& radius = model_->particle_radius();
   double table = 0;  // the table penalty's energy (sim/tissue_contact.hpp)
-  if (scene_->contact.present && scene_->table.present)
+  if (sc.contact.present && sc.table.present)
     for (size_t i = 0; i < state_.x.size(); ++i) {
       if (!(state_.inv_mass[i] > 0)) continue;
-      const double depth = (scene_->table.height + radius_[i] + scene_->contact.margin) - state_.x[i].z;
-      if (depth > 0) table += 0.5 * scene_->contact.table_stiffness * depth * depth;
+      const double depth = (sc.table.height + radius[i] + sc.contact.margin) - state_.x[i].z;
+      if (depth > 0) table += 0.5 * sc.contact.table_stiffness * depth * depth;
     }
-  return (((kinetic_energy(state_) + gravity_energy(*scene_, state_)) + elastic_energy(state_)) +
+  return (((kinetic_energy(state_) + gravity_energy(sc, state_)) + elastic_energy(state_)) +
           bending_energy(state_)) + table;
 }
 
@@ -97,6 +65,7 @@ StepResult World::step(const InputFrame& frame) {
     r.stability.reason = "the simulation was stopped by an earlier instability";
     return r;
   }
+  const Scene& sc = scene();
   const ToolContext ctx = tool_context();
   r.samples = apply_input(ctx, state_, frame, r.events);
   FireRequest fire;
@@ -104,8 +73,8 @@ StepResult World::step(const InputFrame& frame) {
   // Energy check on every 10th step (both energies within the step: no history outside the state).
   // XPBD is left out: it takes hinges and contacts as constraints linearised at the step start,
   // which is not energy-consistent at first contact (a false alarm, not a runaway).
-  const bool check_energy = scene_->stability.energy_check && state_.step % 10 == 0 &&
-                            scene_->integrator.kind != IntegratorKind::Xpbd;
+  const bool check_energy = sc.stability.energy_check && state_.step % 10 == 0 &&
+                            sc.integrator.kind != IntegratorKind::Xpbd;
   const double e0 = check_energy ? mechanical_energy() : 0.0;
   bool driven = false;  // pinned particles moved from outside (kinematic work, as a tool's)
   if (check_energy)
@@ -117,13 +86,13 @@ StepResult World::step(const InputFrame& frame) {
   // scene declares contact; otherwise the table is the old post-step projection).
   terms_.clear();
   bending_terms(state_, terms_);
-  if (scene_->contact.present) {
+  if (sc.contact.present) {
     const auto c0 = std::chrono::steady_clock::now();
-    contact_.terms(*scene_, state_, radius_, particle_limb_, terms_, &r.contact);
+    contact_.terms(sc, state_, model_->particle_radius(), model_->particle_limb(), terms_, &r.contact);
     r.timings.contact_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - c0).count();
   }
-  integrator_->advance(*scene_, state_, &r.integrator, &terms_);
-  if (!scene_->contact.present) resolve_table_contact(*scene_, radius_, state_);
+  integrator_->advance(sc, state_, &r.integrator, &terms_);
+  if (!sc.contact.present) resolve_table_contact(sc, model_->particle_radius(), state_);
   // A tool collider that pushes a particle does work even when the contact's velocity impulse (the
   // tool force) is zero: a forceps jaw that opens or closes sweeps particles out of its capsule by
   // position, and the tool's rotation within the step is not in the relative velocity.
@@ -136,7 +105,7 @@ StepResult World::step(const InputFrame& frame) {
     const Vec3& b = state_.x[i];
     tool_pushed = a.x != b.x || a.y != b.y || a.z != b.z;
   }
-  r.stability = check_stability(*scene_, state_);
+  r.stability = check_stability(sc, state_);
   r.stability.cg_capped = r.integrator.capped;
   if (check_energy && r.stability.stable) {
     // Without tool work (no grasp, no tool moved a particle, no firing) the energy may not grow.
@@ -144,10 +113,10 @@ StepResult World::step(const InputFrame& frame) {
     for (const ToolState& t : state_.tools) tool_moved = tool_moved || norm2(t.force) > 0;
     const double e1 = mechanical_energy();
     if (anchors0 == 0 && state_.anchors.empty() && !tool_moved && !driven && topo0 == state_.topology_version &&
-        e1 - e0 > 0.01 * energy_scale_) {
+        e1 - e0 > 0.01 * energy_scale()) {
       r.stability.stable = false;
       r.stability.reason = "mechanical energy grew without work from a tool";
-      r.stability.value = (e1 - e0) / energy_scale_;
+      r.stability.value = (e1 - e0) / energy_scale();
       r.stability.remedy = r.integrator.capped ? "the implicit solver stopped at its iteration cap: raise "
                                                  "integrator.cg_max_iterations or lower dt_s"
                                                : "lower dt_s, or use the implicit_euler integrator";
@@ -168,11 +137,12 @@ void World::on_fire(const FireRequest& fire, StepResult& out) {
   Events& ev = out.events;
   // Split then join in this very step (paper 5.2: no intermediate result). Forks deeper than the
   // limbs cut at most L - 1 layers (the last cut layer needs a partially split quad after it).
+  const std::vector<LimbLayout>& limbs = model_->limbs();
   FireRequest f = fire;
   int requested = -1;
-  if (f.limb_a >= 0 && f.limb_b >= 0 && static_cast<size_t>(f.limb_a) < limbs_.size() &&
-      static_cast<size_t>(f.limb_b) < limbs_.size()) {
-    const int max_lc = std::min(limbs_[f.limb_a].layers, limbs_[f.limb_b].layers) - 1;
+  if (f.limb_a >= 0 && f.limb_b >= 0 && static_cast<size_t>(f.limb_a) < limbs.size() &&
+      static_cast<size_t>(f.limb_b) < limbs.size()) {
+    const int max_lc = std::min(limbs[f.limb_a].layers, limbs[f.limb_b].layers) - 1;
     if (f.layers_cut > max_lc) {
       requested = f.layers_cut;
       f.layers_cut = max_lc;
@@ -180,7 +150,7 @@ void World::on_fire(const FireRequest& fire, StepResult& out) {
   }
   const SplitJoinOptions opt;
   try {
-    const SplitJoinResult r = split_and_join(state_, limbs_, f, opt);
+    const SplitJoinResult r = split_and_join(state_, limbs, f, opt);
     for (Event& e : split_join_events(state_.step, f, r, opt, requested)) ev.push_back(std::move(e));
     out.timings.split_us = r.split_us;
     out.timings.join_us = r.join_us;

@@ -1,4 +1,4 @@
-// sim::World: one scene, its evolving state, and step(frame) advancing exactly one fixed dt.
+// sim::World: a compiled model, its evolving state, and step(frame) advancing exactly one fixed dt.
 #pragma once
 #include <cstdint>
 #include <memory>
@@ -9,6 +9,7 @@
 #include "sim/grid.hpp"
 #include "sim/input.hpp"
 #include "sim/integrator.hpp"
+#include "sim/model.hpp"
 #include "sim/scene.hpp"
 #include "sim/stability.hpp"
 #include "sim/state.hpp"
@@ -33,28 +34,39 @@ struct StepResult {
   StepTimings timings;
 };
 
+namespace testing {
+class StateEditor;  // sim/state_editor.hpp: the named way tests and benches edit a state
+}
+
+// A World is a Model (everything static, shared read-only, sim/model.hpp) plus a State (everything
+// the step changes) and the step's scratch (integrator, contact cache).
 class World {
  public:
+  // Compiles a Model of its own from the scene (one grid construction).
   explicit World(std::shared_ptr<const Scene> scene);
-  // Resumes from a restored state (checkpoint); the scene must be the one it was made with.
-  World(std::shared_ptr<const Scene> scene, State restored);
+  // Starts from the model's initial state (no grid construction).
+  explicit World(std::shared_ptr<const Model> model);
+  // Resumes from a restored state (checkpoint) made with this model. Builds nothing: the layouts,
+  // radii and limb map come from the model; throws InputError when the state does not fit it.
+  World(std::shared_ptr<const Model> model, State restored);
   World(const World&) = delete;
   World& operator=(const World&) = delete;
 
-  const Scene& scene() const { return *scene_; }
-  std::shared_ptr<const Scene> scene_ptr() const { return scene_; }
+  const Model& model() const { return *model_; }
+  const std::shared_ptr<const Model>& model_ptr() const { return model_; }
+  const Scene& scene() const { return model_->scene(); }
+  std::shared_ptr<const Scene> scene_ptr() const { return model_->scene_ptr(); }
   const State& state() const { return state_; }
-  State& mutable_state() { return state_; }  // for split/join and tests; bump topology_version
-  const std::vector<LimbLayout>& limbs() const { return limbs_; }
-  const std::vector<double>& particle_radius() const { return radius_; }
-  const std::vector<uint16_t>& particle_limb() const { return particle_limb_; }
-  ToolContext tool_context() const { return {*scene_, limbs_, radius_, particle_limb_}; }
+  const std::vector<LimbLayout>& limbs() const { return model_->limbs(); }
+  const std::vector<double>& particle_radius() const { return model_->particle_radius(); }
+  const std::vector<uint16_t>& particle_limb() const { return model_->particle_limb(); }
+  ToolContext tool_context() const { return model_->tool_context(); }
 
   // Advances one dt. After an unstable step the world refuses to step again (returns stable=false).
   StepResult step(const InputFrame& frame);
   uint64_t hash() const;
   int64_t step_count() const { return state_.step; }
-  double time() const { return static_cast<double>(state_.step) * scene_->dt; }
+  double time() const { return static_cast<double>(state_.step) * scene().dt; }
   bool stopped() const { return stopped_; }
 
   // Skinned vertex positions of limb `limb` (computed on demand, not part of the step).
@@ -63,21 +75,16 @@ class World {
   // Mechanical energy (J): kinetic + gravity + links, anchors and hinges (contact penalties left out),
   // and the scale m g L the energy check compares a step's growth with.
   double mechanical_energy() const;
-  double energy_scale() const { return energy_scale_; }
+  double energy_scale() const { return model_->energy_scale(); }
 
  private:
-  void build_limbs(State& s);
-  void build_static();
+  friend class testing::StateEditor;
   void on_fire(const FireRequest& fire, StepResult& out);
-  std::shared_ptr<const Scene> scene_;
+  std::shared_ptr<const Model> model_;
   State state_;
-  std::vector<LimbLayout> limbs_;
-  std::vector<double> radius_;
-  std::vector<uint16_t> particle_limb_;
   std::unique_ptr<Integrator> integrator_;
   TissueContact contact_;
   ForceTerms terms_;               // scratch of the step
-  double energy_scale_ = 0;
   bool stopped_ = false;
 };
 

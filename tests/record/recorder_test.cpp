@@ -24,6 +24,7 @@
 #include "replay/session_replay.hpp"
 #include "sim/input_source.hpp"
 #include "sim/serialize.hpp"
+#include "sim/state_editor.hpp"
 #include "sim/world.hpp"
 
 namespace {
@@ -356,7 +357,7 @@ TEST(Recorder, NeverCheckpointsANonFiniteState) {
   {
     record::Recorder rec(db, world, ro);
     o = run(world, *src, rec, 99);  // steps 0 .. 98: checkpoints 0 and 50
-    world.mutable_state().x[7].y = std::numeric_limits<double>::quiet_NaN();
+    sim::testing::edit_state(world).x[7].y = std::numeric_limits<double>::quiet_NaN();
     const Observed last = run(world, *src, rec, 1);  // step 99: unstable, a checkpoint due at 100
     ASSERT_EQ(last.events.size(), 1u);
     o.events = last.events;

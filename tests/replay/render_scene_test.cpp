@@ -33,6 +33,7 @@
 #include "sim/hash.hpp"
 #include "sim/scene.hpp"
 #include "sim/split_join.hpp"
+#include "sim/state_editor.hpp"
 #include "sim/world.hpp"
 #include "tests/cli/cli_helpers.hpp"
 #include "tests/replay/fixtures.hpp"
@@ -411,7 +412,7 @@ TEST(RenderScene, OsmesaAndEglAgreeOnTheDefaultScene) {
   auto egl = replay::Renderer::create(Backend::Egl, kW, kH);
   auto osm = replay::Renderer::create(Backend::OSMesa, kW, kH);
   for (int joined = 0; joined < 2; ++joined) {
-    if (joined) sim::split_and_join(w.mutable_state(), w.limbs(), fire_for(w.state(), w.limbs(), 9));
+    if (joined) sim::split_and_join(sim::testing::edit_state(w), w.limbs(), fire_for(w.state(), w.limbs(), 9));
     replay::FrameGeometry geo;
     replay::build_frame(w, cam, joined ? "t 0.000 s  fired" : "t 0.000 s  idle", &geo);
     const Image a = egl->render(geo.frame), b = osm->render(geo.frame);
@@ -528,7 +529,7 @@ TEST(RenderScene, StapleLineAppearsWhereTheSeamIsAfterADirectJoin) {
   const auto scene = default_scene();
   const sim::World before(scene);
   sim::World after(scene);
-  const sim::SplitJoinResult res = sim::split_and_join(after.mutable_state(), after.limbs(), fire_for(after.state(), after.limbs(), 9));
+  const sim::SplitJoinResult res = sim::split_and_join(sim::testing::edit_state(after), after.limbs(), fire_for(after.state(), after.limbs(), 9));
   ASSERT_EQ(res.join.seam_links_added, 18);
   ASSERT_EQ(seam_midpoints(after)[0].size(), 9u);
   ASSERT_EQ(seam_midpoints(after)[1].size(), 9u);

@@ -10,6 +10,7 @@
 
 #include "scoring/metrics.hpp"
 #include "sim/scene.hpp"
+#include "sim/state_editor.hpp"
 #include "sim/world.hpp"
 #include "record/event_json.hpp"
 
@@ -349,7 +350,7 @@ TEST(ScoringConstructed, StrainAboveTheLimitOnAStretchedParticle) {
   so.after_step(w, {}, none);
   EXPECT_EQ(so.steps_over, 0);
   const uint32_t p = w.limbs()[0].particle(5, 3);
-  w.mutable_state().x[p] += Vec3{0, 0, 0.05};
+  sim::testing::edit_state(w).x[p] += Vec3{0, 0, 0.05};
   so.after_step(w, {}, none);
   so.after_step(w, {}, none);
   std::vector<Metric> m;
@@ -366,7 +367,7 @@ TEST(ScoringConstructed, StrainAboveTheLimitOnAStretchedParticle) {
 // 10 mm from the plane (scene geometry; tolerance 0.05 mm for the mesh-fitted rest circle).
 TEST(ScoringConstructed, AntimesentericParticlesFromTheCuttingPlane) {
   sim::World w(default_scene());
-  sim::State& st = w.mutable_state();
+  sim::State& st = sim::testing::edit_state(w);
   st.tools[1].position = {-0.008, 0.006, 0.0075};
   st.tools[2].position = {-0.008, -0.006, 0.0075};
   st.tools[1].orientation = st.tools[2].orientation = sim::Quat{};

@@ -17,6 +17,7 @@
 #include "sim/serialize.hpp"
 #include "sim/skinning.hpp"
 #include "sim/tube.hpp"
+#include "sim/state_editor.hpp"
 #include "sim/world.hpp"
 
 namespace {
@@ -661,7 +662,7 @@ TEST(SplitJoin, SeamStaysClosedInMotion) {
   f.layers_cut = 10;
   f.jc_a = facing_link(world.state(), limbs[0], limbs[1]);
   f.jc_b = matching_link(world.state(), limbs[1], limbs[0], f.jc_a);
-  const sim::SplitJoinResult r = sim::split_and_join(world.mutable_state(), limbs, f);
+  const sim::SplitJoinResult r = sim::split_and_join(sim::testing::edit_state(world), limbs, f);
   const sim::TriMesh a0 = [&] {
     sim::TriMesh m;
     world.skinned_vertices(0, m.vertices);
@@ -682,7 +683,7 @@ TEST(SplitJoin, SeamStaysClosedInMotion) {
     sim::det::sincos(sim::det::kPi * t, &sn, &cs);
     const Vec3 off{0, 0.015 * (1 - cs), 0.020 * sn};
     const Vec3 vel{0, 0.015 * sim::det::kPi * sn, 0.020 * sim::det::kPi * cs};
-    sim::State& s = world.mutable_state();
+    sim::State& s = sim::testing::edit_state(world);
     for (int j = 0; j < A.per_layer; ++j) {
       s.x[A.particle(far, j)] = x0[j] + off;
       s.v[A.particle(far, j)] = vel;

@@ -121,7 +121,7 @@ TEST(StepLoop, NoOtherLoopOverWorldStep) {
       "tests/sim/numerics_test.cpp",      // World::step: integrator numerics and the stability detector
       "tests/sim/tools_test.cpp",         // World::step: what one step does with tool input
       "tests/sim/input_test.cpp",         // World::step: sample acceptance and application rules
-      "tests/sim/split_join_test.cpp",    // prescribes particle motion through mutable_state between steps
+      "tests/sim/split_join_test.cpp",    // prescribes particle motion through sim::testing::StateEditor between steps
       "tests/sim/tissue_shape_test.cpp",  // World::step: shape, contact and energy of the tissue model per step
       "tests/sim/contact_cache_test.cpp", // World::step: its contact list against a fresh broadphase per step
   };
@@ -179,6 +179,31 @@ TEST(Layering, BenchIncludesNoCliHeader) {
   std::ostringstream msg;
   for (const std::string& f : found) msg << "\n  " << f;
   EXPECT_TRUE(found.empty()) << msg.str();
+}
+
+}  // namespace
+
+namespace {
+
+// A session's state changes only through World::step: the simulator, recorder, replay, scoring and
+// the CLI never edit it from outside (sim::testing::StateEditor is for tests and benches only).
+TEST(Layering, NoStateEditorOutsideTestsAndBenches) {
+  const std::regex use(R"(StateEditor|edit_state\s*\(|mutable_state\s*\()");
+  std::vector<std::string> found;
+  for (const char* dir : {"sim", "record", "replay", "scoring", "cli", "common"}) {
+    if (!fs::exists(kSrc + "/" + dir)) continue;
+    for (const fs::directory_entry& e : fs::recursive_directory_iterator(kSrc + "/" + dir)) {
+      const std::string rel = fs::relative(e.path(), kSrc).generic_string();
+      if (!e.is_regular_file() || rel == "sim/state_editor.hpp" || rel == "sim/world.hpp") continue;
+      std::ifstream in(e.path());
+      std::string line;
+      for (int n = 1; std::getline(in, line); ++n)
+        if (std::regex_search(line.substr(0, line.find("//")), use)) found.push_back(rel + ":" + std::to_string(n));
+    }
+  }
+  std::ostringstream msg;
+  for (const std::string& f : found) msg << "\n  " << f;
+  EXPECT_TRUE(found.empty()) << "state edited outside World::step:" << msg.str();
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 #include "sim/forces.hpp"
 #include "sim/scene.hpp"
 #include "sim/tool_geometry.hpp"
+#include "sim/state_editor.hpp"
 #include "sim/world.hpp"
 
 namespace {
@@ -618,7 +619,7 @@ TEST(ToolContact, ForcepsPressDown) {
 TEST(ToolContact, AnchorReactionIsTheToolForce) {
   sim::World w(make_scene(test_scene()));
   const sim::LimbLayout& A = w.limbs()[0];
-  sim::State& st = w.mutable_state();
+  sim::State& st = sim::testing::edit_state(w);
   for (int j : {9, 10, 11}) {
     sim::AnchorSpring a;
     a.particle = A.particle(0, j);

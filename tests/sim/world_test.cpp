@@ -158,7 +158,7 @@ TEST(World, CheckpointRestoreContinuesBitForBit) {
   sim::World a(sc);
   const sim::InputFrame none;
   for (int i = 0; i < 100; ++i) a.step(none);
-  sim::World b(sc, sim::deserialize_state(sim::serialize_state(a.state())));
+  sim::World b(a.model_ptr(), sim::deserialize_state(sim::serialize_state(a.state())));
   EXPECT_EQ(a.hash(), b.hash());
   for (int i = 0; i < 100; ++i) {
     a.step(none);
