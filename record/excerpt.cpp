@@ -126,6 +126,7 @@ ExcerptResult write_excerpt(const std::string& source, const std::string& out, c
     const std::pair<const char*, std::string> copies[] = {
         {"meta", "key, value"},
         {"meshes", "path, size, digest, bytes"},
+        {"limb_meshes", "limb, path, vertex_count, triangle_count, digest, data"},
         {"tools", "id, name"},
         {"samples", "step, seq, tool, time_before_end_us, pos_x_um, pos_y_um, pos_z_um, quat_w, quat_x, quat_y, quat_z,"
                     " jaw, buttons"},

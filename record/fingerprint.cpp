@@ -12,6 +12,7 @@
 #endif
 
 #include "sim/build_info_gen.hpp"
+#include "sim/mesh_io.hpp"
 #include "sim/source_digest_gen.hpp"
 
 namespace record {
@@ -113,6 +114,7 @@ BuildFingerprint current_build() {
   f.system = STAPLESIM_BUILD_SYSTEM;
   f.cpu_features = cpu_features();
   f.source_digest = STAPLESIM_SOURCE_DIGEST;
+  f.importer = sim::importer_version();
   return f;
 }
 

@@ -6,7 +6,8 @@
 
 namespace record {
 
-// This build: version, compiler, flags, build type, system (from sim/build_info_gen.hpp), the
+// This build: version, compiler, flags, build type, system (from sim/build_info_gen.hpp), the mesh
+// importer's version (sim::importer_version(): assimp's aiGetVersionMajor/Minor/Patch/Revision), the
 // digest of its state-path sources (sim/source_digest_gen.hpp, scripts/source_digest.cmake) and the
 // CPU features of the machine it runs on (cpu_features()).
 BuildFingerprint current_build();

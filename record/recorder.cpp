@@ -17,6 +17,7 @@ SessionMeta meta_for(const sim::World& world, const RecorderOptions& o, int64_t 
   m.scene_name = sc.name;
   m.scene_json = sc.json_text;
   m.meshes = sc.mesh_blobs;
+  m.limb_meshes = sim::file_limb_meshes(sc);
   m.seed = sc.seed;
   m.dt = sc.dt;
   m.integrator = sim::integrator_name(sc.integrator.kind);

@@ -7,7 +7,7 @@
 namespace record {
 
 inline constexpr int32_t kApplicationId = 0x5354504C;  // 'STPL' (PRAGMA application_id)
-inline constexpr int32_t kFormatVersion = 2;           // PRAGMA user_version this build writes and reads
+inline constexpr int32_t kFormatVersion = 3;           // PRAGMA user_version this build writes and reads
 inline constexpr std::string_view kFormatName = "staplesim-session";  // meta.format
 
 // The text of schemas/session.sql, embedded at build time.

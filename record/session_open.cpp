@@ -114,6 +114,11 @@ auto fail = [&](const std::string& field, const std::string& what) { throw Input
     fail("user_version", "session format version 1 was written only by pre-release builds of staplesim and is "
                          "not supported (this build reads version " + std::to_string(kFormatVersion) +
                          "); record the session again");
+  if (version == 2)
+    fail("user_version", "session format version 2 stores only the mesh files, which a replay would import again "
+                         "with this machine's assimp; this build reads version " + std::to_string(kFormatVersion) +
+                         " (which stores the welded meshes the simulator used). Replay it with a staplesim "
+                         "built before format 3 (git log -- record/schema.hpp), or record the session again");
   if (version < 1 || version != kFormatVersion)
     fail("user_version", "session format version " + std::to_string(version) + " is not valid");
 

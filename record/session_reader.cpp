@@ -1,8 +1,10 @@
 #include "record/session_reader.hpp"
 
 #include "record/event_json.hpp"
+#include "record/mesh_data.hpp"
 
 #include <charconv>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -153,6 +155,7 @@ SessionMeta SessionReader::session_meta() const {
   out.scene_name = get("scene_name");
   out.scene_json = get("scene_json");
   out.meshes = mesh_blobs();
+  out.limb_meshes = limb_meshes();
   out.seed = parse_number<uint64_t>(get("seed"), impl_->path, "seed");
   out.dt = parse_number<double>(get("dt"), impl_->path, "dt");
   if (!(out.dt > 0)) impl_->fail("meta.dt", "time step must be positive, is " + get("dt"));
@@ -186,6 +189,7 @@ BuildFingerprint SessionReader::fingerprint() const {
   const std::map<std::string, std::string> m = meta();  // optional key: absent means unknown
   const auto digest = m.find("build_source_digest");
   if (digest != m.end()) f.source_digest = digest->second;
+  if (const auto imp = m.find("build_importer"); imp != m.end()) f.importer = imp->second;
   return f;
 }
 
@@ -211,6 +215,27 @@ std::vector<sim::MeshBlob> SessionReader::mesh_blobs() const {
     if (bytes_digest(b.bytes) != static_cast<uint64_t>(s.i64(2)))
       impl_->fail(field, "bytes do not match the recorded digest (corrupt mesh)");
     out.push_back(std::move(b));
+  }
+  return out;
+}
+
+std::vector<sim::LimbMesh> SessionReader::limb_meshes() const {
+  std::vector<sim::LimbMesh> out;
+  Stmt s = impl_->db.prepare("SELECT limb, path, vertex_count, triangle_count, digest, data FROM limb_meshes ORDER BY limb",
+                             "limb_meshes");
+  while (s.step()) {
+    const std::string field = "limb_meshes (limb " + std::to_string(s.i64(0)) + ")";
+    for (int c : {0, 2, 3, 4})
+      if (s.type(c) != SQLITE_INTEGER) impl_->fail(field, "limb, vertex_count, triangle_count or digest is not an INTEGER");
+    if (s.i64(0) < 0 || s.i64(0) > UINT32_MAX) impl_->fail(field, "limb index out of range");
+    const std::string data = s.blob(5);
+    if (bytes_digest(data) != static_cast<uint64_t>(s.i64(4)))
+      impl_->fail(field, "data do not match the recorded digest (corrupt mesh)");
+    sim::LimbMesh m;
+    m.limb = static_cast<uint32_t>(s.i64(0));
+    m.path = s.text(1);
+    m.mesh = decode_welded_mesh(data, s.i64(2), s.i64(3), impl_->path, field);
+    out.push_back(std::move(m));
   }
   return out;
 }

@@ -57,6 +57,8 @@ class SessionReader {
   std::string scene_json() const;
   // Embedded mesh files, ordered by path; size and digest are verified.
   std::vector<sim::MeshBlob> mesh_blobs() const;
+  // The welded limb meshes the simulator used (format 3), ordered by limb; digest and size verified.
+  std::vector<sim::LimbMesh> limb_meshes() const;
   std::vector<std::string> tools() const;  // by id
 
   // Rows with from <= step < to, ordered by (step, seq).

@@ -7,14 +7,16 @@
 
 #include "sim/input.hpp"
 #include "sim/scene.hpp"
+#include "sim/scene_embedded.hpp"
 
 namespace record {
 
-// What a session is about: written once at creation into the meta and meshes tables.
+// What a session is about: written once at creation into the meta, meshes and limb_meshes tables.
 struct SessionMeta {
   std::string scene_name;
   std::string scene_json;             // the exact scene text (sim::Scene::json_text)
   std::vector<sim::MeshBlob> meshes;  // sim::Scene::mesh_blobs
+  std::vector<sim::LimbMesh> limb_meshes;  // the welded meshes the simulator used (sim::file_limb_meshes)
   uint64_t seed = 1;
   double dt = 1e-3;                   // s
   std::string integrator;             // sim::integrator_name(...)
@@ -33,6 +35,7 @@ struct SessionMeta {
 struct BuildFingerprint {
   std::string version, compiler, flags, build_type, system, cpu_features;
   std::string source_digest;  // of the state-path sources (sim/); empty when a file does not say
+  std::string importer;       // the mesh importer, sim::importer_version(); empty when a file does not say
   friend bool operator==(const BuildFingerprint&, const BuildFingerprint&) = default;
 };
 

@@ -19,6 +19,7 @@
 
 #include "record/checkpoint_codec.hpp"
 #include "record/fingerprint.hpp"
+#include "record/mesh_data.hpp"
 #include "record/schema.hpp"
 #include "record/session_lock.hpp"
 #include "record/session_reader.hpp"
@@ -251,6 +252,7 @@ SessionWriter SessionWriter::create(const std::string& path, const SessionMeta& 
     w.meta_text("build_system", fp.system);
     w.meta_text("build_cpu_features", fp.cpu_features);
     w.meta_text("build_source_digest", fp.source_digest);
+    w.meta_text("build_importer", fp.importer);
     w.meta_text("layout_hash", hex64(meta.layout_hash));
     w.meta_text("scene_name", meta.scene_name);
     w.meta_text("scene_json", meta.scene_json);
@@ -286,6 +288,19 @@ SessionWriter SessionWriter::create(const std::string& path, const SessionMeta& 
           .bind(3, static_cast<int64_t>(bytes_digest(m.bytes)))
           .bind_blob(4, m.bytes)
           .run();
+    Stmt ins_limb = w.db.prepare(
+        "INSERT INTO limb_meshes(limb, path, vertex_count, triangle_count, digest, data) VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+        "limb_meshes");
+    for (const sim::LimbMesh& m : meta.limb_meshes) {
+      const std::string data = encode_welded_mesh(m.mesh);
+      ins_limb.bind(1, static_cast<int64_t>(m.limb))
+          .bind_text(2, m.path)
+          .bind(3, static_cast<int64_t>(m.mesh.vertices.size()))
+          .bind(4, static_cast<int64_t>(m.mesh.triangles.size()))
+          .bind(5, static_cast<int64_t>(bytes_digest(data)))
+          .bind_blob(6, data)
+          .run();
+    }
     w.do_commit();  // status 'recording' is on disk before the first step
   } catch (...) {
     impl.reset();

@@ -46,6 +46,10 @@ Compatibility check_compatibility(const record::SessionReader& r) {
   if (!rec.source_digest.empty() && rec.source_digest != now.source_digest)
     c.notes.push_back("state-path sources (sim/) differ: recorded " + rec.source_digest + ", this build " +
                       now.source_digest + " (physics code changed since the recording: a divergence is expected)");
+  // The mesh importer only matters at scene load: the session holds the welded arrays it produced.
+  if (!rec.importer.empty() && rec.importer != now.importer)
+    c.notes.push_back("mesh importer: recorded with " + rec.importer + ", this build has " + now.importer +
+                      " (not used by the replay: the session holds the welded meshes)");
   if (rec.cpu_features != now.cpu_features)
     c.notes.push_back("CPU features: recorded '" + rec.cpu_features + "', here '" + now.cpu_features + "'");
   c.ok = c.problems.empty();

@@ -9,9 +9,9 @@
 namespace replay {
 
 std::shared_ptr<const sim::Scene> scene_of(const record::SessionReader& r) {
-  const std::vector<sim::MeshBlob> blobs = r.mesh_blobs();
+  // The meshes as the recording simulator had them (welded arrays): the importer is not called.
   return std::make_shared<const sim::Scene>(
-      sim::parse_scene(r.scene_json(), r.path() + ":meta.scene_json", ".", &blobs));
+      sim::parse_scene_embedded(r.scene_json(), r.path() + ":meta.scene_json", r.mesh_blobs(), r.limb_meshes()));
 }
 
 Replayer::Replayer(const std::string& path) : reader_(path), model_(sim::Model::compile(scene_of(reader_))), feed_(reader_) {

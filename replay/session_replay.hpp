@@ -22,7 +22,8 @@ struct Compatibility {
 };
 Compatibility check_compatibility(const record::SessionReader& r);
 
-// The session's scene, parsed from its embedded JSON with its embedded meshes.
+// The session's scene, parsed from its embedded JSON with its embedded welded meshes (limb_meshes:
+// the arrays the recording simulator used; the mesh importer is not called).
 std::shared_ptr<const sim::Scene> scene_of(const record::SessionReader& r);
 
 class Replayer {

@@ -1,7 +1,8 @@
--- staplesim session database, format version 2 (DESIGN.md section 4).
+-- staplesim session database, format version 3 (DESIGN.md section 4).
 --
 -- One SQLite file per recorded session. It is the unit of exchange: it embeds the scene JSON and
--- the bytes of every mesh the scene names, so the file alone rebuilds the run bit for bit. The
+-- the bytes of every mesh the scene names and the welded arrays the simulator built from them, so
+-- the file alone rebuilds the run bit for bit, without the replaying machine's mesh importer. The
 -- stock `sqlite3` shell reads it, e.g.
 --   sqlite3 -readonly session.db "SELECT key, value FROM meta"
 --   sqlite3 -readonly session.db "SELECT count(*) FROM samples"
@@ -16,7 +17,8 @@
 --
 -- Identification: application_id 0x5354504C (ASCII 'STPL'); user_version = format version. A
 -- reader refuses a file with another application_id or another user_version (version 1 was
--- written only by pre-release builds and is refused with a message saying so).
+-- written only by pre-release builds; version 2 had no limb_meshes and rebuilt the meshes through
+-- the replaying machine's assimp: both are refused with a message saying what to do).
 --
 -- Writing (record::SessionWriter): WAL journal, synchronous = NORMAL, batched transactions (by
 -- default one commit per 100 steps = 100 ms of simulated time at dt = 1 ms, and one after every
@@ -50,11 +52,11 @@
 -- and a replay from it continues with step s.
 
 PRAGMA application_id = 1398034508;  -- 0x5354504C, 'STPL'
-PRAGMA user_version = 2;             -- format version
+PRAGMA user_version = 3;             -- format version
 
 -- Everything about the session as key/value pairs (values TEXT or INTEGER, see each key).
 --   format               'staplesim-session'
---   format_version       2 (INTEGER; equals user_version)
+--   format_version       3 (INTEGER; equals user_version)
 --   build_version        staplesim version of the recording build
 --   build_compiler       compiler id and version
 --   build_flags          compile flags of the determinism-relevant code
@@ -63,6 +65,9 @@ PRAGMA user_version = 2;             -- format version
 --   build_cpu_features   CPU features of the recording machine, read at run time, space separated
 --   build_source_digest  16 hex digits of SHA-256 over the state-path sources (sim/) of the recording
 --                        build (scripts/source_digest.cmake); may be absent (then unknown)
+--   build_importer       the mesh importer of the recording build, 'assimp MAJOR.MINOR.PATCH (revision
+--                        HEX)' (aiGetVersionMajor/Minor/Patch/Revision); informative only: a replay
+--                        takes the meshes from limb_meshes and never imports (may be absent: unknown)
 --   layout_hash          state serialisation/layout digest, '0x' + 16 hex digits
 --   scene_name           scene name
 --   scene_json           the exact scene JSON text the session was run with
@@ -98,12 +103,27 @@ CREATE TABLE meta (
   value                             -- TEXT or INTEGER
 ) WITHOUT ROWID;
 
--- Mesh files the scene names, embedded so the session rebuilds anywhere.
+-- Mesh files the scene names, embedded as they were read (provenance, excerpts, `sqlite3 ... writefile`).
+-- A replay does not import them: it takes the welded arrays of limb_meshes.
 CREATE TABLE meshes (
   path   TEXT PRIMARY KEY NOT NULL,  -- path as written in the scene JSON
   size   INTEGER NOT NULL,           -- length of bytes
   digest INTEGER NOT NULL,           -- sim::Hasher digest of bytes (64-bit); the shell's sha3(bytes) also works
   bytes  BLOB NOT NULL               -- the file's exact bytes
+);
+
+-- The mesh the simulator used for each limb whose mesh is a file (sim::Scene::local_meshes: imported,
+-- triangulated, welded and scaled to metres, in the limb's frame), as exact doubles. A replay builds
+-- the world from these arrays (sim::parse_scene_embedded); the importer is never called, so another
+-- assimp version on the replaying machine cannot change the run. Generated tubes have no row.
+CREATE TABLE limb_meshes (
+  limb           INTEGER PRIMARY KEY,  -- index in the scene's limbs array
+  path           TEXT NOT NULL REFERENCES meshes(path),  -- the mesh file as written in the scene
+  vertex_count   INTEGER NOT NULL,
+  triangle_count INTEGER NOT NULL,
+  digest         INTEGER NOT NULL,     -- sim::Hasher digest of data (64-bit, as meshes.digest)
+  data           BLOB NOT NULL         -- vertex_count x (x, y, z) float64 then triangle_count x (a, b, c)
+                                       -- uint32 (0-based vertex indices), little endian (record/mesh_data.hpp)
 );
 
 -- Tool names, numbered in order of first appearance in samples (keeps samples rows small).

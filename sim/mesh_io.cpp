@@ -5,11 +5,13 @@
 #include <assimp/Importer.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
+#include <assimp/version.h>
 
 #include <algorithm>
 #include <array>
 #include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -170,6 +172,13 @@ TriMesh weld(const TriMesh& m, double tol) {
     out.triangles.push_back(w);
   }
   return out;
+}
+
+std::string importer_version() {
+  char rev[32];
+  std::snprintf(rev, sizeof rev, "%x", aiGetVersionRevision());
+  return "assimp " + std::to_string(aiGetVersionMajor()) + "." + std::to_string(aiGetVersionMinor()) + "." +
+         std::to_string(aiGetVersionPatch()) + " (revision " + rev + ")";
 }
 
 std::vector<std::string> mesh_import_extensions() {

@@ -1,4 +1,5 @@
-// Mesh files through assimp: OBJ, STL and PLY in (only those importers registered), triangulated
+// Mesh files through assimp (only at scene load: a session replays from the welded arrays it
+// embeds, never through the importer): OBJ, STL and PLY in (only those importers registered), triangulated
 // and welded; OBJ and PLY out. Coordinates are converted by `scale` (file units -> metres on load,
 // metres -> file units on save).
 #pragma once
@@ -26,6 +27,11 @@ void save_mesh(const std::string& path, const std::vector<NamedMesh>& meshes, do
 
 // Merges vertices closer than tol (exact duplicates with tol = 0), drops degenerate triangles.
 TriMesh weld(const TriMesh& m, double tol);
+
+// The importer linked into this build, "assimp MAJOR.MINOR.PATCH (revision HEX)" from
+// aiGetVersionMajor/Minor/Patch/Revision (recorded in a session's build fingerprint; a replay does not
+// use it: a session holds the welded arrays the importer produced, record/mesh_data.hpp).
+std::string importer_version();
 
 // File extensions the restricted importer accepts, lower case, sorted (lets tests prove that only
 // the OBJ, STL and PLY readers are registered).

@@ -9,6 +9,7 @@
 #include "sim/input_file.hpp"
 #include "sim/json_read.hpp"
 #include "sim/mesh_io.hpp"
+#include "sim/scene_embedded.hpp"
 
 namespace sim {
 
@@ -117,8 +118,29 @@ TubeParams parse_tube(const jr::Node& n) {
   return t;
 }
 
-LimbSpec parse_limb(const jr::Node& n, Scene& sc, const std::string& base_dir, const std::vector<MeshBlob>* blobs,
+// Where a limb's mesh file comes from: the disk (blobs == nullptr), a session's copies of the files
+// (imported), or a session's welded arrays (welded != nullptr: not imported).
+struct MeshSource {
+  const std::vector<MeshBlob>* blobs = nullptr;
+  const std::vector<LimbMesh>* welded = nullptr;
+};
+
+void check_welded(const jr::Node& at, const TriMesh& m) {
+  if (m.triangles.empty()) at.fail("the session's welded mesh holds no triangles");
+  if (static_cast<int64_t>(m.vertices.size()) > budget::kMaxMeshElements ||
+      static_cast<int64_t>(m.triangles.size()) > budget::kMaxMeshElements)
+    at.fail("the session's welded mesh is over the budget of " + std::to_string(budget::kMaxMeshElements) + " elements");
+  for (const Vec3& p : m.vertices)
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
+      at.fail("the session's welded mesh has a non-finite vertex");
+  for (const Tri& t : m.triangles)
+    for (uint32_t v : t)
+      if (v >= m.vertices.size()) at.fail("the session's welded mesh has a vertex index out of range");
+}
+
+LimbSpec parse_limb(const jr::Node& n, Scene& sc, const std::string& base_dir, const MeshSource& src, uint32_t index,
                     TriMesh* local_mesh) {
+  const std::vector<MeshBlob>* blobs = src.blobs;
   n.only({"name", "mesh", "position_mm", "orientation_wxyz", "grid", "mass_g", "stretch", "bend", "pinned_layers",
           "antimesenteric_index", "particle_radius_mm", "wall"});
   LimbSpec l;
@@ -151,7 +173,19 @@ LimbSpec parse_limb(const jr::Node& n, Scene& sc, const std::string& base_dir, c
     bool have = false;
     for (const MeshBlob& b : sc.mesh_blobs) have = have || b.path == l.mesh_file;
     if (!have) sc.mesh_blobs.push_back({l.mesh_file, bytes});
-    *local_mesh = load_mesh_from_memory(bytes, full, l.mesh_scale);
+    if (src.welded) {
+      const LimbMesh* found_w = nullptr;
+      for (const LimbMesh& w : *src.welded)
+        if (w.limb == index) found_w = &w;
+      if (!found_w) mesh.at("file").fail("the session holds no welded mesh for this limb");
+      if (found_w->path != l.mesh_file)
+        mesh.at("file").fail("the session's welded mesh of this limb is of \"" + found_w->path + "\", the scene names \"" +
+                             l.mesh_file + "\"");
+      check_welded(mesh.at("file"), found_w->mesh);
+      *local_mesh = found_w->mesh;
+    } else {
+      *local_mesh = load_mesh_from_memory(bytes, full, l.mesh_scale);
+    }
   }
   l.position = n.at("position_mm").vec3(-kBig, kBig) * kMm;
   l.orientation = n.has("orientation_wxyz") ? n.at("orientation_wxyz").quat() : Quat{};
@@ -225,10 +259,9 @@ CameraSpec parse_camera(const jr::Node& n) {
   return c;
 }
 
-}  // namespace
 
-Scene parse_scene(const std::string& json_text, const std::string& file, const std::string& base_dir,
-                  const std::vector<MeshBlob>* blobs) {
+Scene parse_scene_from(const std::string& json_text, const std::string& file, const std::string& base_dir,
+                       const MeshSource& src) {
   const jr::json doc = jr::parse(json_text, file);
   const jr::Node r = jr::root(doc, file);
   r.only({"staplesim_scene", "name", "description", "seed", "dt_s", "integrator", "gravity_mm_s2", "table",
@@ -283,7 +316,7 @@ Scene parse_scene(const std::string& json_text, const std::string& file, const s
   std::set<std::string> names;
   for (size_t i = 0; i < limbs.size(); ++i) {
     TriMesh local;
-    LimbSpec l = parse_limb(limbs.at(i), sc, base_dir, blobs, &local);
+    LimbSpec l = parse_limb(limbs.at(i), sc, base_dir, src, static_cast<uint32_t>(i), &local);
     if (!names.insert(l.name).second) limbs.at(i).at("name").fail("limb name \"" + l.name + "\" used twice");
     // Place the mesh in the world once; the grid is built from the local mesh (axis = z).
     TriMesh world = local;
@@ -331,6 +364,26 @@ Scene parse_scene(const std::string& json_text, const std::string& file, const s
     for (size_t i = 0; i < cams.size(); ++i) sc.cameras.push_back(parse_camera(cams.at(i)));
   }
   return sc;
+}
+
+}  // namespace
+
+Scene parse_scene(const std::string& json_text, const std::string& file, const std::string& base_dir,
+                  const std::vector<MeshBlob>* blobs) {
+  return parse_scene_from(json_text, file, base_dir, MeshSource{blobs, nullptr});
+}
+
+Scene parse_scene_embedded(const std::string& json_text, const std::string& file_for_errors,
+                           const std::vector<MeshBlob>& files, const std::vector<LimbMesh>& welded) {
+  return parse_scene_from(json_text, file_for_errors, ".", MeshSource{&files, &welded});
+}
+
+std::vector<LimbMesh> file_limb_meshes(const Scene& sc) {
+  std::vector<LimbMesh> out;
+  for (size_t l = 0; l < sc.limbs.size(); ++l)
+    if (!sc.limbs[l].generated && !sc.limbs[l].mesh_file.empty())
+      out.push_back({static_cast<uint32_t>(l), sc.limbs[l].mesh_file, sc.local_meshes[l]});
+  return out;
 }
 
 Scene load_scene(const std::string& path) { return parse_scene(read_file(path), path, dir_of(path)); }

@@ -129,8 +129,14 @@ TEST(SessionRefuse, WrongApplicationId) {
 
 TEST(SessionRefuse, NewerFormatVersion) {
   const std::string p = copy_of_valid("newer.db");
-  modify_with_sqlite(p, "PRAGMA user_version = 3;");
-  expect_refused(p, "user_version", "session format version 3 is newer than this build supports (2)");
+  modify_with_sqlite(p, "PRAGMA user_version = 4;");
+  expect_refused(p, "user_version", "session format version 4 is newer than this build supports (3)");
+  // Format 2 stored only the mesh files (a replay imported them again with the local assimp): the
+  // message says which version the file has, which this build reads and what to do.
+  modify_with_sqlite(p, "PRAGMA user_version = 2;");
+  expect_refused(p, "user_version", "session format version 2 stores only the mesh files");
+  expect_refused(p, "user_version", "this build reads version 3");
+  expect_refused(p, "user_version", "or record the session again");
   modify_with_sqlite(p, "PRAGMA user_version = 1;");
   expect_refused(p, "user_version", "session format version 1 was written only by pre-release builds");
   modify_with_sqlite(p, "PRAGMA user_version = 0;");

@@ -171,7 +171,7 @@ TEST(SessionRoundTrip, EveryTableReadsBackExactly) {
   EXPECT_EQ(r.steps_recorded(), 12);
   const auto meta = r.meta();
   EXPECT_EQ(meta.at("format"), "staplesim-session");
-  EXPECT_EQ(meta.at("format_version"), "2");
+  EXPECT_EQ(meta.at("format_version"), "3");
   EXPECT_EQ(meta.at("dt_us"), "1000");
   EXPECT_EQ(meta.at("seed"), "18446744073709551610");
   EXPECT_EQ(meta.at("dt"), "0.001");

@@ -600,12 +600,12 @@ TEST(ReplayCli, StockSqliteShellReadsTheFile) {
   std::string tables = sqlite_shell(s.db, "SELECT group_concat(name, ' ') FROM (SELECT name FROM sqlite_schema "
                                           "WHERE type = 'table' ORDER BY name)",
                                     true);
-  EXPECT_EQ(tables, "checkpoints events hash_runs meshes meta questionnaire rejected_samples samples tools");
+  EXPECT_EQ(tables, "checkpoints events hash_runs limb_meshes meshes meta questionnaire rejected_samples samples tools");
   EXPECT_EQ(sqlite_count(s.db, "SELECT count(*) FROM samples"), s.samples);
   EXPECT_EQ(sqlite_count(s.db, "SELECT count(*) FROM events"), s.events);
   EXPECT_EQ(sqlite_count(s.db, "SELECT count(*) FROM hashes"), s.steps);
   EXPECT_EQ(sqlite_count(s.db, "PRAGMA application_id"), 0x5354504C);
-  EXPECT_EQ(sqlite_count(s.db, "PRAGMA user_version"), 2);
+  EXPECT_EQ(sqlite_count(s.db, "PRAGMA user_version"), 3);
   EXPECT_EQ(sqlite_shell(s.db, "SELECT value FROM meta WHERE key = 'status'", true), "completed");
   EXPECT_EQ(s.steps, 3000);
   std::printf("[sqlite3] %s\n", sqlite_shell(s.db, ".tables", true).c_str());
@@ -693,7 +693,7 @@ TEST(ReplayCli, InspectPrintsMetaCountsAndTimeline) {
   const auto r = run("inspect " + s.db + " --json");
   ASSERT_EQ(r.code, 0);
   const json j = json::parse(r.out);
-  EXPECT_EQ(j["format_version"], 2);
+  EXPECT_EQ(j["format_version"], 3);
   EXPECT_EQ(j["meta"]["status"], "completed");
   EXPECT_EQ(j["meta"]["steps"], std::to_string(s.steps));
   EXPECT_EQ(j["meta"]["format"], "staplesim-session");
