@@ -119,8 +119,8 @@ CREATE TABLE meshes (
 CREATE TABLE limb_meshes (
   limb           INTEGER PRIMARY KEY,  -- index in the scene's limbs array
   path           TEXT NOT NULL REFERENCES meshes(path),  -- the mesh file as written in the scene
-  vertex_count   INTEGER NOT NULL,
-  triangle_count INTEGER NOT NULL,
+  vertex_count   INTEGER NOT NULL,     -- vertices in data
+  triangle_count INTEGER NOT NULL,     -- triangles in data
   digest         INTEGER NOT NULL,     -- sim::Hasher digest of data (64-bit, as meshes.digest)
   data           BLOB NOT NULL         -- vertex_count x (x, y, z) float64 then triangle_count x (a, b, c)
                                        -- uint32 (0-based vertex indices), little endian (record/mesh_data.hpp)

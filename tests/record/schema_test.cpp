@@ -82,8 +82,8 @@ TEST(SessionSchema, EveryTableAndColumnIsCommented) {
     }
     previous = line;
   }
-  EXPECT_EQ(tables, 9);
-  EXPECT_EQ(columns, 44);  // 2 + 4 + 2 + 13 + 5 + 4 + 3 + 6 + 5
+  EXPECT_EQ(tables, 10);
+  EXPECT_EQ(columns, 50);  // 2 + 4 + 6 + 2 + 13 + 5 + 4 + 3 + 6 + 5
 }
 
 }  // namespace
