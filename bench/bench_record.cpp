@@ -309,7 +309,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
     z.file_bytes = static_cast<int64_t>(fs::file_size(path));
     z.tables = bytes_by_table(path);
     for (const TableBytes& t : z.tables)
-      if (t.name == "meshes") z.mesh_bytes = t.bytes;
+      if (t.name == "meshes" || t.name == "limb_meshes") z.mesh_bytes += t.bytes;  // both once per file
     z.per_minute = mins > 0 ? (z.file_bytes - z.mesh_bytes) / mins : 0;  // meshes: once per file
     return z;
   };
@@ -419,7 +419,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   for (const TableBytes& tb : tables)
     if (tb.bytes >= 16384)
       t << "| &nbsp; table " << tb.name << " | " << fmt("%.2f", tb.bytes / 1e6) << " MB"
-        << (tb.name == "meshes" ? " (per file)" : " = " + fmt("%.2f", tb.bytes / 1e6 / minutes) + " MB/min") << " |  |\n";
+        << (tb.name == "meshes" || tb.name == "limb_meshes" ? " (per file)" : " = " + fmt("%.2f", tb.bytes / 1e6 / minutes) + " MB/min") << " |  |\n";
   t << "| &nbsp; checkpoints stored / serialised | " << fmt("%.2f", ckpt_stored / 1e6) << " / "
     << fmt("%.1f", ckpt_raw / 1e6) << " MB (" << keyframes << " keyframes, " << deltas << " deltas of "
     << fmt("%.1f", deltas ? delta_stored / 1e3 / deltas : 0) << " KB on average) |  |\n";
@@ -430,7 +430,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
     const double nm = noisy.steps * sc->dt / 60;
     bool first = true;
     for (const TableBytes& tb : size_noisy.tables)
-      if (tb.bytes >= 16384 && tb.name != "meshes") {
+      if (tb.bytes >= 16384 && tb.name != "meshes" && tb.name != "limb_meshes") {
         t << (first ? "" : ", ") << tb.name << " " << fmt("%.2f", tb.bytes / 1e6 / nm);
         first = false;
       }

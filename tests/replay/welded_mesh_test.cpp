@@ -5,15 +5,18 @@
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <regex>
 #include <string>
+#include <unistd.h>
 
 #include "record/checkpoint_codec.hpp"
 #include "record/fingerprint.hpp"
 #include "record/mesh_data.hpp"
 #include "record/session_reader.hpp"
+#include "sim/error.hpp"
 #include "replay/session_replay.hpp"
 #include "sim/mesh_io.hpp"
 #include "sim/scene_embedded.hpp"
