@@ -27,6 +27,7 @@ struct Row {
   double split_us, join_us, total_us;
   double paper_split_ms, paper_join_ms;
   int triangles, vertices_duplicated, vertices_inserted;
+  int triangles_added = 0, seam_points_merged = 0;
   double max_shift_mm = 0, max_vertex_shift_mm = 0;
   double cpu_us = 0;  // thread CPU time of the whole split_and_join call (robust on a loaded machine)
 };
@@ -55,7 +56,8 @@ double median(std::vector<double> v) {
 }
 
 
-Row measure(const sim::Scene& base, int table, int L, int C, int layers_paper, double ps, double pj, int reps) {
+Row measure(const sim::Scene& base, int table, int L, int C, int layers_paper, double ps, double pj, int reps,
+            const sim::SplitJoinOptions& sj = {}) {
   sim::Scene sc = base;
   for (auto& l : sc.limbs) {
     l.layers = L;
@@ -69,7 +71,7 @@ Row measure(const sim::Scene& base, int table, int L, int C, int layers_paper, d
   for (int k = 0; k < reps + 1; ++k) {
     sim::State s = w.state();  // a fresh copy each time (not timed)
     const double c0 = thread_cpu_us();
-    const sim::SplitJoinResult res = sim::split_and_join(s, w.limbs(), f);
+    const sim::SplitJoinResult res = sim::split_and_join(s, w.limbs(), f, sj);
     const double c1 = thread_cpu_us();
     if (k == 0) {  // warm-up, and the counts
       r.triangles = static_cast<int>(w.state().meshes[0].triangles.size() + w.state().meshes[1].triangles.size());
@@ -77,6 +79,8 @@ Row measure(const sim::Scene& base, int table, int L, int C, int layers_paper, d
       r.vertices_inserted = res.join.vertices_inserted[0] + res.join.vertices_inserted[1];
       r.max_shift_mm = res.join.max_shift_mm;
       r.max_vertex_shift_mm = res.join.max_vertex_shift_mm;
+      r.triangles_added = res.join.triangles_added[0] + res.join.triangles_added[1];
+      r.seam_points_merged = res.join.seam_points_merged;
       continue;
     }
     split.push_back(res.split_us);
@@ -96,6 +100,7 @@ Row measure(const sim::Scene& base, int table, int L, int C, int layers_paper, d
 // largest vertex shift at firing, and the timings.
 struct BentRow {
   const char* construction;
+  const char* seam;
   int Lc;
   double fit_max_mm, fit_rms_mm;
   Row r;
@@ -116,32 +121,52 @@ std::string bent_section(const bench::Options& opt, nlohmann::json& j, int reps)
       fsum2 += f.rms_mm * f.rms_mm * w.limbs()[l].particle_count();
       n += w.limbs()[l].particle_count();
     }
+    struct Seam {
+      const char* name;
+      bool bridge, at_cut;
+    };
     for (int Lc : {10, 19}) {
       if (opt.quick && Lc != 10) continue;
-      BentRow b{c == sim::GridConstruction::MedialAxis ? "medial_axis" : "straight", Lc, fmax,
-                std::sqrt(fsum2 / static_cast<double>(n)), measure(sc, 3, 20, 20, Lc, 0, 0, reps)};
-      rows.push_back(b);
+      for (const Seam sm : {Seam{"bridged", true, false}, Seam{"merged", false, false}, Seam{"merged at cut", false, true}}) {
+        sim::SplitJoinOptions so;
+        so.bridge = sm.bridge;
+        so.seam_at_cut = sm.at_cut;
+        BentRow b{c == sim::GridConstruction::MedialAxis ? "medial_axis" : "straight", sm.name, Lc, fmax,
+                  std::sqrt(fsum2 / static_cast<double>(n)), measure(sc, 3, 20, 20, Lc, 0, 0, reps, so)};
+        rows.push_back(b);
+      }
     }
   }
   std::ostringstream md;
   md << "\n**Bent limbs** (`sessions/bent_limbs.json`: S-curves with a 14 mm far-end offset, A elliptic 0.85, B three "
         "lobes of 8 %, irregular rings; 20 x 20 per limb, cut at the facing links at rest). Fit: distance of the "
         "particles to the mesh surface; shift: the largest move at firing of a vertex the join rebinds (`max_shift_mm`: "
-        "non-seam vertices only; `max_vertex_shift_mm`: every vertex, seam vertices included).\n\n"
-     << "| construction | L_c | fit max / rms mm | split us | join us | CPU us | inserted | max_shift_mm | "
-        "max_vertex_shift_mm |\n"
-        "|---|---|---|---|---|---|---|---|---|\n";
+        "non-seam vertices only; `max_vertex_shift_mm`: every vertex, seam vertices included). Seam: `bridged` (the "
+        "default: every rebound vertex bound where it is, the cut's two edges a 0.1 mm kerf apart, new triangles "
+        "between the two limbs' cut edges), `merged` (the paper's: both limbs' seam points identified on the seam "
+        "quads' mid lines, made conforming), `merged at cut` (identified at the centre of the four cut particles). "
+        "At rest the limbs are 4 mm apart; the expert session's numbers at firing are in "
+        "tests/replay/bent_limbs_test.cpp.\n\n"
+     << "| construction | seam | L_c | fit max / rms mm | split us | join us | CPU us | inserted | triangles added | "
+        "merged | max_shift_mm | max_vertex_shift_mm |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   nlohmann::json arr = nlohmann::json::array();
   for (const BentRow& b : rows) {
     char line[256];
-    std::snprintf(line, sizeof line, "| %s | %d | %.3f / %.3f | %.1f | %.1f | %.1f | %d | %.3f | %.3f |\n",
-                  b.construction, b.Lc, b.fit_max_mm, b.fit_rms_mm, b.r.split_us, b.r.join_us, b.r.cpu_us,
-                  b.r.vertices_inserted, b.r.max_shift_mm, b.r.max_vertex_shift_mm);
+    std::snprintf(line, sizeof line, "| %s | %s | %d | %.3f / %.3f | %.1f | %.1f | %.1f | %d | %d | %d | %.3f | %.3f |\n",
+                  b.construction, b.seam, b.Lc, b.fit_max_mm, b.fit_rms_mm, b.r.split_us, b.r.join_us, b.r.cpu_us,
+                  b.r.vertices_inserted, b.r.triangles_added, b.r.seam_points_merged, b.r.max_shift_mm,
+                  b.r.max_vertex_shift_mm);
     md << line;
-    std::printf("bent %-12s Lc %2d fit %.3f/%.3f mm split %.1f us join %.1f us CPU %.1f us inserted %d shift %.3f / %.3f mm\n",
-                b.construction, b.Lc, b.fit_max_mm, b.fit_rms_mm, b.r.split_us, b.r.join_us, b.r.cpu_us, b.r.vertices_inserted,
-                b.r.max_shift_mm, b.r.max_vertex_shift_mm);
+    std::printf("bent %-12s %-13s Lc %2d fit %.3f/%.3f mm split %.1f us join %.1f us CPU %.1f us inserted %d "
+                "triangles %d merged %d shift %.3f / %.3f mm\n",
+                b.construction, b.seam, b.Lc, b.fit_max_mm, b.fit_rms_mm, b.r.split_us, b.r.join_us, b.r.cpu_us,
+                b.r.vertices_inserted, b.r.triangles_added, b.r.seam_points_merged, b.r.max_shift_mm,
+                b.r.max_vertex_shift_mm);
     arr.push_back({{"construction", b.construction},
+                   {"seam", b.seam},
+                   {"triangles_added", b.r.triangles_added},
+                   {"seam_points_merged", b.r.seam_points_merged},
                    {"layers_cut", b.Lc},
                    {"fit_max_mm", b.fit_max_mm},
                    {"fit_rms_mm", b.fit_rms_mm},
@@ -179,8 +204,8 @@ int run(const bench::Options& opt, nlohmann::json& j) {
      << m.value("build_type", std::string("?")) << " " << m.value("flags", std::string("")) << "; "
      << m.value("date", std::string("?")) << "; load average at the start " << load_average() << "\n\n"
      << "Default scene's limbs (two 120 x 30 mm tubes of 3120 vertices and 6144 triangles each), grids of L x C "
-        "particles per limb with K = 2; split and join of both limbs' particles and meshes, conforming seam and "
-        "bending links on; median of "
+        "particles per limb with K = 2; split and join of both limbs' particles and meshes, the default (bridged) seam "
+        "and bending links on; median of "
      << reps
      << " runs, each on a fresh copy of the state. Paper: Unity on an i7-4930K. \"20\" split layers on a 20-layer "
         "grid cut L_c = 19 (the last cut layer needs a partially split quad after it). split / join / total us: wall "

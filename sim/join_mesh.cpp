@@ -14,6 +14,75 @@ namespace {
 constexpr double kSideMargin = 0.01;
 // Smallest width (in v) the shear divides by (seam_at_cut = false).
 constexpr double kMinWidth = 1e-3;
+// Bridged seam: the two edges of the cut start this far apart (m), like the cut of a knife blade, so
+// that the slit is open from the instant of firing (its two copies of a splitting vertex are never
+// one point, and a weld by position does not close it again).
+constexpr double kKerf = 0.1e-3;
+
+// The bridged seam (SplitJoinOptions::bridge): every vertex the join rebinds is bound where it is
+// at firing, to the seam quad of its side (the splitting vertices by their own t: the row's seam
+// quad, or the last one beyond the last cut layer); the split end keeps its binding to the partially
+// split quad. Nothing moves; build_bridge closes the gap between the limbs with new triangles.
+void join_mesh_bridged(State& s, const Cut& cut, int side, const SeamElements& se, const MeshCut& mc,
+                       JoinStats& st) {
+  SkinnedMesh& M = s.meshes[cut.limb[side]];
+  const LimbLayout& lay = *cut.lay[side];
+  const uint32_t C = static_cast<uint32_t>(lay.per_layer);
+  const int last_row = se.Lc - 2;
+  if (!mc.chain.empty()) {
+    const size_t m = mc.chain.size() - 1;
+    for (size_t k = 0; k < m; ++k) {
+      if (mc.dup[k] == mc.chain[k]) {  // closed start (capped): shared by both seams and both limbs
+        M.bindings[mc.chain[k]] = start_binding(se);
+        st.vertices_remapped[side] += 1;
+        continue;
+      }
+      const int row = std::clamp(static_cast<int>(mc.t[k]), 0, last_row);
+      // The cut's two edges a kerf apart, along the cut link (towards j_c + 1 is above).
+      const int r0 = std::clamp(static_cast<int>(mc.t[k]), 0, lay.layers - 2);
+      const double w = std::clamp(mc.t[k] - r0, 0.0, 1.0);
+      auto link = [&](int i) { return s.x[lay.particle(i, cut.jc[side] + 1)] - s.x[lay.particle(i, cut.jc[side])]; };
+      const Vec3 d = link(r0) * (1 - w) + link(r0 + 1) * w;
+      const Vec3 e = norm(d) > 0 ? normalized(d) * (0.5 * kKerf) : Vec3{};
+      M.bindings[mc.chain[k]] = fit_to_quad_unclamped(s, se.quad[above_side(side)][row], mc.chain_pos[k] + e);
+      M.bindings[mc.dup[k]] = fit_to_quad_unclamped(s, se.quad[below_side(side)][row], mc.chain_pos[k] - e);
+      st.vertices_remapped[side] += 2;
+    }
+    // The split end stays on its partially split quad; on a path that did not reach that row its quad
+    // is gone, and it goes to the cube's end point (shared by both limbs).
+    const Binding& e = M.bindings[mc.chain[m]];
+    if (!(e.kind == BindKind::Quad && s.quads[e.element].alive())) {
+      M.bindings[mc.chain[m]] = end_binding(se);
+      st.vertices_remapped[side] += 1;
+    }
+  }
+  TriMesh refit;
+  std::vector<size_t> refit_of;
+  for (size_t i = 0; i < mc.moved.size(); ++i) {
+    const uint32_t vert = mc.moved[i];
+    if (mc.moved_side[i] == 0) {
+      refit.vertices.push_back(mc.moved_pos[i]);
+      refit_of.push_back(i);
+      continue;
+    }
+    const uint32_t row = (M.bindings[vert].element - lay.first_quad) / C;
+    const SeamSide sd = mc.moved_side[i] > 0 ? above_side(side) : below_side(side);
+    const Binding nb = fit_to_quad_unclamped(s, se.quad[sd][std::min<uint32_t>(row, last_row)], mc.moved_pos[i]);
+    M.bindings[vert] = nb;
+    st.vertices_remapped[side] += 1;
+    st.max_shift_mm = std::max(st.max_shift_mm, 1e3 * norm(skin_vertex(s, nb) - mc.moved_pos[i]));
+  }
+  if (!refit.vertices.empty()) {
+    const SkinnedMesh fit = bind_mesh(refit, s, lay);
+    for (size_t k = 0; k < refit_of.size(); ++k) {
+      const size_t i = refit_of[k];
+      M.bindings[mc.moved[i]] = fit.bindings[k];
+      st.vertices_refit[side] += 1;
+      st.vertices_remapped[side] += 1;
+      st.max_shift_mm = std::max(st.max_shift_mm, 1e3 * norm(skin_vertex(s, fit.bindings[k]) - mc.moved_pos[i]));
+    }
+  }
+}
 
 }  // namespace
 
@@ -34,6 +103,10 @@ void join_mesh(State& s, const Cut& cut, int side, const SeamElements& se, const
   const uint32_t C = static_cast<uint32_t>(lay.per_layer);
   const double mm = 1e3;
 
+  if (cut.bridge) {
+    join_mesh_bridged(s, cut, side, se, mc, st);
+    return;
+  }
   // Splitting vertices onto the seams (h = 0: the staple line is on the particle surface).
   if (!mc.chain.empty()) {
     const size_t m = mc.chain.size() - 1;

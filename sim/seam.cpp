@@ -208,4 +208,100 @@ std::array<std::array<std::vector<uint32_t>, 2>, 2> build_seams(State& s, const 
   return out;
 }
 
+namespace {
+
+// Largest move at firing of the splitting vertices and their duplicates (from where they were cut).
+void chain_shifts(const State& s, const Cut& cut, const std::array<MeshCut, 2>& mc, JoinStats& st) {
+  for (int l = 0; l < 2; ++l) {
+    if (!cut.has_mesh[l]) continue;
+    const SkinnedMesh& M = s.meshes[cut.limb[l]];
+    const MeshCut& c = mc[l];
+    for (size_t k = 0; k < c.chain.size() && k < c.chain_pos.size(); ++k) {
+      st.max_vertex_shift_mm =
+          std::max(st.max_vertex_shift_mm, 1e3 * norm(skin_vertex(s, M.bindings[c.chain[k]]) - c.chain_pos[k]));
+      if (k < c.dup.size())
+        st.max_vertex_shift_mm =
+            std::max(st.max_vertex_shift_mm, 1e3 * norm(skin_vertex(s, M.bindings[c.dup[k]]) - c.chain_pos[k]));
+    }
+  }
+  st.max_vertex_shift_mm = std::max(st.max_vertex_shift_mm, st.max_shift_mm);
+}
+
+bool same_binding(const Binding& a, const Binding& b) {
+  return a.kind == b.kind && a.element == b.element && a.u == b.u && a.v == b.v && a.h == b.h;
+}
+
+}  // namespace
+
+std::array<std::array<std::vector<uint32_t>, 2>, 2> build_bridge(State& s, const Cut& cut,
+                                                                  const std::array<MeshCut, 2>& mc,
+                                                                  std::array<std::vector<uint32_t>, 2>* copies,
+                                                                  JoinStats& st) {
+  std::array<std::array<std::vector<uint32_t>, 2>, 2> out;
+  std::array<std::array<std::vector<double>, 2>, 2> param;
+  for (int l = 0; l < 2; ++l)
+    if (cut.has_mesh[l] && !mc[l].chain.empty())
+      for (SeamSide side : {kTop, kBottom}) side_chain(mc[l], l, side, &out[l][side], &param[l][side]);
+  chain_shifts(s, cut, mc, st);
+  if (!(cut.has_mesh[0] && cut.has_mesh[1]) || mc[0].chain.size() < 2 || mc[1].chain.size() < 2) return out;
+
+  SkinnedMesh& MA = s.meshes[cut.limb[0]];
+  const SkinnedMesh& MB = s.meshes[cut.limb[1]];
+  // B's seam vertices in A's mesh: a copy bound as B's vertex (so it coincides with it in every
+  // state), or A's own vertex where both are bound to the same point (a closed start, an end on the
+  // cube): one shared vertex, not a zero-length edge.
+  std::vector<int64_t> copy_of(MB.bindings.size(), -1);
+  for (SeamSide side : {kTop, kBottom}) {
+    const std::vector<uint32_t>& a = out[0][side];
+    const std::vector<double>& pa = param[0][side];
+    const std::vector<double>& pb = param[1][side];
+    std::vector<uint32_t> b;
+    for (uint32_t vb : out[1][side]) {
+      if (copy_of[vb] < 0) {
+        const Binding& bb = MB.bindings[vb];
+        if (same_binding(bb, MA.bindings[a.front()])) {
+          copy_of[vb] = a.front();
+        } else if (same_binding(bb, MA.bindings[a.back()])) {
+          copy_of[vb] = a.back();
+        } else {
+          copy_of[vb] = static_cast<int64_t>(MA.bindings.size());
+          MA.bindings.push_back(bb);
+          st.vertices_inserted[0] += 1;
+        }
+      }
+      b.push_back(static_cast<uint32_t>(copy_of[vb]));
+    }
+    (*copies)[side] = b;
+    // A strip between a (A's seam edge on this side) and b (B's), zipped by the seam parameter t.
+    // Orientation (outward normals): A's top-side copies have their wall on the right of the path
+    // towards larger t (seen from outside), so the strip runs A forward and B backward on the top
+    // seam, and the other way round on the bottom seam.
+    const bool top = side == kTop;
+    auto emit = [&](uint32_t x, uint32_t y, uint32_t z) {
+      MA.triangles.push_back(top ? Tri{x, y, z} : Tri{x, z, y});
+      st.triangles_added[0] += 1;
+    };
+    const bool shared_start = a.front() == b.front(), shared_end = a.back() == b.back();
+    size_t i = 0, j = 0;
+    const size_t ia = a.size() - 1 - (shared_end ? 1 : 0), jb = b.size() - 1 - (shared_end ? 1 : 0);
+    if (shared_start) {
+      if (ia < 1 || jb < 1) continue;  // both cut edges are one edge between the shared points
+      emit(a[0], a[1], b[1]);
+      i = j = 1;
+    }
+    while (i < ia || j < jb) {
+      const bool adv_a = j >= jb || (i < ia && pa[i + 1] <= pb[j + 1]);
+      if (adv_a) {
+        emit(a[i], a[i + 1], b[j]);
+        ++i;
+      } else {
+        emit(a[i], b[j + 1], b[j]);
+        ++j;
+      }
+    }
+    if (shared_end && !(a[i] == b[j])) emit(a[i], a.back(), b[j]);
+  }
+  return out;
+}
+
 }  // namespace sim::sj

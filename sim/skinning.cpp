@@ -58,7 +58,8 @@ struct Fit {
 
 // Projects x onto the triangle of quad p that Algorithm 1 would use, clamps (u, v) to [0, 1] and
 // takes h as the normal component of what is left.
-Fit fit_quad(const State& s, const std::array<uint32_t, 4>& p, const Vec3& x, double v_lo = 0, double v_hi = 1) {
+Fit fit_quad(const State& s, const std::array<uint32_t, 4>& p, const Vec3& x, double v_lo = 0, double v_hi = 1,
+             bool clamp_u = true) {
   const Vec3 &p0 = s.x[p[0]], &p1 = s.x[p[1]], &p2 = s.x[p[2]], &p3 = s.x[p[3]];
   Fit f;
   double a, b;
@@ -79,7 +80,7 @@ Fit fit_quad(const State& s, const std::array<uint32_t, 4>& p, const Vec3& x, do
     f.u = f.v = 0;
     f.inside = false;
   }
-  f.u = std::clamp(f.u, 0.0, 1.0);
+  if (clamp_u) f.u = std::clamp(f.u, 0.0, 1.0);
   f.v = std::clamp(f.v, v_lo, v_hi);
   // h from the very triangle skin_vertex will pick for the stored (u, v).
   const Surface sf = algorithm1(p0, p1, p2, p3, f.u, f.v);
@@ -199,6 +200,18 @@ SkinnedMesh bind_mesh(const TriMesh& world_mesh, const State& s, const LimbLayou
 
 Binding fit_to_quad(const State& s, uint32_t q, const Vec3& x, double v_lo, double v_hi) {
   const Fit f = fit_quad(s, s.quads[q].p, x, v_lo, v_hi);
+  Binding b;
+  b.kind = BindKind::Quad;
+  b.element = q;
+  b.u = f.u;
+  b.v = f.v;
+  b.h = f.h;
+  return b;
+}
+
+Binding fit_to_quad_unclamped(const State& s, uint32_t q, const Vec3& x) {
+  const double inf = std::numeric_limits<double>::infinity();
+  const Fit f = fit_quad(s, s.quads[q].p, x, -inf, inf, false);
   Binding b;
   b.kind = BindKind::Quad;
   b.element = q;

@@ -20,6 +20,12 @@ SkinnedMesh bind_mesh(const TriMesh& world_mesh, const State& s, const LimbLayou
 // clamped to [0, 1] x [v_lo, v_hi], h the normal part of what is left (the join's seam quads).
 Binding fit_to_quad(const State& s, uint32_t q, const Vec3& x, double v_lo = 0, double v_hi = 1);
 
+// Binding of x to quad q with (u, v) not clamped: the plane of the Algorithm 1 triangle extended
+// beyond the quad (u, v outside [0, 1]), so the binding reproduces x up to the part of x - w that is
+// neither in that plane nor along its normal (none, for a triangle: the fit is exact up to rounding).
+// The bridged seam (sim/split_join.hpp) binds the walls of the cut to the seam quads where they are.
+Binding fit_to_quad_unclamped(const State& s, uint32_t q, const Vec3& x);
+
 // Position of one bound vertex in the current state.
 Vec3 skin_vertex(const State& s, const Binding& b);
 

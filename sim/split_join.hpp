@@ -56,6 +56,18 @@
 //   seam parameters are merged
 //   (within kSeamParamEps) and each limb's seam edges are split at the other's points, so both
 //   limbs' seams are the same vertex positions bound identically: watertight, no T-junctions.
+//   Bridged seam (option bridge, the default since issue 17; the above is the merged seam, bridge =
+//   false): the split is the same; the join moves nothing. The splitting vertices' two copies are
+//   bound to the seam quad of their side (by their own t; beyond the last cut layer, the last seam
+//   quad extended) where they were cut, each half a kerf (0.1 mm) off the cut towards its own side
+//   along the cut link, and the other vertices of the removed quads to the seam quad of their side
+//   where they are (fit_to_quad_unclamped: u, v may lie outside [0, 1], h the rest). Each limb's
+//   split end keeps its binding to its partially split quad. The gap between the two limbs' cut
+//   edges is closed by two strips of new triangles in A's mesh (top: A's above copies and B's below
+//   copies; bottom: the other two), zipped by t between A's seam vertices and copies of B's (bound
+//   exactly as B's, so they coincide with B's in every state); the strips share the edge between the
+//   two split ends. Topology as merged (one component, chi -1, 3 boundary loops for open tubes; a
+//   closed start is one point shared by both limbs, bound to the start of the cube, as merged).
 #pragma once
 #include <array>
 #include <cstdint>
@@ -85,9 +97,21 @@ struct SplitJoinOptions {
   // off, 3.55 mm on; the h-only offset cannot reach the cut lines there (the seam quads B(jc)-A(jc+1)
   // run at ~47 degrees to the clamped walls, not across them: the cut lines' midpoint lies past v = 1
   // of the top seam quad, ~1.6 at row 0), and no seam that makes the two limbs' points one point can
-  // go below half the distance of the two split end vertices (4.44 mm apart at firing). Changing the
-  // default would change every recorded join.
+  // go below half the distance of the two split end vertices (4.44 mm apart at firing); the bridged
+  // seam (below) does not identify them.
   bool seam_at_cut = false;
+  // Issue 17, default on: the bridged seam. Nothing of either mesh moves at firing: every rebound
+  // vertex (the splitting vertices' two copies and the other vertices of the removed quads) is bound
+  // to the seam quad of its side where it is (sim/skinning.hpp fit_to_quad_unclamped), and the gap
+  // between the two limbs' cut edges (the clamped double wall, 2-4 mm) is closed by two strips of
+  // new triangles, one per seam, between limb A's seam edges and copies of limb B's seam vertices
+  // (bound as B's, so they coincide with B's in motion: watertight, one surface). The split ends
+  // stay each limb's own (bound to its partially split quad); the two strips share the edge between
+  // them. Beyond the paper, which identifies the two limbs' seam points (moving each by half the
+  // distance between the two cut lines, 2.2 mm and more on bent limbs). Needs L_c >= 2 (seam quads);
+  // for L_c = 1 the join falls back to the seam through the cube. When on, conforming_seam and
+  // seam_at_cut are not used.
+  bool bridge = true;
 };
 
 struct SplitJoinResult {
@@ -97,8 +121,11 @@ struct SplitJoinResult {
   uint32_t end_cube = 0;
   int64_t start_cube = -1;
   // Seam vertices of each limb along each seam, in order of increasing t, split end last:
-  // seam[limb 0 = A, 1 = B][0 = top, 1 = bottom].
+  // seam[limb 0 = A, 1 = B][0 = top, 1 = bottom]. Bridged seam: each limb's own cut edge; the copies
+  // of B's seam vertices in A's mesh are bridge_copy[side] (same order as seam[1][side]).
   std::array<std::array<std::vector<uint32_t>, 2>, 2> seam;
+  std::array<std::vector<uint32_t>, 2> bridge_copy;
+  bool bridged = false;
   // Wall clock (us) of the split and of the join: not deterministic, never in the state or an event.
   double split_us = 0, join_us = 0;
 };
@@ -133,6 +160,7 @@ struct Cut {
   int Lc = 0;
   double end_u = 0.5;
   bool seam_at_cut = false;  // SplitJoinOptions::seam_at_cut
+  bool bridge = false;       // SplitJoinOptions::bridge, and L_c >= 2
   double t_end() const { return (Lc - 1) + end_u; }
 };
 
@@ -199,6 +227,13 @@ void merge_seam_params(MeshCut& a, MeshCut& b, JoinStats& st);
 std::array<std::array<std::vector<uint32_t>, 2>, 2> build_seams(State& s, const Cut& cut, const SeamElements& se,
                                                                  const std::array<MeshCut, 2>& mc, bool conform,
                                                                  JoinStats& st);
+
+// Bridged seam (SplitJoinOptions::bridge): strips of new triangles in A's mesh between A's seam
+// edges and copies of B's seam vertices; returns the seam vertex lists and fills r's bridge_copy.
+std::array<std::array<std::vector<uint32_t>, 2>, 2> build_bridge(State& s, const Cut& cut,
+                                                                  const std::array<MeshCut, 2>& mc,
+                                                                  std::array<std::vector<uint32_t>, 2>* copies,
+                                                                  JoinStats& st);
 
 }  // namespace sj
 }  // namespace sim

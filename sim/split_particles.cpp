@@ -231,6 +231,7 @@ SplitJoinResult split_and_join(State& s, const std::vector<LimbLayout>& limbs, c
   const std::string why = sj::check(s, limbs, f, opt, &cut);
   if (!why.empty()) throw std::invalid_argument(why);
   cut.seam_at_cut = opt.seam_at_cut;
+  cut.bridge = opt.bridge && cut.Lc >= 2;
   SplitJoinResult r;
 
   // Split: particles, then each limb's mesh.
@@ -245,10 +246,14 @@ SplitJoinResult split_and_join(State& s, const std::vector<LimbLayout>& limbs, c
   const bool start_cube = (cut.has_mesh[0] && !mc[0].start_duplicated && !mc[0].chain.empty()) ||
                           (cut.has_mesh[1] && !mc[1].start_duplicated && !mc[1].chain.empty());
   const sj::SeamElements se = sj::join_particles(s, cut, opt, rm, start_cube, r.join);
-  if (opt.conforming_seam && cut.has_mesh[0] && cut.has_mesh[1]) sj::merge_seam_params(mc[0], mc[1], r.join);
+  if (!cut.bridge && opt.conforming_seam && cut.has_mesh[0] && cut.has_mesh[1])
+    sj::merge_seam_params(mc[0], mc[1], r.join);
   for (int k = 0; k < 2; ++k)
     if (cut.has_mesh[k]) sj::join_mesh(s, cut, k, se, mc[k], r.join);
-  r.seam = sj::build_seams(s, cut, se, mc, opt.conforming_seam && cut.has_mesh[0] && cut.has_mesh[1], r.join);
+  r.bridged = cut.bridge;
+  r.seam = cut.bridge ? sj::build_bridge(s, cut, mc, &r.bridge_copy, r.join)
+                      : sj::build_seams(s, cut, se, mc, opt.conforming_seam && cut.has_mesh[0] && cut.has_mesh[1],
+                                        r.join);
   // Shear links and hinges across the seam (sim/shear.hpp, sim/bending.hpp): those of the removed
   // and partially split quads die, the seam quads get their own.
   const auto shear = sync_shear_links(s);

@@ -1,6 +1,7 @@
 // Issue 17: the expert session on bent, non-round limbs (sessions/bent_limbs.json): recorded by the
 // staplesim executable, it fires, splits and joins; the joined mesh is one pair of pants; the join
-// reports how far it moves the mesh; `staplesim replay` verifies it bit for bit.
+// moves no mesh vertex by 1.5 mm or more (the bridged seam); `staplesim replay` verifies it bit for
+// bit.
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
@@ -8,8 +9,10 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "../cli/cli_helpers.hpp"
@@ -57,6 +60,34 @@ std::vector<std::pair<int64_t, std::string>> event_steps(const std::string& db) 
   return out;
 }
 
+// The two joined meshes as one surface at firing: vertices welded where their bindings are identical
+// (the seam vertices the two limbs share, and the bridged seam's copies of B's vertices in A): the
+// combinatorial surface, whatever the distances (the bridged seam's two copies of a splitting vertex
+// are a kerf, 0.1 mm, apart at firing).
+sim::MeshTopology joined_by_binding(const sim::State& s) {
+  sim::TriMesh m;
+  std::map<std::tuple<int, uint32_t, double, double, double>, uint32_t> first;
+  for (const sim::SkinnedMesh& sm : s.meshes) {
+    std::vector<sim::Vec3> x;
+    sim::skin(s, sm, x);
+    std::vector<uint32_t> id(sm.bindings.size());
+    for (size_t v = 0; v < sm.bindings.size(); ++v) {
+      const sim::Binding& b = sm.bindings[v];
+      const auto key = std::make_tuple(static_cast<int>(b.kind), b.element, b.u, b.v, b.h);
+      const auto it = first.find(key);
+      if (it != first.end()) {
+        id[v] = it->second;
+      } else {
+        id[v] = static_cast<uint32_t>(m.vertices.size());
+        first.emplace(key, id[v]);
+        m.vertices.push_back(x[v]);
+      }
+    }
+    for (const sim::Tri& f : sm.triangles) m.triangles.push_back({id[f[0]], id[f[1]], id[f[2]]});
+  }
+  return sim::analyze_topology(m);
+}
+
 TEST(BentLimbs, ExpertSessionFiresJoinsAndReplaysBitForBit) {
   const std::string db = testing::TempDir() + "/bent_limbs_" + std::to_string(getpid()) + ".db";
   for (const char* s : {"", "-wal", "-shm"}) fs::remove(db + s);
@@ -89,11 +120,15 @@ TEST(BentLimbs, ExpertSessionFiresJoinsAndReplaysBitForBit) {
   ASSERT_TRUE(join.contains("max_vertex_shift_mm"));
   const double shift = join["max_vertex_shift_mm"];
   std::printf("[bent] join: max_vertex_shift_mm %.3f, max_shift_mm %.3f\n", shift, join["max_shift_mm"].get<double>());
-  EXPECT_GT(shift, 0.0);
+  EXPECT_GE(shift, 0.0);
   EXPECT_GE(shift, join["max_shift_mm"].get<double>());
+  EXPECT_LT(shift, 1.5);  // issue 17's must-show, on the recorded event
 
-  // Why the shift is what it is (issue 17 asks for < 1.5 mm; not met): the state at the fire step,
-  // joined again on copies with each seam placement.
+  // Issue 17 asks for < 1.5 mm. The recorded join (the default, bridged seam) moves nothing: it binds
+  // every rebound vertex where it is and closes the gap between the two limbs' cut edges with new
+  // triangles. The state at the fire step, joined again on copies with each seam: the bridged one
+  // reproduces the event; the seams that identify the two limbs' seam points (the paper's, and the
+  // one at the cut lines) cannot go below half the distance of the two split end vertices.
   {
     int64_t fire_step = -1;
     for (const auto& [step, kind] : event_steps(db))
@@ -110,58 +145,73 @@ TEST(BentLimbs, ExpertSessionFiresJoinsAndReplaysBitForBit) {
     f.jc_a = join["jc_a"];
     f.jc_b = join["jc_b"];
     // Distance between the two limbs' cut lines (midpoints of the cut links) per cut layer, and one
-    // layer beyond (the split end lies half a row past the last cut layer).
-    std::vector<double> gap;
+    // layer beyond (the split end lies half a row past the last cut layer): the bridge's width.
     for (int i = 0; i <= f.layers_cut && i < L[f.limb_a].layers; ++i) {
       const sim::LimbLayout &A = L[f.limb_a], &B = L[f.limb_b];
       const sim::Vec3 ma = 0.5 * (s0.x[A.particle(i, f.jc_a)] + s0.x[A.particle(i, f.jc_a + 1)]);
       const sim::Vec3 mb = 0.5 * (s0.x[B.particle(i, f.jc_b)] + s0.x[B.particle(i, f.jc_b + 1)]);
-      gap.push_back(1e3 * sim::norm(ma - mb));
-      std::printf("[bent] layer %2d: cut lines %.2f mm apart\n", i, gap.back());
+      std::printf("[bent] layer %2d: cut lines %.2f mm apart\n", i, 1e3 * sim::norm(ma - mb));
     }
-    double end_half_default = 0;
     std::array<std::vector<sim::Vec3>, 2> before;
     for (int l = 0; l < 2; ++l) sim::skin(s0, s0.meshes[l], before[l]);
-    for (const bool at_cut : {false, true}) {
+    struct Placement {
+      const char* name;
+      bool bridge, at_cut;
+    };
+    for (const Placement pl : {Placement{"bridged (default)", true, false}, Placement{"merged", false, false},
+                               Placement{"merged at the cut lines", false, true}}) {
       sim::SplitJoinOptions opt;
-      opt.seam_at_cut = at_cut;
+      opt.bridge = pl.bridge;
+      opt.seam_at_cut = pl.at_cut;
       sim::State s = s0;
       const sim::SplitJoinResult r = sim::split_and_join(s, L, f, opt);
-      // Both limbs' split end vertices become one point: one of them moves by at least half the
-      // distance between them, and the reported shift covers it.
+      EXPECT_EQ(r.bridged, pl.bridge);
       const uint32_t ea = r.seam[0][0].back(), eb = r.seam[1][0].back();
       ASSERT_LT(ea, before[0].size());
       ASSERT_LT(eb, before[1].size());
       const double end_half = 0.5e3 * sim::norm(before[0][ea] - before[1][eb]);
-      std::printf("[bent] seam_at_cut %d: max_vertex_shift %.3f mm, max_shift %.3f mm, split end vertices %.2f mm "
-                  "apart at firing\n",
-                  at_cut, r.join.max_vertex_shift_mm, r.join.max_shift_mm, 2 * end_half);
-      EXPECT_GE(r.join.max_vertex_shift_mm, end_half - 1e-9);
-      if (!at_cut) end_half_default = end_half;
-      if (!at_cut) {  // the recorded join (the default options), to the event's rounding
+      std::printf("[bent] %-24s max_vertex_shift %.3f mm, max_shift %.3f mm, split end vertices %.2f mm apart at "
+                  "firing, inserted %d, triangles added %d, merged %d\n",
+                  pl.name, r.join.max_vertex_shift_mm, r.join.max_shift_mm, 2 * end_half, r.join.vertices_inserted[0],
+                  r.join.triangles_added[0], r.join.seam_points_merged);
+      if (pl.bridge) {
+        // The recorded join, to the event's rounding; the must-show: under 1.5 mm (measured 0.000).
         EXPECT_NEAR(r.join.max_vertex_shift_mm, shift, 1e-3);
         EXPECT_NEAR(r.join.max_shift_mm, join["max_shift_mm"].get<double>(), 1e-3);
+        EXPECT_LT(r.join.max_vertex_shift_mm, 1.5);
+        EXPECT_EQ(r.join.seam_points_merged, 0);
+        EXPECT_GT(r.join.triangles_added[0], 0);
+        // B's seam vertices in A's mesh are bound exactly as B's own.
+        for (int side = 0; side < 2; ++side) {
+          ASSERT_EQ(r.bridge_copy[side].size(), r.seam[1][side].size());
+          for (size_t k = 0; k < r.seam[1][side].size(); ++k) {
+            const sim::Binding& a = s.meshes[0].bindings[r.bridge_copy[side][k]];
+            const sim::Binding& b = s.meshes[1].bindings[r.seam[1][side][k]];
+            EXPECT_TRUE(a.kind == b.kind && a.element == b.element && a.u == b.u && a.v == b.v && a.h == b.h);
+          }
+        }
+      } else {
+        // Identifying the two limbs' seam points moves one split end vertex by half their distance.
+        EXPECT_GE(r.join.max_vertex_shift_mm, end_half - 1e-9);
+        EXPECT_GT(end_half, 1.5);
       }
-      std::vector<sim::TriMesh> m(2);
-      for (size_t l = 0; l < 2; ++l) {
-        sim::skin(s, s.meshes[l], m[l].vertices);
-        m[l].triangles = s.meshes[l].triangles;
-      }
-      const sim::MeshTopology t = sim::analyze_topology(sim::weld_vertices(sim::concatenate({&m[0], &m[1]}), 1e-9));
-      EXPECT_EQ(t.components, 1u);
-      EXPECT_EQ(t.euler, -1);
-      EXPECT_EQ(t.boundary_loops, 3u);
+      // Every vertex is bound to something alive.
+      for (const sim::SkinnedMesh& m : s.meshes)
+        for (const sim::Binding& b : m.bindings) {
+          if (b.kind == sim::BindKind::Quad) {
+            ASSERT_LT(b.element, s.quads.size());
+            EXPECT_TRUE(s.quads[b.element].alive());
+          } else {
+            ASSERT_LT(b.element, s.cubes.size());
+          }
+        }
+      const sim::MeshTopology t = joined_by_binding(s);
+      EXPECT_EQ(t.components, 1u) << pl.name;
+      EXPECT_EQ(t.euler, -1) << pl.name;
+      EXPECT_EQ(t.boundary_loops, 3u) << pl.name;
+      EXPECT_TRUE(t.manifold()) << pl.name;
+      EXPECT_TRUE(t.consistently_oriented()) << pl.name;
     }
-    // Why < 1.5 mm is out of reach of a join that makes the two limbs' seam points one point (the
-    // paper's, and this one with either seam placement): the two split end vertices (mesh vertices
-    // nearest the end of each limb's splitting line) are 4.4 mm apart at firing, so one of them moves
-    // by >= 2.2 mm. Even splitting vertices inserted exactly on the cut lines would move by half the
-    // cut lines' distance, ~1.0 mm up to layer 7 where the forks clamp the walls (1.8-2.2 mm apart)
-    // but 1.5-1.9 mm at the split end (layer 8: 3.07 mm, layer 9: 3.87 mm, at and past the fork
-    // tips). If this fails the target may have come within reach: assert it instead.
-    EXPECT_GT(end_half_default, 1.5);
-    // Regression bound on the recorded join (measured 4.64 mm; was 14.6 before the tissue model).
-    EXPECT_LT(shift, 5.0);
   }
 
   // The joined mesh at the end of the session: one component, a pair of pants.
@@ -180,6 +230,7 @@ TEST(BentLimbs, ExpertSessionFiresJoinsAndReplaysBitForBit) {
     EXPECT_EQ(t.euler, -1);
     EXPECT_EQ(t.boundary_loops, 3u);
     EXPECT_TRUE(t.manifold());
+    EXPECT_TRUE(t.consistently_oriented());
   }
 
   const auto rep = clitest::run("replay " + db);

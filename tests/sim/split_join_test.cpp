@@ -8,6 +8,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <tuple>
 
 #include "sim/detmath.hpp"
 #include "sim/grid.hpp"
@@ -27,6 +28,14 @@ using sim::Vec3;
 constexpr double kSeamTol = 1e-9;  // m
 // "Zero area": below this fraction of the median triangle area (the default mesh: ~1.8 mm^2).
 constexpr double kMinAreaFraction = 1e-4;
+
+// The seam that identifies the two limbs' seam points (the paper's, made conforming): the default
+// before the bridged seam (issue 17), still an option.
+sim::SplitJoinOptions merged() {
+  sim::SplitJoinOptions o;
+  o.bridge = false;
+  return o;
+}
 
 // Two limbs side by side as in sessions/side_to_side.json: axes along +x, A at y = +17 mm, B at
 // y = -17 mm, both at z = 17 mm; 120 x 30 mm tubes of 48 x 64 segments (~6K triangles).
@@ -423,7 +432,7 @@ TEST_P(SplitJoinGrid, OpenTubesJoinIntoAPairOfPants) {
     ASSERT_EQ(p.fire.jc_b, c.C - 1);
   }
   const uint64_t version = p.s.topology_version;
-  const sim::SplitJoinResult r = sim::split_and_join(p.s, p.limbs, p.fire);
+  const sim::SplitJoinResult r = sim::split_and_join(p.s, p.limbs, p.fire, merged());
   EXPECT_GT(p.s.topology_version, version);
   EXPECT_EQ(sim::topology_hash(p.s), sim::topology_hash_uncached(p.s));
   expect_particle_invariants(p, r, ps);
@@ -450,6 +459,114 @@ INSTANTIATE_TEST_SUITE_P(Grids, SplitJoinGrid,
                                            Case{11, 7, 2, 10, true}, Case{26, 27, 2, 13, false},
                                            Case{25, 24, 3, 24, false}, Case{15, 9, 4, 7, true}));
 
+// The joined surface welded where the bindings are identical: the combinatorial surface, whatever
+// the distances (the bridged seam's two copies of a splitting vertex are only a kerf apart at firing).
+sim::TriMesh joined_by_binding(const sim::State& s) {
+  sim::TriMesh m;
+  std::map<std::tuple<int, uint32_t, double, double, double>, uint32_t> first;
+  for (const sim::SkinnedMesh& sm : s.meshes) {
+    std::vector<Vec3> x;
+    sim::skin(s, sm, x);
+    std::vector<uint32_t> id(sm.bindings.size());
+    for (size_t v = 0; v < sm.bindings.size(); ++v) {
+      const sim::Binding& b = sm.bindings[v];
+      const auto key = std::make_tuple(static_cast<int>(b.kind), b.element, b.u, b.v, b.h);
+      const auto it = first.find(key);
+      id[v] = it != first.end() ? it->second : static_cast<uint32_t>(m.vertices.size());
+      if (it == first.end()) {
+        first.emplace(key, id[v]);
+        m.vertices.push_back(x[v]);
+      }
+    }
+    for (const sim::Tri& f : sm.triangles) m.triangles.push_back({id[f[0]], id[f[1]], id[f[2]]});
+  }
+  return m;
+}
+
+// Mesh invariants of the bridged seam: bindings valid (u, v may lie outside [0, 1]: walls bound to
+// the seam quads where they are), B's seam vertices copied into A's mesh with B's bindings, nothing
+// moved, no zero area, one oriented manifold surface.
+void expect_bridge_invariants(const Pair& p, const sim::SplitJoinResult& r, MeshNumbers& n) {
+  const sim::State& s = p.s;
+  ASSERT_TRUE(r.bridged);
+  for (size_t l = 0; l < 2; ++l) {
+    const sim::SkinnedMesh& m = s.meshes[l];
+    for (size_t v = 0; v < m.bindings.size(); ++v) {
+      const sim::Binding& b = m.bindings[v];
+      if (b.kind == sim::BindKind::Quad) {
+        ASSERT_LT(b.element, s.quads.size());
+        EXPECT_TRUE(s.quads[b.element].alive()) << "limb " << l << " vertex " << v << " on removed quad";
+      } else {
+        ASSERT_LT(b.element, s.cubes.size());
+      }
+      EXPECT_TRUE(std::isfinite(b.u) && std::isfinite(b.v) && std::isfinite(b.h));
+    }
+    const sim::MeshTopology own = sim::analyze_topology(skinned(s, l));
+    EXPECT_EQ(own.unreferenced_vertices, 0u);
+    EXPECT_TRUE(own.manifold()) << "limb " << l;
+    EXPECT_TRUE(own.consistently_oriented()) << "limb " << l;
+    EXPECT_EQ(r.split.label_fallbacks[l], 0);
+    EXPECT_TRUE(r.split.reached_end[l]);
+  }
+  for (int side = 0; side < 2; ++side) {
+    ASSERT_EQ(r.bridge_copy[side].size(), r.seam[1][side].size());
+    for (size_t k = 0; k < r.seam[1][side].size(); ++k) {
+      const sim::Binding& a = s.meshes[0].bindings[r.bridge_copy[side][k]];
+      const sim::Binding& b = s.meshes[1].bindings[r.seam[1][side][k]];
+      EXPECT_TRUE(a.kind == b.kind && a.element == b.element && a.u == b.u && a.v == b.v && a.h == b.h)
+          << "side " << side << " seam point " << k;
+    }
+  }
+  EXPECT_EQ(r.join.seam_points_merged, 0);
+  EXPECT_GT(r.join.triangles_added[0], 0);
+  n.min_area_ratio = min_area_ratio(s);
+  EXPECT_GT(n.min_area_ratio, kMinAreaFraction);
+  n.topo = sim::analyze_topology(joined_by_binding(s));
+  EXPECT_TRUE(n.topo.manifold());
+  EXPECT_TRUE(n.topo.consistently_oriented());
+  EXPECT_EQ(n.topo.components, 1u);
+}
+
+// The default, bridged seam on the same grids: the same pair of pants, and the join moves nothing
+// but the cut's two edges, each by half the kerf (every other rebound vertex is bound where it is). L_c = 1 has no seam quads: the seam through the cube, as merged.
+TEST_P(SplitJoinGrid, BridgedSeamJoinsIntoAPairOfPantsMovingNothing) {
+  const Case c = GetParam();
+  PairSpec ps;
+  ps.L = c.L;
+  ps.C = c.C;
+  ps.K = c.K;
+  ps.Lc = c.Lc;
+  ps.wrap = c.wrap;
+  Pair p = make_pair(ps);
+  const sim::SplitJoinResult r = sim::split_and_join(p.s, p.limbs, p.fire);
+  expect_particle_invariants(p, r, ps);
+  if (c.Lc < 2) {
+    EXPECT_FALSE(r.bridged);
+    return;
+  }
+  MeshNumbers n;
+  expect_bridge_invariants(p, r, n);
+  EXPECT_EQ(n.topo.euler, -1);
+  EXPECT_EQ(n.topo.boundary_loops, 3u);
+  EXPECT_EQ(n.topo.genus(), 0);
+  // Half the kerf (0.05 mm) for the splitting vertices' copies, to rounding for everything else.
+  EXPECT_LT(r.join.max_vertex_shift_mm, 0.05 + 1e-6)
+      << "refit " << r.join.vertices_refit[0] << "/" << r.join.vertices_refit[1];
+  EXPECT_GT(r.join.max_vertex_shift_mm, 0.05 - 1e-6);
+  // A weld by position (the kerf keeps the slit open) gives the same surface as the weld by binding.
+  const sim::MeshTopology byp = joined_topology(p.s);
+  EXPECT_EQ(byp.euler, n.topo.euler);
+  EXPECT_EQ(byp.boundary_loops, n.topo.boundary_loops);
+  EXPECT_TRUE(byp.manifold());
+  n.min_cos = min_dihedral_cos(p.s);
+  n.min_agree = min_normal_agreement(p.s);
+  std::printf("[ numbers  ] bridged %dx%d K=%d Lc=%d%s: chi %ld, loops %zu, copies %d, strip triangles %d, "
+              "min area/median %.3g, max vertex shift %.3g mm, min dihedral cos %.3f, min normal agreement %.3f\n",
+              c.L, c.C, c.K, c.Lc, c.wrap ? " wrap" : "", n.topo.euler, n.topo.boundary_loops,
+              r.join.vertices_inserted[0], r.join.triangles_added[0], n.min_area_ratio, r.join.max_vertex_shift_mm,
+              n.min_cos, n.min_agree);
+}
+
 // Capped tubes: two spheres, each with a slit from a point on the layer-0 rim (interior now, not
 // duplicated) to the split end; gluing the slits crosswise with both ends shared closes them up:
 // chi = 1 + 1 - 0 = 2 (two disks glued along their boundary circles), no boundary: one closed sac.
@@ -463,10 +580,10 @@ TEST(SplitJoin, CappedTubesJoinIntoOneClosedSurface) {
       const sim::TriMesh a = skinned(p.s, 0);
       EXPECT_EQ(sim::analyze_topology(a).euler, 2);
     }
-    const sim::SplitJoinResult r = sim::split_and_join(p.s, p.limbs, p.fire);
+    const sim::SplitJoinResult r = sim::split_and_join(p.s, p.limbs, p.fire, merged());
     expect_particle_invariants(p, r, ps);
     MeshNumbers n;
-  expect_mesh_invariants(p, r, n);
+    expect_mesh_invariants(p, r, n);
     EXPECT_FALSE(r.split.open_start[0]);
     EXPECT_FALSE(r.split.open_start[1]);
     EXPECT_EQ(r.start_cube >= 0, Lc >= 2);
@@ -479,18 +596,37 @@ TEST(SplitJoin, CappedTubesJoinIntoOneClosedSurface) {
   }
 }
 
+// Capped tubes with the bridged seam: one closed sac (the closed starts are one shared point, as
+// merged, so the shift there is half the distance of the two limbs' starts).
+TEST(SplitJoin, CappedTubesBridgedIntoOneClosedSurface) {
+  for (int Lc : {8, 19}) {
+    PairSpec ps;
+    ps.capped = true;
+    ps.Lc = Lc;
+    Pair p = make_pair(ps);
+    const sim::SplitJoinResult r = sim::split_and_join(p.s, p.limbs, p.fire);
+    expect_particle_invariants(p, r, ps);
+    MeshNumbers n;
+    expect_bridge_invariants(p, r, n);
+    EXPECT_EQ(n.topo.euler, 2) << "Lc " << Lc;
+    EXPECT_EQ(n.topo.boundary_loops, 0u) << "Lc " << Lc;
+    std::printf("[ numbers  ] bridged capped Lc=%d: chi %ld, loops %zu, min area/median %.3g, max vertex shift %.3f mm\n",
+                Lc, n.topo.euler, n.topo.boundary_loops, n.min_area_ratio, r.join.max_vertex_shift_mm);
+  }
+}
+
 // The paper's seam (no conforming step) has the same seam lines but different points on them:
 // T-junctions, so welding by position does not close it.
 TEST(SplitJoin, PaperSeamHasTJunctions) {
   PairSpec ps;
   Pair p = make_pair(ps);
-  sim::SplitJoinOptions opt;
+  sim::SplitJoinOptions opt = merged();
   opt.conforming_seam = false;
   const sim::SplitJoinResult r = sim::split_and_join(p.s, p.limbs, p.fire, opt);
   EXPECT_EQ(r.join.vertices_inserted[0] + r.join.vertices_inserted[1], 0);
   const sim::MeshTopology t = joined_topology(p.s);
   Pair q = make_pair(ps);
-  sim::split_and_join(q.s, q.limbs, q.fire);
+  sim::split_and_join(q.s, q.limbs, q.fire, merged());
   const sim::MeshTopology conforming = joined_topology(q.s);
   // The seams stay open between the T-junctions: extra boundary edges along them, chi off -1.
   EXPECT_GT(t.boundary_edges, conforming.boundary_edges + 20);
@@ -630,24 +766,28 @@ TEST(SplitJoin, EventsCarryCountsAndNoTiming) {
 // The joined meshes go through the OBJ writer and back with their topology intact (what
 // `staplesim run --export` writes after a join).
 TEST(SplitJoin, ExportedJoinedMeshKeepsItsTopology) {
-  PairSpec ps;
-  Pair p = make_pair(ps);
-  sim::split_and_join(p.s, p.limbs, p.fire);
-  const sim::TriMesh a = skinned(p.s, 0), b = skinned(p.s, 1);
-  const std::string path = std::string(STAPLESIM_BINARY_DIR) + "/split_join_export_test.obj";
-  sim::save_mesh(path, {{"A", &a}, {"B", &b}}, 1e3);
-  const sim::TriMesh back = sim::load_mesh(path, 1e-3);  // welded on load
-  std::remove(path.c_str());
-  const sim::MeshTopology t = sim::analyze_topology(sim::weld_vertices(back, 1e-7));
-  EXPECT_EQ(back.triangles.size(), a.triangles.size() + b.triangles.size());
-  EXPECT_EQ(t.euler, -1);
-  EXPECT_EQ(t.boundary_loops, 3u);
-  EXPECT_TRUE(t.manifold());
+  // Both seams; the bridged one's slit is a kerf (0.1 mm) wide from the instant of firing, so a weld
+  // at 1e-7 m does not close it.
+  for (const sim::SplitJoinOptions& opt : {merged(), sim::SplitJoinOptions{}}) {
+    PairSpec ps;
+    Pair p = make_pair(ps);
+    sim::split_and_join(p.s, p.limbs, p.fire, opt);
+    const sim::TriMesh a = skinned(p.s, 0), b = skinned(p.s, 1);
+    const std::string path = std::string(STAPLESIM_BINARY_DIR) + "/split_join_export_test.obj";
+    sim::save_mesh(path, {{"A", &a}, {"B", &b}}, 1e3);
+    const sim::TriMesh back = sim::load_mesh(path, 1e-3);  // welded on load
+    std::remove(path.c_str());
+    const sim::MeshTopology t = sim::analyze_topology(sim::weld_vertices(back, 1e-7));
+    EXPECT_EQ(back.triangles.size(), a.triangles.size() + b.triangles.size());
+    EXPECT_EQ(t.euler, -1) << "bridge " << opt.bridge;
+    EXPECT_EQ(t.boundary_loops, 3u) << "bridge " << opt.bridge;
+    EXPECT_TRUE(t.manifold()) << "bridge " << opt.bridge;
+  }
 }
 
 // The seam stays closed while the tissue moves: the default scene, joined at firing, then 2 s with
 // the pinned far end of limb A swept 20 mm up and 15 mm sideways (and gravity, the table).
-TEST(SplitJoin, SeamStaysClosedInMotion) {
+void seam_in_motion(const sim::SplitJoinOptions& opt) {
   // The drive is kinematic and strains the stiffer default wall (issue 12) past its 140 % failure
   // strain at the crotch; this test is about the seam mesh, so the failure check is off.
   sim::Scene sc0 = sim::load_scene(std::string(STAPLESIM_SOURCE_DIR) + "/sessions/side_to_side.json");
@@ -661,14 +801,26 @@ TEST(SplitJoin, SeamStaysClosedInMotion) {
   f.layers_cut = 10;
   f.jc_a = facing_link(world.state(), limbs[0], limbs[1]);
   f.jc_b = matching_link(world.state(), limbs[1], limbs[0], f.jc_a);
-  const sim::SplitJoinResult r = sim::split_and_join(world.mutable_state(), limbs, f);
+  const sim::SplitJoinResult r = sim::split_and_join(world.mutable_state(), limbs, f, opt);
+  ASSERT_EQ(r.bridged, opt.bridge);
   const sim::TriMesh a0 = [&] {
     sim::TriMesh m;
     world.skinned_vertices(0, m.vertices);
     return m;
   }();
-  const double gap_rest = max_seam_gap(world.state(), r);
-  EXPECT_LE(gap_rest, kSeamTol);
+  // Merged: the two limbs' seams are one polyline. Bridged: B's seam vertices and their copies in A
+  // are one point (bit-identical: the same bindings).
+  auto seam_gap = [&] {
+    if (!r.bridged) return max_seam_gap(world.state(), r);
+    double g = 0;
+    for (int side = 0; side < 2; ++side)
+      for (size_t k = 0; k < r.seam[1][side].size(); ++k)
+        g = std::max(g, norm(sim::skin_vertex(world.state(), world.state().meshes[0].bindings[r.bridge_copy[side][k]]) -
+                             sim::skin_vertex(world.state(), world.state().meshes[1].bindings[r.seam[1][side][k]])));
+    return g;
+  };
+  const double gap_rest = seam_gap();
+  EXPECT_LE(gap_rest, r.bridged ? 0.0 : kSeamTol);
 
   const sim::LimbLayout& A = limbs[0];
   const int far = A.layers - 1;
@@ -693,14 +845,23 @@ TEST(SplitJoin, SeamStaysClosedInMotion) {
   std::vector<Vec3> a1;
   world.skinned_vertices(0, a1);
   for (uint32_t v : r.seam[0][0]) moved = std::max(moved, norm(a1[v] - a0.vertices[v]));
-  const double gap_moved = max_seam_gap(world.state(), r);
-  EXPECT_LE(gap_moved, kSeamTol);
+  const double gap_moved = seam_gap();
+  EXPECT_LE(gap_moved, r.bridged ? 0.0 : kSeamTol);
   EXPECT_GT(moved, 0.002);  // the seam itself moved by millimetres
+  // By position: in motion the bridged seam's slit has opened, so its two copies of every splitting
+  // vertex are apart and only the shared points weld.
   const sim::MeshTopology t = joined_topology(world.state());
   EXPECT_EQ(t.euler, -1);
   EXPECT_EQ(t.boundary_loops, 3u);
-  std::printf("[ numbers  ] motion: seam gap at rest %.3g mm, after 2 s %.3g mm, seam moved up to %.2f mm\n",
-              gap_rest * 1e3, gap_moved * 1e3, moved * 1e3);
+  EXPECT_TRUE(t.manifold());
+  EXPECT_TRUE(t.consistently_oriented());
+  EXPECT_EQ(t.components, 1u);
+  std::printf("[ numbers  ] motion (%s): seam gap at rest %.3g mm, after 2 s %.3g mm, seam moved up to %.2f mm, "
+              "join vertex shift %.3g mm\n",
+              r.bridged ? "bridged" : "merged", gap_rest * 1e3, gap_moved * 1e3, moved * 1e3, r.join.max_vertex_shift_mm);
 }
+
+TEST(SplitJoin, SeamStaysClosedInMotion) { seam_in_motion(merged()); }
+TEST(SplitJoin, BridgedSeamStaysClosedInMotion) { seam_in_motion(sim::SplitJoinOptions{}); }
 
 }  // namespace
