@@ -19,6 +19,24 @@ constexpr double kMinWidth = 1e-3;
 // one point, and a weld by position does not close it again).
 constexpr double kKerf = 0.1e-3;
 
+// x bound to the seam quad of `side` at row `row` or, if it reproduces x better, at a neighbouring row
+// (a strongly folded seam quad cannot hold every point of its own row; ties: the row itself).
+Binding seam_fit(const State& s, const SeamElements& se, SeamSide side, int row, const Vec3& x) {
+  const int last_row = se.Lc - 2;
+  Binding best = fit_to_quad_unclamped(s, se.quad[side][row], x);
+  double err = norm(skin_vertex(s, best) - x);
+  for (const int r : {row - 1, row + 1}) {
+    if (r < 0 || r > last_row) continue;
+    const Binding b = fit_to_quad_unclamped(s, se.quad[side][r], x);
+    const double e = norm(skin_vertex(s, b) - x);
+    if (e < err) {
+      best = b;
+      err = e;
+    }
+  }
+  return best;
+}
+
 // The bridged seam (SplitJoinOptions::bridge): every vertex the join rebinds is bound where it is
 // at firing, to the seam quad of its side (the splitting vertices by their own t: the row's seam
 // quad, or the last one beyond the last cut layer); the split end keeps its binding to the partially
@@ -44,8 +62,8 @@ void join_mesh_bridged(State& s, const Cut& cut, int side, const SeamElements& s
       auto link = [&](int i) { return s.x[lay.particle(i, cut.jc[side] + 1)] - s.x[lay.particle(i, cut.jc[side])]; };
       const Vec3 d = link(r0) * (1 - w) + link(r0 + 1) * w;
       const Vec3 e = norm(d) > 0 ? normalized(d) * (0.5 * kKerf) : Vec3{};
-      M.bindings[mc.chain[k]] = fit_to_quad_unclamped(s, se.quad[above_side(side)][row], mc.chain_pos[k] + e);
-      M.bindings[mc.dup[k]] = fit_to_quad_unclamped(s, se.quad[below_side(side)][row], mc.chain_pos[k] - e);
+      M.bindings[mc.chain[k]] = seam_fit(s, se, above_side(side), row, mc.chain_pos[k] + e);
+      M.bindings[mc.dup[k]] = seam_fit(s, se, below_side(side), row, mc.chain_pos[k] - e);
       st.vertices_remapped[side] += 2;
     }
     // The split end stays on its partially split quad; on a path that did not reach that row its quad
@@ -67,7 +85,7 @@ void join_mesh_bridged(State& s, const Cut& cut, int side, const SeamElements& s
     }
     const uint32_t row = (M.bindings[vert].element - lay.first_quad) / C;
     const SeamSide sd = mc.moved_side[i] > 0 ? above_side(side) : below_side(side);
-    const Binding nb = fit_to_quad_unclamped(s, se.quad[sd][std::min<uint32_t>(row, last_row)], mc.moved_pos[i]);
+    const Binding nb = seam_fit(s, se, sd, std::min(static_cast<int>(row), last_row), mc.moved_pos[i]);
     M.bindings[vert] = nb;
     st.vertices_remapped[side] += 1;
     st.max_shift_mm = std::max(st.max_shift_mm, 1e3 * norm(skin_vertex(s, nb) - mc.moved_pos[i]));

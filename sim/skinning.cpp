@@ -210,15 +210,40 @@ Binding fit_to_quad(const State& s, uint32_t q, const Vec3& x, double v_lo, doub
 }
 
 Binding fit_to_quad_unclamped(const State& s, uint32_t q, const Vec3& x) {
-  const double inf = std::numeric_limits<double>::infinity();
-  const Fit f = fit_quad(s, s.quads[q].p, x, -inf, inf, false);
-  Binding b;
-  b.kind = BindKind::Quad;
-  b.element = q;
-  b.u = f.u;
-  b.v = f.v;
-  b.h = f.h;
-  return b;
+  // Two candidates, each in the plane of one Algorithm 1 triangle and stored so that skin_vertex picks
+  // that very triangle (u + v <= 1: the first, u + v > 1: the second); a point whose projection falls
+  // on the other triangle's side of the diagonal (a folded quad) is put on the diagonal. The one that
+  // reproduces x best wins (ties: the first).
+  const std::array<uint32_t, 4>& p = s.quads[q].p;
+  const Vec3 &p0 = s.x[p[0]], &p1 = s.x[p[1]], &p2 = s.x[p[2]], &p3 = s.x[p[3]];
+  Binding best;
+  best.kind = BindKind::Quad;
+  best.element = q;
+  double best_err = std::numeric_limits<double>::infinity();
+  auto consider = [&](double u, double v) {
+    const Surface sf = algorithm1(p0, p1, p2, p3, u, v);
+    const Vec3 r = x - sf.w;
+    const double h = dot(sf.n, r);
+    const double err = norm(r - h * sf.n);
+    if (err < best_err) {
+      best_err = err;
+      best.u = u;
+      best.v = v;
+      best.h = h;
+    }
+  };
+  double a, b;
+  if (plane_coords(x, p0, p3 - p0, p1 - p0, &a, &b)) {
+    if (a + b > 1) {
+      const double d = 0.5 * (a + b - 1);
+      a -= d;
+      b = 1 - a;
+    }
+    consider(a, b);
+  }
+  if (plane_coords(x, p2, p1 - p2, p3 - p2, &a, &b) && (1 - a) + (1 - b) > 1) consider(1 - a, 1 - b);
+  if (!(best_err < std::numeric_limits<double>::infinity())) return fit_to_quad(s, q, x);  // degenerate quad
+  return best;
 }
 
 Vec3 skin_vertex(const State& s, const Binding& b) {

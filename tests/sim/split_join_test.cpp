@@ -558,8 +558,12 @@ TEST_P(SplitJoinGrid, BridgedSeamJoinsIntoAPairOfPantsMovingNothing) {
   EXPECT_EQ(byp.euler, n.topo.euler);
   EXPECT_EQ(byp.boundary_loops, n.topo.boundary_loops);
   EXPECT_TRUE(byp.manifold());
+  // No triangle turned over; the dihedral is not bounded: at firing the two strips lie on each other
+  // (a kerf apart) and fold back at the edge between the split ends (cos -1), the passage between the
+  // two lumens still closed, and open as the walls part (BridgedSeamStaysClosedInMotion).
   n.min_cos = min_dihedral_cos(p.s);
   n.min_agree = min_normal_agreement(p.s);
+  EXPECT_GT(n.min_agree, -0.5);
   std::printf("[ numbers  ] bridged %dx%d K=%d Lc=%d%s: chi %ld, loops %zu, copies %d, strip triangles %d, "
               "min area/median %.3g, max vertex shift %.3g mm, min dihedral cos %.3f, min normal agreement %.3f\n",
               c.L, c.C, c.K, c.Lc, c.wrap ? " wrap" : "", n.topo.euler, n.topo.boundary_loops,
