@@ -175,7 +175,7 @@ TEST(BentLimbs, ExpertSessionFiresJoinsAndReplaysBitForBit) {
                   pl.name, r.join.max_vertex_shift_mm, r.join.max_shift_mm, 2 * end_half, r.join.vertices_inserted[0],
                   r.join.triangles_added[0], r.join.seam_points_merged);
       if (pl.bridge) {
-        // The recorded join, to the event's rounding; the must-show: under 1.5 mm (measured 0.000).
+        // The recorded join, to the event's rounding; the must-show: under 1.5 mm (measured 0.050: the half kerf).
         EXPECT_NEAR(r.join.max_vertex_shift_mm, shift, 1e-3);
         EXPECT_NEAR(r.join.max_shift_mm, join["max_shift_mm"].get<double>(), 1e-3);
         EXPECT_LT(r.join.max_vertex_shift_mm, 1.5);
