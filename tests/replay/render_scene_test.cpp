@@ -559,7 +559,10 @@ TEST(RenderScene, StapleLineAppearsWhereTheSeamIsAfterADirectJoin) {
                 c.core, 100.0 * c.core_green / std::max(1L, c.core), c.thin, 100.0 * c.thin_drawn / std::max(1L, c.thin));
     EXPECT_GT(c.line_px, 40.0);
     EXPECT_GE(c.near, 0.97 * c.changed);
-    EXPECT_GE(c.changed, 4.0 * c.line_px);
+    // 3.5 x: since the bridged seam (issue 17) the join moves no mesh vertex (but the cut's edges by
+    // 0.05 mm), so the change is the line and the new triangles between the limbs (measured 5.4 x top,
+    // 3.8 x default; 4.0 was stated when the merged seam moved the cut column's vertices).
+    EXPECT_GE(c.changed, 3.5 * c.line_px);
     EXPECT_GE(c.core_green, (cam_name == "top" ? 0.6 : 0.15) * c.core);
     EXPECT_GE(c.thin, 0.8 * c.side_px);
     EXPECT_GE(c.thin_drawn, 0.9 * c.thin);
@@ -608,8 +611,9 @@ TEST(RenderScene, RecordedFireChangesTheStapleLineRegion) {
   // Measured since the expert cuts on the antimesenteric borders (issue 13: make_expert.py): 3.9 x the
   // line's area changed and 83 % of the pixels on it drawn (above 4.0 and 90 % with the earlier cut 1-2
   // links off the borders); the line now runs next to the closed forks, which likely cover part of it
-  // from the top camera (not analysed further).
-  EXPECT_GE(c.changed, 3.5 * c.line_px);
+  // from the top camera (not analysed further). Since the bridged seam (issue 17) the join moves no
+  // mesh vertex (but the cut's edges by 0.05 mm): 3.25 x measured, the line and the new triangles.
+  EXPECT_GE(c.changed, 3.0 * c.line_px);
   EXPECT_GE(c.core_green, 0.6 * c.core);
   EXPECT_GE(c.thin, 0.8 * c.side_px);
   EXPECT_GE(c.thin_drawn, 0.75 * c.thin);
