@@ -44,6 +44,7 @@ struct PairSpec {
   bool capped = false;
   bool wrap = false;  // roll both limbs so that the cut is the wrap-around link (C - 1, 0)
   double irregularity = 0.6;
+  sim::GridConstruction construction = sim::GridConstruction::Straight;
 };
 
 struct Pair {
@@ -106,9 +107,10 @@ Pair make_pair(const PairSpec& ps) {
     spec.stretch = {10, 0.01};
     spec.bend = {2, 0.002};
     spec.position = {0, l == 0 ? 0.017 : -0.017, 0.017};
-    // The scene files' default grid. (On the medial-axis grid the seam at the cut lines still turns
-    // some triangles near the staple line over: min normal agreement down to -0.999; open, issue 17.)
-    spec.construction = sim::GridConstruction::Straight;
+    // The scene files' default grid unless the case says otherwise (on the medial-axis grid the
+    // merged seam turns some triangles near the staple line over, the bridged one does not:
+    // BridgedSeamOnTheMedialAxisGrid).
+    spec.construction = ps.construction;
     // Wrap: link (C-1, 0) has its midpoint at -180/C degrees; turn it to face the other limb
     // (A faces -y at 270 degrees, B faces +y at 90 degrees).
     spec.orientation = ps.wrap ? base * roll((l == 0 ? 270.0 : 90.0) + 180.0 / ps.C) : base;
@@ -597,6 +599,29 @@ TEST(SplitJoin, CappedTubesJoinIntoOneClosedSurface) {
     std::printf("[ numbers  ] capped Lc=%d: chi %ld, loops %zu, refit %d/%d, min area/median %.3g, seam gap %.3g mm\n",
                 Lc, n.topo.euler, n.topo.boundary_loops, r.join.vertices_refit[0], r.join.vertices_refit[1],
                 n.min_area_ratio, n.seam_gap * 1e3);
+  }
+}
+
+// The medial-axis grid (opt-in because the merged seam turns triangles near the staple line over on
+// it): the bridged seam turns none over there either, and the merged one's worst is reported beside.
+TEST(SplitJoin, BridgedSeamOnTheMedialAxisGrid) {
+  for (int Lc : {5, 10, 19}) {
+    PairSpec ps;
+    ps.Lc = Lc;
+    ps.construction = sim::GridConstruction::MedialAxis;
+    Pair p = make_pair(ps);
+    Pair q = make_pair(ps);
+    const sim::SplitJoinResult r = sim::split_and_join(p.s, p.limbs, p.fire);
+    const sim::SplitJoinResult rq = sim::split_and_join(q.s, q.limbs, q.fire, merged());
+    MeshNumbers n;
+    expect_bridge_invariants(p, r, n);
+    EXPECT_EQ(n.topo.euler, -1);
+    EXPECT_EQ(n.topo.boundary_loops, 3u);
+    n.min_agree = min_normal_agreement(p.s);
+    EXPECT_GT(n.min_agree, -0.5) << "Lc " << Lc;
+    EXPECT_LT(r.join.max_vertex_shift_mm, 0.05 + 1e-6);
+    std::printf("[ numbers  ] medial axis Lc=%d: bridged min normal agreement %.3f, shift %.3f mm; merged %.3f, %.3f mm\n",
+                Lc, n.min_agree, r.join.max_vertex_shift_mm, min_normal_agreement(q.s), rq.join.max_vertex_shift_mm);
   }
 }
 
