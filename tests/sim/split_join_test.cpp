@@ -886,8 +886,9 @@ void seam_in_motion(const sim::SplitJoinOptions& opt) {
   EXPECT_TRUE(t.consistently_oriented());
   EXPECT_EQ(t.components, 1u);
   std::printf("[ numbers  ] motion (%s): seam gap at rest %.3g mm, after 2 s %.3g mm, seam moved up to %.2f mm, "
-              "join vertex shift %.3g mm\n",
-              r.bridged ? "bridged" : "merged", gap_rest * 1e3, gap_moved * 1e3, moved * 1e3, r.join.max_vertex_shift_mm);
+              "join vertex shift %.3g mm; after 2 s min normal agreement %.3f, min dihedral cos %.3f\n",
+              r.bridged ? "bridged" : "merged", gap_rest * 1e3, gap_moved * 1e3, moved * 1e3, r.join.max_vertex_shift_mm,
+              min_normal_agreement(world.state()), min_dihedral_cos(world.state()));
 }
 
 TEST(SplitJoin, SeamStaysClosedInMotion) { seam_in_motion(merged()); }
