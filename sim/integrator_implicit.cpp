@@ -25,27 +25,15 @@
 // dv = v_b - v_a. (sim/forces.cpp's accumulate_forces is the same force model; the symplectic
 // integrator uses it.) Gravity and the anchors are added per particle.
 //
-// Storage and solve. The system matrix is A = blockdiag(D_i) + sum over links between two free
-// particles of the link's block B placed at (a,a), (b,b) and -B at (a,b), (b,a). D_i holds M,
-// anchors and links to pinned particles. A is applied matrix-free from these blocks:
-//   y_i = D_i p_i,  then per coupled link: y_a += B (p_a - p_b), y_b -= B (p_a - p_b),
-// (6 values per link instead of the 36 of a sparse matrix, half the multiplications, and no sparsity
-// pattern to keep in step with the topology: split, join, dead links), and the same pass gives
-// p.Ap = sum_i p_i.D_i p_i + sum_links d.B d, d = p_a - p_b.
-//
-// Conjugate gradient with the Jacobi preconditioner (exact diagonal of A; 1 where it is 0), warm
-// started from State::warm_dv, written here rather than Eigen::ConjugateGradient: the algorithm and
-// its stopping rule are Eigen's (stop when |r|^2 < max(tol^2 max(|b|^2, |dt M g|^2), DBL_MIN): Eigen's with a floor at the step's gravity impulse; at most max iterations;
-// IntegratorStats::iterations counts as Eigen does), but the passes are fused (the product with the
-// direction update and p.Ap; the x and r update with |r|^2, the preconditioner and r.z) and every
-// reduction has four independent accumulators combined in a fixed order written out in code (Eigen
-// with EIGEN_DONT_VECTORIZE has one serial add chain per dot product), so the bits do not depend on
-// the compiler. The default scene settles at ~3.5 iterations per step, so the per-iteration and
-// per-step passes, not the iteration count, dominate. Links come in runs of equal first particle
-// (sim/grid.cpp), so the assembly and the product keep that particle's sums in registers over a run
-// (same order of additions as one link at a time), and (x, y) of a block row go through one SSE2
-// register (x86-64 baseline; lane by lane the same IEEE operations as the scalar code kept under
-// STAPLESIM_SCALAR, which gives the same bits).
+// Storage and solve (sim/implicit_system.hpp). A = blockdiag(D_i) + the coupled links' blocks + the
+// force-term stencils' rank-1 blocks, with D_i holding M, anchors, links to pinned particles and the
+// table; applied matrix-free in the conjugate gradient (sim/implicit_cg.cpp) with a block-Jacobi
+// preconditioner (sim/implicit_preconditioner.cpp), warm started from State::warm_dv, written here
+// rather than with Eigen::ConjugateGradient (same algorithm and stopping rule, fused passes and
+// fixed-order reductions). Pair arithmetic goes through sim/simd_pair.hpp (SSE2 or scalar, the
+// same bits).
+// Pipeline of advance(): assemble (implicit_assembly.cpp) -> preconditioner -> scale b by a power
+// of two -> CG -> v += dv, x += dt v.
 // Measured on the 60 s expert session (sessions/expert.trajectory.json, thread CPU time per whole
 // World::step, 2 shared cores under load, alternating runs, minimum of the runs): Eigen's CG on the
 // matrix-free operator with a separate force pass 332-374 us per step; this CG and assembly (with the
@@ -56,48 +44,16 @@
 // of the state and the hash). The integrator keeps no other state: a fresh one (checkpoint restore)
 // gives the same bits as one that has been running.
 #include <algorithm>
-#include <cfloat>
 #include <cmath>
 #include <vector>
-#if defined(__SSE2__) && !defined(STAPLESIM_SCALAR)
-#include <emmintrin.h>
-#endif
 
-#include "sim/forces.hpp"
+#include "sim/implicit_system.hpp"
 #include "sim/integrator.hpp"
 
 namespace sim {
 
+namespace STAPLESIM_IMPLICIT_NS {
 namespace {
-
-// Symmetric 3 x 3 block: xx, yy, zz, xy, xz, yz.
-struct Sym3 {
-  double xx = 0, yy = 0, zz = 0, xy = 0, xz = 0, yz = 0;
-};
-
-// The block B of a link between two free particles, laid out for the SSE2 product as the columns
-// (xx, xy), (xy, yy), (xz, yz) and zz (one cache line).
-struct alignas(64) CoupledLink {
-  double xx, xy;
-  double xy1, yy;  // xy1 == xy
-  double xz, yz;
-  double zz;
-  uint32_t a, b;
-};
-
-// A particle's diagonal block D_i in the same layout.
-struct alignas(64) DiagBlock {
-  double xx, xy;
-  double xy1, yy;  // xy1 == xy
-  double xz, yz;
-  double zz;
-};
-
-// Four accumulators, combined in a fixed order.
-struct Sum4 {
-  double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
-  double total() const { return (s0 + s1) + (s2 + s3); }
-};
 
 class ImplicitEuler final : public Integrator {
  public:
@@ -108,308 +64,13 @@ class ImplicitEuler final : public Integrator {
     const size_t dim = 3 * n;
     const double dt = sc.dt;
     const double dt2 = dt * dt;
-    compensate_ = sc.damping_model == DampingModel::CompensateNumerical;
-    dt_ = dt;
     if (s.warm_dv.size() != n) s.warm_dv.assign(n, Vec3{});
-    diag_.resize(n);
-    b_.resize(dim);
-    pre_.resize(n);
-    z_.resize(dim);
-    x_.resize(dim);
-    r_.resize(dim);
-    p_.resize(dim);
-    q_.resize(dim);
-    coupled_.resize(s.links.size());
-
-    // Particles: D_i = M (free) or I (pinned); rhs dt m g (free) or 0 (pinned).
-    const Vec3 g = sc.gravity;
-    for (size_t i = 0; i < n; ++i) {
-      const bool freep = s.inv_mass[i] > 0;
-      if (!freep) s.v[i] = {};
-      const double m = freep ? s.mass[i] : 1.0;
-      diag_[i] = Sym3{m, m, m, 0, 0, 0};
-      const Vec3 bi = freep ? (g * m) * dt : Vec3{};
-      b_[3 * i] = bi.x;
-      b_[3 * i + 1] = bi.y;
-      b_[3 * i + 2] = bi.z;
-    }
-
-    // Links: force and Jacobian together (file comment). First the links that act, with |d|^2;
-    // then |d| and 1 / |d| of all of them (two at a time: sqrt and division are the long-latency
-    // part); then the blocks and the right-hand side, in runs of equal a (as in product()).
-    const Vec3* X = s.x.data();
-    const Vec3* V = s.v.data();
+    AssemblyParams ap;
+    ap.dt = dt;
+    ap.compensate = sc.damping_model == DampingModel::CompensateNumerical;
+    assemble(sc, s, terms, ap, sys_);
+    const double bmax = build_preconditioner(s, sys_);
     const double* im = s.inv_mass.data();
-    const Link* links = s.links.data();
-    sel_.resize(s.links.size());
-    len_.resize(s.links.size() + 1);
-    inv_len_.resize(s.links.size() + 1);
-    size_t ns = 0;
-    for (uint32_t li = 0; li < s.links.size(); ++li) {
-      const Link& l = links[li];
-      if (!l.alive || l.a == l.b) continue;  // a self-link has no direction and no force
-      if (!(im[l.a] > 0) && !(im[l.b] > 0)) continue;
-      sel_[ns] = li;
-      len_[ns] = norm2(X[l.b] - X[l.a]);
-      ++ns;
-    }
-    {
-      size_t m = 0;
-#if defined(__SSE2__) && !defined(STAPLESIM_SCALAR)
-      const __m128d one = _mm_set1_pd(1.0);
-      for (; m + 2 <= ns; m += 2) {
-        const __m128d l2 = _mm_sqrt_pd(_mm_loadu_pd(&len_[m]));
-        _mm_storeu_pd(&len_[m], l2);
-        _mm_storeu_pd(&inv_len_[m], _mm_div_pd(one, l2));
-      }
-#endif
-      for (; m < ns; ++m) {
-        len_[m] = std::sqrt(len_[m]);
-        inv_len_[m] = 1.0 / len_[m];
-      }
-    }
-    size_t nc = 0;
-    size_t m = 0;
-#if defined(__SSE2__) && !defined(STAPLESIM_SCALAR)
-    while (m < ns) {
-      // (x, y) in one register: lane by lane the same operations, so the same bits, as the scalar
-      // code below.
-      const uint32_t a = links[sel_[m]].a;
-      const bool fa = im[a] > 0;
-      __m128d baxy = _mm_loadu_pd(&b_[3 * a]);
-      double baz = b_[3 * a + 2];
-      const __m128d xaxy = _mm_loadu_pd(&X[a].x), vaxy = _mm_loadu_pd(&V[a].x);
-      const double xaz = X[a].z, vaz = V[a].z;
-      auto hi = [](__m128d v) { return _mm_cvtsd_f64(_mm_unpackhi_pd(v, v)); };
-      do {
-        const Link& l = links[sel_[m]];
-        const double len = len_[m], inv_len = inv_len_[m];
-        ++m;
-        if (!(len > 0)) continue;  // coincident particles: no direction, no force, no Jacobian
-        const bool fb = im[l.b] > 0;
-        const __m128d uxy = _mm_mul_pd(_mm_sub_pd(_mm_loadu_pd(&X[l.b].x), xaxy), _mm_set1_pd(inv_len));
-        const double uz = (X[l.b].z - xaz) * inv_len;
-        const double uy = hi(uxy);
-        const double gc = std::max(0.0, 1.0 - l.rest * inv_len);
-        const double ks = dt2 * l.stiffness;
-        const double beta = ks * gc;
-        const double ab = (ks + dt * damping_of(l.stiffness, l.damping)) - beta;
-        const __m128d wxy = _mm_mul_pd(_mm_set1_pd(ab), uxy);                // (ab ux, ab uy)
-        const __m128d t0 = _mm_mul_pd(_mm_unpacklo_pd(wxy, wxy), uxy);       // (ab ux ux, ab ux uy)
-        const __m128d c0 = _mm_add_sd(t0, _mm_set_sd(beta));                  // (xx, xy)
-        const double bxy = hi(t0);
-        const double byy = beta + hi(wxy) * uy;
-        const __m128d c1 = _mm_set_pd(byy, bxy);                              // (xy, yy)
-        const __m128d c2 = _mm_mul_pd(wxy, _mm_set1_pd(uz));                  // (xz, yz)
-        const double bzz = beta + (ab * uz) * uz;
-        const __m128d dvxy = _mm_sub_pd(_mm_loadu_pd(&V[l.b].x), vaxy);
-        const double dvz = V[l.b].z - vaz;
-        const __m128d tt = _mm_mul_pd(uxy, dvxy);
-        const double udv = (_mm_cvtsd_f64(tt) + hi(tt)) + uz * dvz;
-        const double sl = dt * l.stiffness * (len - l.rest) + ab * udv;
-        const __m128d rxy = _mm_add_pd(_mm_mul_pd(dvxy, _mm_set1_pd(beta)), _mm_mul_pd(uxy, _mm_set1_pd(sl)));
-        const double rz = dvz * beta + uz * sl;
-        if (fa) {
-          baxy = _mm_add_pd(baxy, rxy);
-          baz += rz;
-        }
-        if (fb) {
-          double* bb = &b_[3 * l.b];
-          _mm_storeu_pd(bb, _mm_sub_pd(_mm_loadu_pd(bb), rxy));
-          bb[2] -= rz;
-        }
-        if (fa && fb) {
-          CoupledLink& c = coupled_[nc++];
-          _mm_store_pd(&c.xx, c0);
-          _mm_store_pd(&c.xy1, c1);
-          _mm_store_pd(&c.xz, c2);
-          c.zz = bzz;
-          c.a = a;
-          c.b = l.b;
-        } else {  // one end pinned: B on the free end's diagonal block
-          Sym3& D = diag_[fa ? a : l.b];
-          D.xx += _mm_cvtsd_f64(c0); D.yy += byy; D.zz += bzz;
-          D.xy += bxy; D.xz += _mm_cvtsd_f64(c2); D.yz += hi(c2);
-        }
-      } while (m < ns && links[sel_[m]].a == a);
-      _mm_storeu_pd(&b_[3 * a], baxy);
-      b_[3 * a + 2] = baz;
-    }
-#else
-    while (m < ns) {
-      const uint32_t a = links[sel_[m]].a;
-      const bool fa = im[a] > 0;
-      double bax = b_[3 * a], bay = b_[3 * a + 1], baz = b_[3 * a + 2];
-      do {
-        const Link& l = links[sel_[m]];
-        const double len = len_[m], inv_len = inv_len_[m];
-        ++m;
-        if (!(len > 0)) continue;  // coincident particles: no direction, no force, no Jacobian
-        const bool fb = im[l.b] > 0;
-        const Vec3 d = X[l.b] - X[a];
-        const Vec3 u = d * inv_len;
-        const double gc = std::max(0.0, 1.0 - l.rest * inv_len);
-        const double ks = dt2 * l.stiffness;
-        const double beta = ks * gc;
-        const double ab = (ks + dt * damping_of(l.stiffness, l.damping)) - beta;
-        const double bxx = beta + ab * u.x * u.x, byy = beta + ab * u.y * u.y, bzz = beta + ab * u.z * u.z;
-        const double bxy = ab * u.x * u.y, bxz = ab * u.x * u.z, byz = ab * u.y * u.z;
-        const Vec3 dv = V[l.b] - V[a];
-        const Vec3 rhs = dv * beta + u * (dt * l.stiffness * (len - l.rest) + ab * dot(u, dv));
-        if (fa) {
-          bax += rhs.x; bay += rhs.y; baz += rhs.z;
-        }
-        if (fb) {
-          double* bb = &b_[3 * l.b];
-          bb[0] -= rhs.x; bb[1] -= rhs.y; bb[2] -= rhs.z;
-        }
-        if (fa && fb) {
-          coupled_[nc++] = CoupledLink{bxx, bxy, bxy, byy, bxz, byz, bzz, a, l.b};
-        } else {  // one end pinned: B on the free end's diagonal block
-          Sym3& D = diag_[fa ? a : l.b];
-          D.xx += bxx; D.yy += byy; D.zz += bzz;
-          D.xy += bxy; D.xz += bxz; D.yz += byz;
-        }
-      } while (m < ns && links[sel_[m]].a == a);
-      b_[3 * a] = bax; b_[3 * a + 1] = bay; b_[3 * a + 2] = baz;
-    }
-#endif
-    nc_ = nc;
-
-    // Anchors: force dt (k (target - x) + c (target_v - v)), Jacobian (dt^2 k + dt c) I, rhs
-    // += dt^2 (-k v0).
-    for (const AnchorSpring& a : s.anchors) {
-      const uint32_t p = a.particle;
-      if (!(im[p] > 0)) continue;
-      const Vec3 f = (anchor_target(s, a) - X[p]) * a.stiffness + (anchor_target_velocity(s, a) - V[p]) * a.damping;
-      const double dd = dt2 * a.stiffness + dt * a.damping;
-      diag_[p].xx += dd;
-      diag_[p].yy += dd;
-      diag_[p].zz += dd;
-      const Vec3 add = f * dt - V[p] * (dt2 * a.stiffness);
-      b_[3 * p] += add.x;
-      b_[3 * p + 1] += add.y;
-      b_[3 * p + 2] += add.z;
-    }
-
-    // Force terms (sim/force_terms.hpp): table penalties on the diagonal blocks; stencils as rank-1
-    // blocks w g g^T, w = dt^2 k + dt c, with rhs -g (dt k phi + w g.v0) (K = -k g g^T, D = -c g g^T).
-    // Entries of pinned particles are left out (their rows stay the identity).
-    hinge_.clear();
-    general_.clear();
-    if (terms) {
-      for (const TableTerm& t : terms->table) {
-        const uint32_t p = t.p;
-        if (!(im[p] > 0)) continue;
-        diag_[p].zz += dt2 * t.k + dt * t.c;
-        diag_[p].xx += dt * t.ct;
-        diag_[p].yy += dt * t.ct;
-        b_[3 * p] += dt * (-t.ct * V[p].x);
-        b_[3 * p + 1] += dt * (-t.ct * V[p].y);
-        b_[3 * p + 2] += dt * (t.k * t.depth - t.c * V[p].z) - dt2 * t.k * V[p].z;
-      }
-      // Rows for the product: a hinge's two midpoint pairs share one gradient (sim/bending.hpp), so
-      // it keeps 4 gradients for 6 particles; other stencils keep one per particle. The product
-      // uses the gradients unmasked (p is exactly 0 on pinned particles, and their rows of y are
-      // reset to the identity's afterwards); the right-hand side and the preconditioner leave
-      // pinned particles out.
-      for (size_t k = 0; k < terms->stencils.size(); ++k) {
-        const Stencil& st = terms->stencils[k];
-        const bool tissue = k < terms->bending;  // hinges are tissue dashpots; contacts are not
-        const double c = tissue ? damping_of(st.k, st.c) : st.c;
-        const double w = dt2 * st.k + dt * c;
-        double rate = 0;
-        bool any = false;
-        for (int i = 0; i < st.n; ++i) {
-          any = any || im[st.p[i]] > 0;
-          rate += dot(st.g[i], V[st.p[i]]);
-        }
-        if (!any) continue;
-        const double coef = -(dt * st.k * st.phi + w * rate);
-        for (int i = 0; i < st.n; ++i) {
-          const uint32_t p = st.p[i];
-          if (!(im[p] > 0)) continue;
-          b_[3 * p] += st.g[i].x * coef;
-          b_[3 * p + 1] += st.g[i].y * coef;
-          b_[3 * p + 2] += st.g[i].z * coef;
-        }
-        auto same = [](const Vec3& u, const Vec3& v) { return u.x == v.x && u.y == v.y && u.z == v.z; };
-        if (st.n == 6 && same(st.g[2], st.g[3]) && same(st.g[4], st.g[5])) {
-          HingeRow row;
-          for (int i = 0; i < 6; ++i) row.p[i] = st.p[i];
-          const Vec3* gs[4] = {&st.g[0], &st.g[1], &st.g[2], &st.g[4]};
-          for (int j = 0; j < 4; ++j) {
-            row.g[3 * j] = gs[j]->x;
-            row.g[3 * j + 1] = gs[j]->y;
-            row.g[3 * j + 2] = gs[j]->z;
-          }
-          row.w = w;
-          hinge_.push_back(row);
-        } else {
-          StencilRow row;
-          row.n = st.n;
-          row.w = w;
-          for (int i = 0; i < st.n; ++i) {
-            row.p[i] = st.p[i];
-            row.g[3 * i] = st.g[i].x;
-            row.g[3 * i + 1] = st.g[i].y;
-            row.g[3 * i + 2] = st.g[i].z;
-          }
-          general_.push_back(row);
-        }
-      }
-    }
-    pinned_.clear();
-    for (uint32_t i = 0; i < n; ++i)
-      if (!(im[i] > 0)) pinned_.push_back(i);
-
-    // Block-Jacobi preconditioner: the inverse of each particle's 3 x 3 diagonal block of A
-    // (D_i, the coupled links' B at both ends, the stencils' w g_i g_i^T of free particles), in a
-    // fixed order (particles, links, stencils); max |b| for the scaling below.
-    double bmax = 0;
-    dblock_.resize(n);
-    for (size_t i = 0; i < n; ++i) {
-      const Sym3& di = diag_[i];
-      dblock_[i] = DiagBlock{di.xx, di.xy, di.xy, di.yy, di.xz, di.yz, di.zz};
-      pre_[i] = di;
-      for (int c = 0; c < 3; ++c) bmax = std::max(bmax, std::fabs(b_[3 * i + c]));
-    }
-    auto add_block = [](Sym3& P, const CoupledLink& l) {
-      P.xx += l.xx; P.yy += l.yy; P.zz += l.zz;
-      P.xy += l.xy; P.xz += l.xz; P.yz += l.yz;
-    };
-    for (size_t k = 0; k < nc_; ++k) {
-      add_block(pre_[coupled_[k].a], coupled_[k]);
-      add_block(pre_[coupled_[k].b], coupled_[k]);
-    }
-    auto add_outer = [&](uint32_t p, double w, const double* gi) {
-      if (!(im[p] > 0)) return;
-      Sym3& P = pre_[p];
-      const double wx = w * gi[0], wy = w * gi[1], wz = w * gi[2];
-      P.xx += wx * gi[0]; P.yy += wy * gi[1]; P.zz += wz * gi[2];
-      P.xy += wx * gi[1]; P.xz += wx * gi[2]; P.yz += wy * gi[2];
-    };
-    for (const HingeRow& h : hinge_) {
-      static constexpr int kG[6] = {0, 1, 2, 2, 3, 3};
-      for (int i = 0; i < 6; ++i) add_outer(h.p[i], h.w, h.g + 3 * kG[i]);
-    }
-    for (const StencilRow& r : general_)
-      for (int i = 0; i < r.n; ++i) add_outer(r.p[i], r.w, r.g + 3 * i);
-    for (size_t i = 0; i < n; ++i) {
-      // Inverse by the adjugate (SPD block: det > 0); a singular or non-finite block falls back to
-      // the inverse of its diagonal (1 where it is 0).
-      const Sym3 P = pre_[i];
-      const double cxx = P.yy * P.zz - P.yz * P.yz, cxy = P.xz * P.yz - P.xy * P.zz, cxz = P.xy * P.yz - P.xz * P.yy;
-      const double cyy = P.xx * P.zz - P.xz * P.xz, cyz = P.xy * P.xz - P.xx * P.yz, czz = P.xx * P.yy - P.xy * P.xy;
-      const double det = (P.xx * cxx + P.xy * cxy) + P.xz * cxz;
-      Sym3& Q = pre_[i];
-      if (det > 0 && std::isfinite(det)) {
-        const double id = 1.0 / det;
-        Q = Sym3{cxx * id, cyy * id, czz * id, cxy * id, cxz * id, cyz * id};
-      } else {
-        Q = Sym3{P.xx != 0 ? 1.0 / P.xx : 1.0, P.yy != 0 ? 1.0 / P.yy : 1.0, P.zz != 0 ? 1.0 / P.zz : 1.0, 0, 0, 0};
-      }
-    }
 
     // Solve for dv / 2^e with b / 2^e, 2^e ~ max |b|: scaling by a power of two is exact, so in the
     // normal range CG takes bit-identical steps, but a system at rest (|b| ~ 1e-150 and below) cannot
@@ -418,27 +79,27 @@ class ImplicitEuler final : public Integrator {
     if (bmax > 0 && std::isfinite(bmax)) std::frexp(bmax, &e);
     e = std::clamp(e, -1000, 1000);  // 2^-e must stay finite (subnormal bmax has e down to -1073)
     const double down = std::ldexp(1.0, -e), up = std::ldexp(1.0, e);
+    x_.resize(dim);
     for (size_t i = 0; i < n; ++i) {
       const bool freep = im[i] > 0;
       x_[3 * i] = freep ? s.warm_dv[i].x * down : 0.0;
       x_[3 * i + 1] = freep ? s.warm_dv[i].y * down : 0.0;
       x_[3 * i + 2] = freep ? s.warm_dv[i].z * down : 0.0;
     }
-    for (size_t k = 0; k < dim; ++k) b_[k] *= down;
+    for (size_t k = 0; k < dim; ++k) sys_.b[k] *= down;
 
     // Accuracy floor: the residual need not be smaller than tol times the gravity impulse of the
     // step, |dt m g| over the free particles (near equilibrium |b| is tiny and a purely relative
     // test would resolve numerical noise at many iterations).
+    double floor2 = 0;
     {
       double g2 = 0;
-      const double gdt2 = norm2(g) * dt2;
+      const double gdt2 = norm2(sc.gravity) * dt2;
       for (size_t i = 0; i < n; ++i)
         if (im[i] > 0) g2 += (s.mass[i] * s.mass[i]) * gdt2;
-      floor2_ = g2 * (down * down);
+      floor2 = g2 * (down * down);
     }
-    int iterations = 0;
-    double residual = 0;
-    solve(n, &iterations, &residual);
+    const CgResult res = cg_.solve(sys_, n, tol_, max_it_, floor2, x_);
 
     for (size_t i = 0; i < n; ++i) {
       const Vec3 dv{x_[3 * i] * up, x_[3 * i + 1] * up, x_[3 * i + 2] * up};
@@ -448,340 +109,31 @@ class ImplicitEuler final : public Integrator {
       s.x[i] += s.v[i] * dt;
     }
     if (stats) {
-      stats->iterations = iterations;
-      stats->residual = residual;
-      stats->capped = capped_;
+      stats->iterations = res.iterations;
+      stats->residual = res.residual;
+      stats->capped = res.capped;
     }
   }
 
  private:
-  // Dashpot coefficient the solver uses: the scene's, or with DampingModel::CompensateNumerical
-  // the scene's less backward Euler's own numerical damping (Rayleigh beta = dt, i.e. k dt) where
-  // the scene's is at least that, else none (the numerical damping alone is already more).
-  double damping_of(double k, double c) const {
-    if (!compensate_) return c;
-    const double num = k * dt_;
-    return c >= num ? c - num : 0.0;
-  }
-
-  // One force-term stencil in the product's form: y_i += w g_i (g . p).
-  struct StencilRow {
-    uint32_t p[6];
-    double g[18];
-    double w;
-    int n;
-  };
-  // A hinge: particles p[0..5], gradients g0, g1 of p0, p1, g2 of p2 and p3, g3 of p4 and p5.
-  struct alignas(64) HingeRow {
-    uint32_t p[6];
-    double g[12];
-    double w;
-  };
-
-  // y = A p; returns p.Ap when Quad (sum of the block quadratic forms, file comment). With Update,
-  // first p = z + beta p, z = M^-1 r (CG's direction update, fused into the particle pass).
-  // Links come in runs of equal a (sim/grid.cpp: each particle's links are consecutive): y_a is kept
-  // in registers over a run, in the same order of additions as one link at a time.
-  template <bool Quad, bool Update>
-  double product(size_t n, double* p, double* y, const double* z = nullptr, double beta = 0) const {
-    const DiagBlock* D = dblock_.data();
-    double qd[4] = {0, 0, 0, 0};  // lane k mod 4 of the particles' quadratic forms
-    for (size_t k = 0; k < n; ++k) {
-      const DiagBlock& d = D[k];
-      double* pk = p + 3 * k;
-      double* yk = y + 3 * k;
-#if defined(__SSE2__) && !defined(STAPLESIM_SCALAR)
-      __m128d pxy = _mm_loadu_pd(pk);
-      double pz = pk[2];
-      if (Update) {
-        pxy = _mm_add_pd(_mm_loadu_pd(z + 3 * k), _mm_mul_pd(_mm_set1_pd(beta), pxy));
-        pz = z[3 * k + 2] + beta * pz;
-        _mm_storeu_pd(pk, pxy);
-        pk[2] = pz;
-      }
-      const __m128d yxy = _mm_add_pd(_mm_add_pd(_mm_mul_pd(_mm_load_pd(&d.xx), _mm_unpacklo_pd(pxy, pxy)),
-                                                _mm_mul_pd(_mm_load_pd(&d.xy1), _mm_unpackhi_pd(pxy, pxy))),
-                                     _mm_mul_pd(_mm_load_pd(&d.xz), _mm_set1_pd(pz)));
-      const __m128d t = _mm_mul_pd(_mm_load_pd(&d.xz), pxy);
-      const double yz = (_mm_cvtsd_f64(t) + _mm_cvtsd_f64(_mm_unpackhi_pd(t, t))) + d.zz * pz;
-      _mm_storeu_pd(yk, yxy);
-      yk[2] = yz;
-      if (Quad) {
-        const __m128d w = _mm_mul_pd(pxy, yxy);
-        qd[k & 3] += (_mm_cvtsd_f64(w) + _mm_cvtsd_f64(_mm_unpackhi_pd(w, w))) + pz * yz;
-      }
-#else
-      if (Update) {
-        pk[0] = z[3 * k] + beta * pk[0];
-        pk[1] = z[3 * k + 1] + beta * pk[1];
-        pk[2] = z[3 * k + 2] + beta * pk[2];
-      }
-      const double px = pk[0], py = pk[1], pz = pk[2];
-      const double yx = (d.xx * px + d.xy * py) + d.xz * pz;
-      const double yy = (d.xy * px + d.yy * py) + d.yz * pz;
-      const double yz = (d.xz * px + d.yz * py) + d.zz * pz;
-      yk[0] = yx;
-      yk[1] = yy;
-      yk[2] = yz;
-      if (Quad) qd[k & 3] += (px * yx + py * yy) + pz * yz;
-#endif
-    }
-    double ql[4] = {0, 0, 0, 0};  // lane r mod 4: the runs' quadratic forms
-    size_t run = 0;
-    const CoupledLink* L = coupled_.data();
-    size_t k = 0;
-    while (k < nc_) {
-      const uint32_t a = L[k].a;
-      const double paz = p[3 * a + 2];
-      double yaz = y[3 * a + 2];
-      double qrun = 0;  // this run's quadratic forms, in link order
-#if defined(__SSE2__) && !defined(STAPLESIM_SCALAR)
-      // (x, y) in one register: lane by lane the same operations, so the same bits, as below.
-      const __m128d paxy = _mm_loadu_pd(p + 3 * a);
-      __m128d yaxy = _mm_loadu_pd(y + 3 * a);
-      do {
-        const CoupledLink& l = L[k];
-        const double* pb = p + 3 * l.b;
-        const __m128d dxy = _mm_sub_pd(paxy, _mm_loadu_pd(pb));
-        const double dz = paz - pb[2];
-        const __m128d dzz = _mm_set1_pd(dz);
-        const __m128d bxy = _mm_add_pd(_mm_add_pd(_mm_mul_pd(_mm_load_pd(&l.xx), _mm_unpacklo_pd(dxy, dxy)),
-                                                  _mm_mul_pd(_mm_load_pd(&l.xy1), _mm_unpackhi_pd(dxy, dxy))),
-                                       _mm_mul_pd(_mm_load_pd(&l.xz), dzz));
-        const __m128d t = _mm_mul_pd(_mm_load_pd(&l.xz), dxy);
-        const double bz = (_mm_cvtsd_f64(t) + _mm_cvtsd_f64(_mm_unpackhi_pd(t, t))) + l.zz * dz;
-        yaxy = _mm_add_pd(yaxy, bxy);
-        yaz += bz;
-        double* yb = y + 3 * l.b;
-        _mm_storeu_pd(yb, _mm_sub_pd(_mm_loadu_pd(yb), bxy));
-        yb[2] -= bz;
-        if (Quad) {
-          const __m128d w = _mm_mul_pd(dxy, bxy);
-          qrun += (_mm_cvtsd_f64(w) + _mm_cvtsd_f64(_mm_unpackhi_pd(w, w))) + dz * bz;
-        }
-        ++k;
-      } while (k < nc_ && L[k].a == a);
-      _mm_storeu_pd(y + 3 * a, yaxy);
-      y[3 * a + 2] = yaz;
-#else
-      const double pax = p[3 * a], pay = p[3 * a + 1];
-      double yax = y[3 * a], yay = y[3 * a + 1];
-      do {
-        const CoupledLink& l = L[k];
-        const double* pb = p + 3 * l.b;
-        const double dx = pax - pb[0], dy = pay - pb[1], dz = paz - pb[2];
-        const double bx = (l.xx * dx + l.xy * dy) + l.xz * dz;
-        const double by = (l.xy * dx + l.yy * dy) + l.yz * dz;
-        const double bz = (l.xz * dx + l.yz * dy) + l.zz * dz;
-        yax += bx; yay += by; yaz += bz;
-        double* yb = y + 3 * l.b;
-        yb[0] -= bx; yb[1] -= by; yb[2] -= bz;
-        if (Quad) qrun += (dx * bx + dy * by) + dz * bz;
-        ++k;
-      } while (k < nc_ && L[k].a == a);
-      y[3 * a] = yax;
-      y[3 * a + 1] = yay;
-      y[3 * a + 2] = yaz;
-#endif
-      if (Quad) ql[run++ & 3] += qrun;
-    }
-    // Hinge stencils, in their order: sp = (g0.p0 + g1.p1) + (g2.(p2 + p3) + g3.(p4 + p5)),
-    // y_i += g_i (w sp). Each dot product is (gx px + gy py) + gz pz; (x, y) go through one SSE2
-    // register, lane by lane the operations of the scalar code.
-    double qs[2] = {0, 0};  // hinges, other stencils
-    for (const HingeRow& h : hinge_) {
-      const double* p0 = p + 3 * h.p[0];
-      const double* p1 = p + 3 * h.p[1];
-      const double* p2 = p + 3 * h.p[2];
-      const double* p3 = p + 3 * h.p[3];
-      const double* p4 = p + 3 * h.p[4];
-      const double* p5 = p + 3 * h.p[5];
-      const double* g = h.g;
-#if defined(__SSE2__) && !defined(STAPLESIM_SCALAR)
-      auto dot2 = [](const double* gg, __m128d v, double vz) {
-        const __m128d w = _mm_mul_pd(_mm_loadu_pd(gg), v);
-        return (_mm_cvtsd_f64(w) + _mm_cvtsd_f64(_mm_unpackhi_pd(w, w))) + gg[2] * vz;
-      };
-      const double d0 = dot2(g, _mm_loadu_pd(p0), p0[2]);
-      const double d1 = dot2(g + 3, _mm_loadu_pd(p1), p1[2]);
-      const double d2 = dot2(g + 6, _mm_add_pd(_mm_loadu_pd(p2), _mm_loadu_pd(p3)), p2[2] + p3[2]);
-      const double d3 = dot2(g + 9, _mm_add_pd(_mm_loadu_pd(p4), _mm_loadu_pd(p5)), p4[2] + p5[2]);
-      const double sp = (d0 + d1) + (d2 + d3);
-      const double ws = h.w * sp;
-      const __m128d wsv = _mm_set1_pd(ws);
-      auto add = [&](const uint32_t i, __m128d sxy, double sz) {
-        double* yi = y + 3 * i;
-        _mm_storeu_pd(yi, _mm_add_pd(_mm_loadu_pd(yi), sxy));
-        yi[2] += sz;
-      };
-      const __m128d s0 = _mm_mul_pd(_mm_loadu_pd(g), wsv), s1 = _mm_mul_pd(_mm_loadu_pd(g + 3), wsv);
-      const __m128d s2 = _mm_mul_pd(_mm_loadu_pd(g + 6), wsv), s3 = _mm_mul_pd(_mm_loadu_pd(g + 9), wsv);
-      const double z0 = g[2] * ws, z1 = g[5] * ws, z2 = g[8] * ws, z3 = g[11] * ws;
-      add(h.p[0], s0, z0);
-      add(h.p[1], s1, z1);
-      add(h.p[2], s2, z2);
-      add(h.p[3], s2, z2);
-      add(h.p[4], s3, z3);
-      add(h.p[5], s3, z3);
-#else
-      auto dot3 = [](const double* gg, double vx, double vy, double vz) { return (gg[0] * vx + gg[1] * vy) + gg[2] * vz; };
-      const double d0 = dot3(g, p0[0], p0[1], p0[2]);
-      const double d1 = dot3(g + 3, p1[0], p1[1], p1[2]);
-      const double d2 = dot3(g + 6, p2[0] + p3[0], p2[1] + p3[1], p2[2] + p3[2]);
-      const double d3 = dot3(g + 9, p4[0] + p5[0], p4[1] + p5[1], p4[2] + p5[2]);
-      const double sp = (d0 + d1) + (d2 + d3);
-      const double ws = h.w * sp;
-      double sv[12];
-      for (int j = 0; j < 12; ++j) sv[j] = g[j] * ws;
-      static constexpr int kG[6] = {0, 1, 2, 2, 3, 3};
-      for (int i = 0; i < 6; ++i) {
-        double* yi = y + 3 * h.p[i];
-        yi[0] += sv[3 * kG[i]];
-        yi[1] += sv[3 * kG[i] + 1];
-        yi[2] += sv[3 * kG[i] + 2];
-      }
-#endif
-      if (Quad) qs[0] += ws * sp;
-    }
-    // Other stencils (contacts), in their order: sp = sum_i ((gx px + gy py) + gz pz).
-    for (const StencilRow& st : general_) {
-      double sp = 0;
-#if defined(__SSE2__) && !defined(STAPLESIM_SCALAR)
-      for (int i = 0; i < st.n; ++i) {
-        const double* pi = p + 3 * st.p[i];
-        const __m128d w = _mm_mul_pd(_mm_loadu_pd(st.g + 3 * i), _mm_loadu_pd(pi));
-        sp += (_mm_cvtsd_f64(w) + _mm_cvtsd_f64(_mm_unpackhi_pd(w, w))) + st.g[3 * i + 2] * pi[2];
-      }
-      const double ws = st.w * sp;
-      const __m128d wsv = _mm_set1_pd(ws);
-      for (int i = 0; i < st.n; ++i) {
-        double* yi = y + 3 * st.p[i];
-        _mm_storeu_pd(yi, _mm_add_pd(_mm_loadu_pd(yi), _mm_mul_pd(_mm_loadu_pd(st.g + 3 * i), wsv)));
-        yi[2] += st.g[3 * i + 2] * ws;
-      }
-#else
-      for (int i = 0; i < st.n; ++i) {
-        const double* pi = p + 3 * st.p[i];
-        sp += (st.g[3 * i] * pi[0] + st.g[3 * i + 1] * pi[1]) + st.g[3 * i + 2] * pi[2];
-      }
-      const double ws = st.w * sp;
-      for (int i = 0; i < st.n; ++i) {
-        double* yi = y + 3 * st.p[i];
-        yi[0] += st.g[3 * i] * ws;
-        yi[1] += st.g[3 * i + 1] * ws;
-        yi[2] += st.g[3 * i + 2] * ws;
-      }
-#endif
-      if (Quad) qs[1] += ws * sp;
-    }
-    // Pinned rows are the identity (their p is 0, so the stencils added nothing to p.Ap).
-    for (const uint32_t i : pinned_) {
-      y[3 * i] = p[3 * i];
-      y[3 * i + 1] = p[3 * i + 1];
-      y[3 * i + 2] = p[3 * i + 2];
-    }
-    return (((qd[0] + qd[1]) + (qd[2] + qd[3])) + ((ql[0] + ql[1]) + (ql[2] + ql[3]))) + (qs[0] + qs[1]);
-  }
-
-  // z_k = P_k r_k (P_k the inverse block of particle k); returns r_k.z_k, adds |r_k|^2 to *r2.
-  double precondition(size_t k, const double* r, double* z, double* r2) const {
-    const Sym3& P = pre_[k];
-    const double rx = r[3 * k], ry = r[3 * k + 1], rz = r[3 * k + 2];
-    const double zx = (P.xx * rx + P.xy * ry) + P.xz * rz;
-    const double zy = (P.xy * rx + P.yy * ry) + P.yz * rz;
-    const double zz = (P.xz * rx + P.yz * ry) + P.zz * rz;
-    z[3 * k] = zx;
-    z[3 * k + 1] = zy;
-    z[3 * k + 2] = zz;
-    *r2 += (rx * rx + ry * ry) + rz * rz;
-    return (rx * zx + ry * zy) + rz * zz;
-  }
-
-  // Preconditioned CG on A x = b from the guess in x_ (Eigen's conjugate_gradient, fused; the
-  // preconditioner is block Jacobi). Reductions run per particle, particle k into accumulator
-  // k mod 4 (Sum4), in plain scalar code shared by both builds.
-  void solve(size_t n, int* iterations, double* residual) {
-    double* x = x_.data();
-    double* r = r_.data();
-    double* z = z_.data();
-    double* p = p_.data();
-    double* q = q_.data();
-    const double* b = b_.data();
-
-    // r = b - A x, |b|^2, |r|^2, p = z = P r, r.z.
-    product<false, false>(n, x, q);
-    double bb[4] = {0, 0, 0, 0}, rr[4] = {0, 0, 0, 0}, rz[4] = {0, 0, 0, 0};
-    for (size_t k = 0; k < n; ++k) {
-      for (int c = 0; c < 3; ++c) {
-        const size_t j = 3 * k + c;
-        r[j] = b[j] - q[j];
-        bb[k & 3] += b[j] * b[j];
-      }
-      rz[k & 3] += precondition(k, r, p, &rr[k & 3]);
-    }
-    auto total = [](const double* a) { return (a[0] + a[1]) + (a[2] + a[3]); };
-    const double rhs2 = total(bb);
-    if (rhs2 == 0) {
-      std::fill(x_.begin(), x_.end(), 0.0);
-      *iterations = 0;
-      *residual = 0;
-      capped_ = false;
-      return;
-    }
-    const double threshold = std::max(tol_ * tol_ * std::max(rhs2, floor2_), DBL_MIN);
-    double r2 = total(rr);
-    double abs_new = total(rz);
-    int i = 0;
-    if (!(r2 < threshold)) {
-      double beta = 0;
-      while (i < max_it_) {
-        const double alpha = abs_new / (i == 0 ? product<true, false>(n, p, q) : product<true, true>(n, p, q, z, beta));
-        double r2s[4] = {0, 0, 0, 0}, rzs[4] = {0, 0, 0, 0};
-        for (size_t k = 0; k < n; ++k) {
-          for (int c = 0; c < 3; ++c) {
-            const size_t j = 3 * k + c;
-            x[j] += alpha * p[j];
-            r[j] -= alpha * q[j];
-          }
-          rzs[k & 3] += precondition(k, r, z, &r2s[k & 3]);
-        }
-        r2 = total(r2s);
-        if (r2 < threshold) break;
-        const double abs_old = abs_new;
-        abs_new = total(rzs);
-        beta = abs_new / abs_old;
-        ++i;
-      }
-    }
-    *iterations = i;
-    // Relative to the stop rule's reference max(|b|, |dt M g|): below tol whenever CG stopped by
-    // the rule (not at the cap).
-    *residual = std::sqrt(r2 / std::max(rhs2, floor2_));
-    capped_ = i >= max_it_ && !(r2 < threshold);
-  }
-
   double tol_;
   int max_it_;
   // Scratch, rewritten every step (not state).
-  std::vector<Sym3> diag_;
-  std::vector<CoupledLink> coupled_;
-  std::vector<DiagBlock> dblock_;     // diag_ in the product's layout
-  std::vector<uint32_t> sel_;         // links that act this step
-  std::vector<double> len_, inv_len_;  // their |d| (first |d|^2) and 1 / |d|
-  size_t nc_ = 0;
-  std::vector<HingeRow> hinge_;       // hinge stencils that act this step
-  std::vector<StencilRow> general_;  // other force-term stencils that act this step
-  std::vector<uint32_t> pinned_;     // pinned particles (identity rows)
-  std::vector<Sym3> pre_;            // block-Jacobi preconditioner: inverse diagonal blocks
-  bool compensate_ = false;
-  double dt_ = 0;
-  bool capped_ = false;
-  double floor2_ = 0;  // (gravity impulse)^2 in the solve's scaling
-  std::vector<double> b_, x_, r_, z_, p_, q_;
+  System sys_;
+  Cg cg_;
+  std::vector<double> x_;
 };
 
 }  // namespace
+}  // namespace STAPLESIM_IMPLICIT_NS
 
-std::unique_ptr<Integrator> make_implicit_euler(const IntegratorParams& p) { return std::make_unique<ImplicitEuler>(p); }
+#if defined(STAPLESIM_SCALAR)
+std::unique_ptr<Integrator> make_implicit_euler_scalar(const IntegratorParams& p);
+std::unique_ptr<Integrator> make_implicit_euler_scalar(const IntegratorParams& p) {
+#else
+std::unique_ptr<Integrator> make_implicit_euler(const IntegratorParams& p) {
+#endif
+  return std::make_unique<STAPLESIM_IMPLICIT_NS::ImplicitEuler>(p);
+}
 
 }  // namespace sim

@@ -38,12 +38,13 @@
 //    only while that sequence is unchanged (compared every step, so a topology change that forgets
 //    to bump State::topology_version is still caught), and a fresh integrator (checkpoint restore)
 //    computes the same order: the bits do not depend on the integrator's history.
-//  - Two links at a time. Within a colour, links are processed in pairs with SSE2 (the x86-64
-//    baseline), one link per lane, structure-of-arrays per-link data. Every lane does exactly the
-//    scalar code's operations in the scalar code's order (IEEE + - * / and sqrt are correctly rounded
-//    lane by lane; no fused or reassociated operations), so a link gets the same bits whether it
-//    runs in a pair or alone (the odd link of a colour, the uncoloured group, a pair where a link has
-//    zero length, or a build without SSE2).
+//  - Two links at a time. Within a colour, links are processed in pairs (sim/simd_pair.hpp's F2:
+//    SSE2 on x86-64, a pair of doubles elsewhere or with STAPLESIM_SCALAR), one link per lane,
+//    structure-of-arrays per-link data. Every lane does exactly the one-link code's operations in
+//    its order (IEEE + - * / and sqrt are correctly rounded lane by lane; no fused or reassociated
+//    operations), so a link gets the same bits whether it runs in a pair or alone (the odd link of a
+//    colour, the uncoloured group, a pair where a link has zero length) and in either build
+//    (tests/sim/xpbd_scalar_test.cpp).
 //  - Per-link constants (1 / (k h^2), 1 / (w_a + w_b + tilde alpha), the dashpot factor) are kept
 //    with the bits of their inputs (k, c, w_a, w_b, and h) and recomputed only when one differs.
 //  - With one iteration per substep the multipliers are always 0 when read, so they are not stored
@@ -53,24 +54,16 @@
 #include <cstring>
 #include <utility>
 #include <vector>
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
 
 #include "sim/forces.hpp"
 #include "sim/integrator.hpp"
+#include "sim/simd_pair.hpp"
 
 namespace sim {
 
 namespace {
 
-#if defined(__SSE2__)
-inline __m128d load2(const double* p0, const double* p1) { return _mm_loadh_pd(_mm_load_sd(p0), p1); }
-inline void store2(double* p0, double* p1, __m128d v) {
-  _mm_storel_pd(p0, v);
-  _mm_storeh_pd(p1, v);
-}
-#endif
+using simd::F2;
 
 // Links of one kind (position constraints or dashpots) in colour order, structure of arrays.
 struct LinkSoA {
@@ -368,44 +361,37 @@ class Xpbd final : public Integrator {
 
   // Constraints k and k + 1 of one colour (no shared particle), one per lane.
   static XPBD_INLINE void project_two(const LinkView& L, size_t k, double* xd) {
-#if defined(__SSE2__)
     double* pa0 = xd + 3 * size_t{L.a[k]};
     double* pa1 = xd + 3 * size_t{L.a[k + 1]};
     double* pb0 = xd + 3 * size_t{L.b[k]};
     double* pb1 = xd + 3 * size_t{L.b[k + 1]};
-    __m128d ax = load2(pa0, pa1), ay = load2(pa0 + 1, pa1 + 1), az = load2(pa0 + 2, pa1 + 2);
-    __m128d bx = load2(pb0, pb1), by = load2(pb0 + 1, pb1 + 1), bz = load2(pb0 + 2, pb1 + 2);
-    const __m128d dx = _mm_sub_pd(bx, ax), dy = _mm_sub_pd(by, ay), dz = _mm_sub_pd(bz, az);
-    const __m128d len2 = _mm_add_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy)), _mm_mul_pd(dz, dz));
-    if (_mm_movemask_pd(_mm_cmpgt_pd(len2, _mm_setzero_pd())) != 3) {  // a zero-length link: one by one
+    F2 ax = simd::gather(pa0, pa1), ay = simd::gather(pa0 + 1, pa1 + 1), az = simd::gather(pa0 + 2, pa1 + 2);
+    F2 bx = simd::gather(pb0, pb1), by = simd::gather(pb0 + 1, pb1 + 1), bz = simd::gather(pb0 + 2, pb1 + 2);
+    const F2 dx = bx - ax, dy = by - ay, dz = bz - az;
+    const F2 len2 = (dx * dx + dy * dy) + dz * dz;
+    if (!simd::both_positive(len2)) {  // a zero-length link: one by one
       project_one(L, k, xd);
       project_one(L, k + 1, xd);
       return;
     }
-    const __m128d len = _mm_sqrt_pd(len2);
-    const __m128d inv_len = _mm_div_pd(_mm_set1_pd(1.0), len);
-    const __m128d neg = _mm_set1_pd(-0.0);
-    const __m128d dl =
-        _mm_mul_pd(_mm_xor_pd(_mm_sub_pd(len, _mm_loadu_pd(&L.rest[k])), neg), _mm_loadu_pd(&L.inv_den[k]));
-    const __m128d q = _mm_mul_pd(dl, inv_len);
-    const __m128d sa = _mm_mul_pd(_mm_loadu_pd(&L.wa[k]), q);
-    const __m128d sb = _mm_mul_pd(_mm_loadu_pd(&L.wb[k]), q);
-    ax = _mm_sub_pd(ax, _mm_mul_pd(dx, sa));
-    ay = _mm_sub_pd(ay, _mm_mul_pd(dy, sa));
-    az = _mm_sub_pd(az, _mm_mul_pd(dz, sa));
-    bx = _mm_add_pd(bx, _mm_mul_pd(dx, sb));
-    by = _mm_add_pd(by, _mm_mul_pd(dy, sb));
-    bz = _mm_add_pd(bz, _mm_mul_pd(dz, sb));
-    store2(pa0, pa1, ax);
-    store2(pa0 + 1, pa1 + 1, ay);
-    store2(pa0 + 2, pa1 + 2, az);
-    store2(pb0, pb1, bx);
-    store2(pb0 + 1, pb1 + 1, by);
-    store2(pb0 + 2, pb1 + 2, bz);
-#else
-    project_one(L, k, xd);
-    project_one(L, k + 1, xd);
-#endif
+    const F2 len = simd::sqrt(len2);
+    const F2 inv_len = simd::splat(1.0) / len;
+    const F2 dl = -(len - simd::load(&L.rest[k])) * simd::load(&L.inv_den[k]);
+    const F2 q = dl * inv_len;
+    const F2 sa = simd::load(&L.wa[k]) * q;
+    const F2 sb = simd::load(&L.wb[k]) * q;
+    ax = ax - dx * sa;
+    ay = ay - dy * sa;
+    az = az - dz * sa;
+    bx = bx + dx * sb;
+    by = by + dy * sb;
+    bz = bz + dz * sb;
+    simd::scatter(pa0, pa1, ax);
+    simd::scatter(pa0 + 1, pa1 + 1, ay);
+    simd::scatter(pa0 + 2, pa1 + 2, az);
+    simd::scatter(pb0, pb1, bx);
+    simd::scatter(pb0 + 1, pb1 + 1, by);
+    simd::scatter(pb0 + 2, pb1 + 2, bz);
   }
 
   void project_sweep(double* xd) const {
@@ -436,14 +422,13 @@ class Xpbd final : public Integrator {
   }
 
   static XPBD_INLINE void damp_two(const LinkView& L, size_t k, const double* xd, double* vd) {
-#if defined(__SSE2__)
     const size_t ia0 = 3 * size_t{L.a[k]}, ia1 = 3 * size_t{L.a[k + 1]};
     const size_t ib0 = 3 * size_t{L.b[k]}, ib1 = 3 * size_t{L.b[k + 1]};
-    const __m128d dx = _mm_sub_pd(load2(xd + ib0, xd + ib1), load2(xd + ia0, xd + ia1));
-    const __m128d dy = _mm_sub_pd(load2(xd + ib0 + 1, xd + ib1 + 1), load2(xd + ia0 + 1, xd + ia1 + 1));
-    const __m128d dz = _mm_sub_pd(load2(xd + ib0 + 2, xd + ib1 + 2), load2(xd + ia0 + 2, xd + ia1 + 2));
-    const __m128d len2 = _mm_add_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy)), _mm_mul_pd(dz, dz));
-    if (_mm_movemask_pd(_mm_cmpgt_pd(len2, _mm_setzero_pd())) != 3) {
+    const F2 dx = simd::gather(xd + ib0, xd + ib1) - simd::gather(xd + ia0, xd + ia1);
+    const F2 dy = simd::gather(xd + ib0 + 1, xd + ib1 + 1) - simd::gather(xd + ia0 + 1, xd + ia1 + 1);
+    const F2 dz = simd::gather(xd + ib0 + 2, xd + ib1 + 2) - simd::gather(xd + ia0 + 2, xd + ia1 + 2);
+    const F2 len2 = (dx * dx + dy * dy) + dz * dz;
+    if (!simd::both_positive(len2)) {
       damp_one(L, k, xd, vd);
       damp_one(L, k + 1, xd, vd);
       return;
@@ -452,30 +437,25 @@ class Xpbd final : public Integrator {
     double* pa1 = vd + ia1;
     double* pb0 = vd + ib0;
     double* pb1 = vd + ib1;
-    __m128d ax = load2(pa0, pa1), ay = load2(pa0 + 1, pa1 + 1), az = load2(pa0 + 2, pa1 + 2);
-    __m128d bx = load2(pb0, pb1), by = load2(pb0 + 1, pb1 + 1), bz = load2(pb0 + 2, pb1 + 2);
-    const __m128d rv = _mm_add_pd(_mm_add_pd(_mm_mul_pd(_mm_sub_pd(bx, ax), dx), _mm_mul_pd(_mm_sub_pd(by, ay), dy)),
-                                  _mm_mul_pd(_mm_sub_pd(bz, az), dz));
-    const __m128d nfac = _mm_xor_pd(_mm_loadu_pd(&L.fac[k]), _mm_set1_pd(-0.0));
-    const __m128d q = _mm_div_pd(_mm_mul_pd(nfac, rv), len2);
-    const __m128d sa = _mm_mul_pd(_mm_loadu_pd(&L.wa[k]), q);
-    const __m128d sb = _mm_mul_pd(_mm_loadu_pd(&L.wb[k]), q);
-    ax = _mm_sub_pd(ax, _mm_mul_pd(dx, sa));
-    ay = _mm_sub_pd(ay, _mm_mul_pd(dy, sa));
-    az = _mm_sub_pd(az, _mm_mul_pd(dz, sa));
-    bx = _mm_add_pd(bx, _mm_mul_pd(dx, sb));
-    by = _mm_add_pd(by, _mm_mul_pd(dy, sb));
-    bz = _mm_add_pd(bz, _mm_mul_pd(dz, sb));
-    store2(pa0, pa1, ax);
-    store2(pa0 + 1, pa1 + 1, ay);
-    store2(pa0 + 2, pa1 + 2, az);
-    store2(pb0, pb1, bx);
-    store2(pb0 + 1, pb1 + 1, by);
-    store2(pb0 + 2, pb1 + 2, bz);
-#else
-    damp_one(L, k, xd, vd);
-    damp_one(L, k + 1, xd, vd);
-#endif
+    F2 ax = simd::gather(pa0, pa1), ay = simd::gather(pa0 + 1, pa1 + 1), az = simd::gather(pa0 + 2, pa1 + 2);
+    F2 bx = simd::gather(pb0, pb1), by = simd::gather(pb0 + 1, pb1 + 1), bz = simd::gather(pb0 + 2, pb1 + 2);
+    const F2 rv = ((bx - ax) * dx + (by - ay) * dy) + (bz - az) * dz;
+    const F2 nfac = -simd::load(&L.fac[k]);
+    const F2 q = (nfac * rv) / len2;
+    const F2 sa = simd::load(&L.wa[k]) * q;
+    const F2 sb = simd::load(&L.wb[k]) * q;
+    ax = ax - dx * sa;
+    ay = ay - dy * sa;
+    az = az - dz * sa;
+    bx = bx + dx * sb;
+    by = by + dy * sb;
+    bz = bz + dz * sb;
+    simd::scatter(pa0, pa1, ax);
+    simd::scatter(pa0 + 1, pa1 + 1, ay);
+    simd::scatter(pa0 + 2, pa1 + 2, az);
+    simd::scatter(pb0, pb1, bx);
+    simd::scatter(pb0 + 1, pb1 + 1, by);
+    simd::scatter(pb0 + 2, pb1 + 2, bz);
   }
 
   void damp_sweep(const double* xd, double* vd) const {

@@ -1,14 +1,14 @@
-// The implicit integrator's SSE2 code (x, y of a block row in one register) must give the same bits
-// as its scalar code: this file compiles sim/integrator_implicit.cpp a second time with
-// STAPLESIM_SCALAR (and the factory renamed) and runs both on the same states.
-#include "sim/integrator.hpp"  // first, so that the rename below only touches the second definition
-namespace sim {
-std::unique_ptr<Integrator> make_implicit_euler_scalar(const IntegratorParams& p);
-}
+// The implicit integrator's pair arithmetic (sim/simd_pair.hpp: (x, y) of a block row in one SSE2
+// register) must give the same bits as its scalar F2: this file compiles the implicit integrator's
+// sources a second time with STAPLESIM_SCALAR (namespace sim::implicit_scalar, factory
+// make_implicit_euler_scalar) and runs both on the same states.
+#include "sim/integrator.hpp"
 #define STAPLESIM_SCALAR 1
-#define make_implicit_euler make_implicit_euler_scalar
+#include "sim/implicit_assembly.cpp"
+#include "sim/implicit_cg.cpp"
+#include "sim/implicit_preconditioner.cpp"
 #include "sim/integrator_implicit.cpp"
-#undef make_implicit_euler
+#undef STAPLESIM_SCALAR
 
 #include <gtest/gtest.h>
 

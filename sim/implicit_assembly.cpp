@@ -1,0 +1,244 @@
+// Assembly of the implicit Euler system (sim/implicit_system.hpp; the model and the derivation are in
+// sim/integrator_implicit.cpp's file comment).
+//
+// Links: force and Jacobian together. First the links that act, with |d|^2; then |d| and 1 / |d| of
+// all of them (two at a time: sqrt and division are the long-latency part); then the blocks and the
+// right-hand side, in runs of equal a (sim/grid.cpp: each particle's links are consecutive), with
+// a's sums kept over a run. (x, y) of a block row go through one sim::simd::F2, lane by lane the
+// same IEEE operations in the SSE2 and the scalar build.
+#include <algorithm>
+#include <cmath>
+
+#include "sim/forces.hpp"
+#include "sim/implicit_system.hpp"
+#include "sim/simd_pair.hpp"
+
+namespace sim::STAPLESIM_IMPLICIT_NS {
+
+namespace {
+
+using simd::F2;
+
+void assemble_links(const State& s, double dt, const AssemblyParams& ap, System& sys) {
+  const double dt2 = dt * dt;
+  const Vec3* X = s.x.data();
+  const Vec3* V = s.v.data();
+  const double* im = s.inv_mass.data();
+  const Link* links = s.links.data();
+  sys.sel.resize(s.links.size());
+  sys.len.resize(s.links.size() + 1);
+  sys.inv_len.resize(s.links.size() + 1);
+  sys.coupled.resize(s.links.size());
+  uint32_t* sel = sys.sel.data();
+  double* len_ = sys.len.data();
+  double* inv_len_ = sys.inv_len.data();
+  double* b = sys.b.data();
+  size_t ns = 0;
+  for (uint32_t li = 0; li < s.links.size(); ++li) {
+    const Link& l = links[li];
+    if (!l.alive || l.a == l.b) continue;  // a self-link has no direction and no force
+    if (!(im[l.a] > 0) && !(im[l.b] > 0)) continue;
+    sel[ns] = li;
+    len_[ns] = norm2(X[l.b] - X[l.a]);
+    ++ns;
+  }
+  {
+    size_t m = 0;
+    const F2 one = simd::splat(1.0);
+    for (; m + 2 <= ns; m += 2) {
+      const F2 l2 = simd::sqrt(simd::load(&len_[m]));
+      simd::store(&len_[m], l2);
+      simd::store(&inv_len_[m], one / l2);
+    }
+    for (; m < ns; ++m) {
+      len_[m] = std::sqrt(len_[m]);
+      inv_len_[m] = 1.0 / len_[m];
+    }
+  }
+  size_t nc = 0;
+  size_t m = 0;
+  while (m < ns) {
+    const uint32_t a = links[sel[m]].a;
+    const bool fa = im[a] > 0;
+    F2 baxy = simd::load(&b[3 * a]);
+    double baz = b[3 * a + 2];
+    const F2 xaxy = simd::load(&X[a].x), vaxy = simd::load(&V[a].x);
+    const double xaz = X[a].z, vaz = V[a].z;
+    do {
+      const Link& l = links[sel[m]];
+      const double len = len_[m], inv_len = inv_len_[m];
+      ++m;
+      if (!(len > 0)) continue;  // coincident particles: no direction, no force, no Jacobian
+      const bool fb = im[l.b] > 0;
+      const F2 uxy = (simd::load(&X[l.b].x) - xaxy) * simd::splat(inv_len);
+      const double uz = (X[l.b].z - xaz) * inv_len;
+      const double uy = simd::hi(uxy);
+      const double gc = std::max(0.0, 1.0 - l.rest * inv_len);
+      const double ks = dt2 * l.stiffness;
+      const double beta = ks * gc;
+      const double ab = (ks + dt * ap.damping_of(l.stiffness, l.damping)) - beta;
+      const F2 wxy = simd::splat(ab) * uxy;              // (ab ux, ab uy)
+      const F2 t0 = simd::dup_lo(wxy) * uxy;             // (ab ux ux, ab ux uy)
+      const F2 c0 = simd::add_lo(t0, beta);              // (xx, xy)
+      const double bxy = simd::hi(t0);
+      const double byy = beta + simd::hi(wxy) * uy;
+      const F2 c1 = simd::make(bxy, byy);                // (xy, yy)
+      const F2 c2 = wxy * simd::splat(uz);               // (xz, yz)
+      const double bzz = beta + (ab * uz) * uz;
+      const F2 dvxy = simd::load(&V[l.b].x) - vaxy;
+      const double dvz = V[l.b].z - vaz;
+      const double udv = simd::sum(uxy * dvxy) + uz * dvz;
+      const double sl = dt * l.stiffness * (len - l.rest) + ab * udv;
+      const F2 rxy = dvxy * simd::splat(beta) + uxy * simd::splat(sl);
+      const double rz = dvz * beta + uz * sl;
+      if (fa) {
+        baxy = baxy + rxy;
+        baz += rz;
+      }
+      if (fb) {
+        double* bb = &b[3 * l.b];
+        simd::store(bb, simd::load(bb) - rxy);
+        bb[2] -= rz;
+      }
+      if (fa && fb) {
+        CoupledLink& c = sys.coupled[nc++];
+        simd::store_aligned(&c.xx, c0);
+        simd::store_aligned(&c.xy1, c1);
+        simd::store_aligned(&c.xz, c2);
+        c.zz = bzz;
+        c.a = a;
+        c.b = l.b;
+      } else {  // one end pinned: B on the free end's diagonal block
+        Sym3& D = sys.diag[fa ? a : l.b];
+        D.xx += simd::lo(c0); D.yy += byy; D.zz += bzz;
+        D.xy += bxy; D.xz += simd::lo(c2); D.yz += simd::hi(c2);
+      }
+    } while (m < ns && links[sel[m]].a == a);
+    simd::store(&b[3 * a], baxy);
+    b[3 * a + 2] = baz;
+  }
+  sys.nc = nc;
+}
+
+// Force terms (sim/force_terms.hpp): table penalties on the diagonal blocks; stencils as rank-1
+// blocks w g g^T, w = dt^2 k + dt c, with rhs -g (dt k phi + w g.v0) (K = -k g g^T, D = -c g g^T).
+// Entries of pinned particles are left out (their rows stay the identity).
+void assemble_terms(const State& s, double dt, const AssemblyParams& ap, const ForceTerms& terms, System& sys) {
+  const double dt2 = dt * dt;
+  const Vec3* V = s.v.data();
+  const double* im = s.inv_mass.data();
+  double* b = sys.b.data();
+  for (const TableTerm& t : terms.table) {
+    const uint32_t p = t.p;
+    if (!(im[p] > 0)) continue;
+    sys.diag[p].zz += dt2 * t.k + dt * t.c;
+    sys.diag[p].xx += dt * t.ct;
+    sys.diag[p].yy += dt * t.ct;
+    b[3 * p] += dt * (-t.ct * V[p].x);
+    b[3 * p + 1] += dt * (-t.ct * V[p].y);
+    b[3 * p + 2] += dt * (t.k * t.depth - t.c * V[p].z) - dt2 * t.k * V[p].z;
+  }
+  // Rows for the product: a hinge's two midpoint pairs share one gradient (sim/bending.hpp), so
+  // it keeps 4 gradients for 6 particles; other stencils keep one per particle. The product
+  // uses the gradients unmasked (p is exactly 0 on pinned particles, and their rows of y are
+  // reset to the identity's afterwards); the right-hand side and the preconditioner leave
+  // pinned particles out.
+  for (size_t k = 0; k < terms.stencils.size(); ++k) {
+    const Stencil& st = terms.stencils[k];
+    const bool tissue = k < terms.bending;  // hinges are tissue dashpots; contacts are not
+    const double c = tissue ? ap.damping_of(st.k, st.c) : st.c;
+    const double w = dt2 * st.k + dt * c;
+    double rate = 0;
+    bool any = false;
+    for (int i = 0; i < st.n; ++i) {
+      any = any || im[st.p[i]] > 0;
+      rate += dot(st.g[i], V[st.p[i]]);
+    }
+    if (!any) continue;
+    const double coef = -(dt * st.k * st.phi + w * rate);
+    for (int i = 0; i < st.n; ++i) {
+      const uint32_t p = st.p[i];
+      if (!(im[p] > 0)) continue;
+      b[3 * p] += st.g[i].x * coef;
+      b[3 * p + 1] += st.g[i].y * coef;
+      b[3 * p + 2] += st.g[i].z * coef;
+    }
+    auto same = [](const Vec3& u, const Vec3& v) { return u.x == v.x && u.y == v.y && u.z == v.z; };
+    if (st.n == 6 && same(st.g[2], st.g[3]) && same(st.g[4], st.g[5])) {
+      HingeRow row;
+      for (int i = 0; i < 6; ++i) row.p[i] = st.p[i];
+      const Vec3* gs[4] = {&st.g[0], &st.g[1], &st.g[2], &st.g[4]};
+      for (int j = 0; j < 4; ++j) {
+        row.g[3 * j] = gs[j]->x;
+        row.g[3 * j + 1] = gs[j]->y;
+        row.g[3 * j + 2] = gs[j]->z;
+      }
+      row.w = w;
+      sys.hinge.push_back(row);
+    } else {
+      StencilRow row;
+      row.n = st.n;
+      row.w = w;
+      for (int i = 0; i < st.n; ++i) {
+        row.p[i] = st.p[i];
+        row.g[3 * i] = st.g[i].x;
+        row.g[3 * i + 1] = st.g[i].y;
+        row.g[3 * i + 2] = st.g[i].z;
+      }
+      sys.general.push_back(row);
+    }
+  }
+}
+
+}  // namespace
+
+void assemble(const Scene& sc, State& s, const ForceTerms* terms, const AssemblyParams& ap, System& sys) {
+  const size_t n = s.x.size();
+  const double dt = ap.dt;
+  const double dt2 = dt * dt;
+  sys.diag.resize(n);
+  sys.b.resize(3 * n);
+
+  // Particles: D_i = M (free) or I (pinned); rhs dt m g (free) or 0 (pinned).
+  const Vec3 g = sc.gravity;
+  const double* im = s.inv_mass.data();
+  for (size_t i = 0; i < n; ++i) {
+    const bool freep = im[i] > 0;
+    if (!freep) s.v[i] = {};
+    const double m = freep ? s.mass[i] : 1.0;
+    sys.diag[i] = Sym3{m, m, m, 0, 0, 0};
+    const Vec3 bi = freep ? (g * m) * dt : Vec3{};
+    sys.b[3 * i] = bi.x;
+    sys.b[3 * i + 1] = bi.y;
+    sys.b[3 * i + 2] = bi.z;
+  }
+
+  assemble_links(s, dt, ap, sys);
+
+  // Anchors: force dt (k (target - x) + c (target_v - v)), Jacobian (dt^2 k + dt c) I, rhs
+  // += dt^2 (-k v0).
+  const Vec3* X = s.x.data();
+  const Vec3* V = s.v.data();
+  for (const AnchorSpring& a : s.anchors) {
+    const uint32_t p = a.particle;
+    if (!(im[p] > 0)) continue;
+    const Vec3 f = (anchor_target(s, a) - X[p]) * a.stiffness + (anchor_target_velocity(s, a) - V[p]) * a.damping;
+    const double dd = dt2 * a.stiffness + dt * a.damping;
+    sys.diag[p].xx += dd;
+    sys.diag[p].yy += dd;
+    sys.diag[p].zz += dd;
+    const Vec3 add = f * dt - V[p] * (dt2 * a.stiffness);
+    sys.b[3 * p] += add.x;
+    sys.b[3 * p + 1] += add.y;
+    sys.b[3 * p + 2] += add.z;
+  }
+
+  sys.hinge.clear();
+  sys.general.clear();
+  if (terms) assemble_terms(s, dt, ap, *terms, sys);
+  sys.pinned.clear();
+  for (uint32_t i = 0; i < n; ++i)
+    if (!(im[i] > 0)) sys.pinned.push_back(i);
+}
+
+}  // namespace sim::STAPLESIM_IMPLICIT_NS

@@ -1,0 +1,228 @@
+// Conjugate gradient on the implicit Euler system (sim/implicit_system.hpp) with the block-Jacobi
+// preconditioner, applied matrix-free from the assembled blocks:
+//   y_i = D_i p_i,  then per coupled link: y_a += B (p_a - p_b), y_b -= B (p_a - p_b),
+//   then per stencil: y_i += w g_i (g . p),
+// (6 values per link instead of the 36 of a sparse matrix, half the multiplications, and no sparsity
+// pattern to keep in step with the topology: split, join, dead links), and the same pass gives
+// p.Ap = sum_i p_i.D_i p_i + sum_links d.B d + sum_stencils w (g.p)^2, d = p_a - p_b.
+//
+// The algorithm and its stopping rule are Eigen's conjugate_gradient (stop when |r|^2 <
+// max(tol^2 max(|b|^2, floor^2), DBL_MIN); at most max iterations; iterations counted as Eigen
+// does), but the passes are fused (the product with the direction update and p.Ap; the x and r
+// update with |r|^2, the preconditioner and r.z) and every reduction has four independent
+// accumulators combined in a fixed order written out in code, so the bits do not depend on the
+// compiler. Links come in runs of equal first particle (sim/grid.cpp), so the product keeps that
+// particle's sums in registers over a run (same order of additions as one link at a time), and
+// (x, y) of a block row go through one sim::simd::F2 (lane by lane the same IEEE operations in the
+// SSE2 and the scalar build, so the same bits).
+#include <algorithm>
+#include <cfloat>
+#include <cmath>
+
+#include "sim/implicit_system.hpp"
+#include "sim/simd_pair.hpp"
+
+namespace sim::STAPLESIM_IMPLICIT_NS {
+
+using simd::F2;
+
+// y = A p; returns p.Ap when Quad. With Update, first p = z + beta p (CG's direction update, fused
+// into the particle pass).
+template <bool Quad, bool Update>
+double Cg::product(const System& sys, size_t n, double* p, double* y, const double* z, double beta) const {
+  const DiagBlock* D = sys.dblock.data();
+  double qd[4] = {0, 0, 0, 0};  // lane k mod 4 of the particles' quadratic forms
+  for (size_t k = 0; k < n; ++k) {
+    const DiagBlock& d = D[k];
+    double* pk = p + 3 * k;
+    double* yk = y + 3 * k;
+    F2 pxy = simd::load(pk);
+    double pz = pk[2];
+    if (Update) {
+      pxy = simd::load(z + 3 * k) + simd::splat(beta) * pxy;
+      pz = z[3 * k + 2] + beta * pz;
+      simd::store(pk, pxy);
+      pk[2] = pz;
+    }
+    const F2 yxy = (simd::load_aligned(&d.xx) * simd::dup_lo(pxy) + simd::load_aligned(&d.xy1) * simd::dup_hi(pxy)) +
+                   simd::load_aligned(&d.xz) * simd::splat(pz);
+    const double yz = simd::sum(simd::load_aligned(&d.xz) * pxy) + d.zz * pz;
+    simd::store(yk, yxy);
+    yk[2] = yz;
+    if (Quad) qd[k & 3] += simd::sum(pxy * yxy) + pz * yz;
+  }
+  double ql[4] = {0, 0, 0, 0};  // lane r mod 4: the runs' quadratic forms
+  size_t run = 0;
+  const CoupledLink* L = sys.coupled.data();
+  const size_t nc = sys.nc;
+  size_t k = 0;
+  while (k < nc) {
+    const uint32_t a = L[k].a;
+    const double paz = p[3 * a + 2];
+    double yaz = y[3 * a + 2];
+    double qrun = 0;  // this run's quadratic forms, in link order
+    const F2 paxy = simd::load(p + 3 * a);
+    F2 yaxy = simd::load(y + 3 * a);
+    do {
+      const CoupledLink& l = L[k];
+      const double* pb = p + 3 * l.b;
+      const F2 dxy = paxy - simd::load(pb);
+      const double dz = paz - pb[2];
+      const F2 bxy = (simd::load_aligned(&l.xx) * simd::dup_lo(dxy) + simd::load_aligned(&l.xy1) * simd::dup_hi(dxy)) +
+                     simd::load_aligned(&l.xz) * simd::splat(dz);
+      const double bz = simd::sum(simd::load_aligned(&l.xz) * dxy) + l.zz * dz;
+      yaxy = yaxy + bxy;
+      yaz += bz;
+      double* yb = y + 3 * l.b;
+      simd::store(yb, simd::load(yb) - bxy);
+      yb[2] -= bz;
+      if (Quad) qrun += simd::sum(dxy * bxy) + dz * bz;
+      ++k;
+    } while (k < nc && L[k].a == a);
+    simd::store(y + 3 * a, yaxy);
+    y[3 * a + 2] = yaz;
+    if (Quad) ql[run++ & 3] += qrun;
+  }
+  // Hinge stencils, in their order: sp = (g0.p0 + g1.p1) + (g2.(p2 + p3) + g3.(p4 + p5)),
+  // y_i += g_i (w sp). Each dot product is (gx px + gy py) + gz pz.
+  double qs[2] = {0, 0};  // hinges, other stencils
+  auto dot2 = [](const double* gg, F2 v, double vz) { return simd::sum(simd::load(gg) * v) + gg[2] * vz; };
+  auto add = [&](const uint32_t i, F2 sxy, double sz) {
+    double* yi = y + 3 * i;
+    simd::store(yi, simd::load(yi) + sxy);
+    yi[2] += sz;
+  };
+  for (const HingeRow& h : sys.hinge) {
+    const double* p0 = p + 3 * h.p[0];
+    const double* p1 = p + 3 * h.p[1];
+    const double* p2 = p + 3 * h.p[2];
+    const double* p3 = p + 3 * h.p[3];
+    const double* p4 = p + 3 * h.p[4];
+    const double* p5 = p + 3 * h.p[5];
+    const double* g = h.g;
+    const double d0 = dot2(g, simd::load(p0), p0[2]);
+    const double d1 = dot2(g + 3, simd::load(p1), p1[2]);
+    const double d2 = dot2(g + 6, simd::load(p2) + simd::load(p3), p2[2] + p3[2]);
+    const double d3 = dot2(g + 9, simd::load(p4) + simd::load(p5), p4[2] + p5[2]);
+    const double sp = (d0 + d1) + (d2 + d3);
+    const double ws = h.w * sp;
+    const F2 wsv = simd::splat(ws);
+    const F2 s0 = simd::load(g) * wsv, s1 = simd::load(g + 3) * wsv;
+    const F2 s2 = simd::load(g + 6) * wsv, s3 = simd::load(g + 9) * wsv;
+    const double z0 = g[2] * ws, z1 = g[5] * ws, z2 = g[8] * ws, z3 = g[11] * ws;
+    add(h.p[0], s0, z0);
+    add(h.p[1], s1, z1);
+    add(h.p[2], s2, z2);
+    add(h.p[3], s2, z2);
+    add(h.p[4], s3, z3);
+    add(h.p[5], s3, z3);
+    if (Quad) qs[0] += ws * sp;
+  }
+  // Other stencils (contacts), in their order: sp = sum_i ((gx px + gy py) + gz pz).
+  for (const StencilRow& st : sys.general) {
+    double sp = 0;
+    for (int i = 0; i < st.n; ++i) {
+      const double* pi = p + 3 * st.p[i];
+      sp += dot2(st.g + 3 * i, simd::load(pi), pi[2]);
+    }
+    const double ws = st.w * sp;
+    const F2 wsv = simd::splat(ws);
+    for (int i = 0; i < st.n; ++i) add(st.p[i], simd::load(st.g + 3 * i) * wsv, st.g[3 * i + 2] * ws);
+    if (Quad) qs[1] += ws * sp;
+  }
+  // Pinned rows are the identity (their p is 0, so the stencils added nothing to p.Ap).
+  for (const uint32_t i : sys.pinned) {
+    y[3 * i] = p[3 * i];
+    y[3 * i + 1] = p[3 * i + 1];
+    y[3 * i + 2] = p[3 * i + 2];
+  }
+  return (((qd[0] + qd[1]) + (qd[2] + qd[3])) + ((ql[0] + ql[1]) + (ql[2] + ql[3]))) + (qs[0] + qs[1]);
+}
+
+namespace {
+
+// z_k = P_k r_k (P_k the inverse block of particle k); returns r_k.z_k, adds |r_k|^2 to *r2.
+double precondition(const Sym3& P, size_t k, const double* r, double* z, double* r2) {
+  const double rx = r[3 * k], ry = r[3 * k + 1], rz = r[3 * k + 2];
+  const double zx = (P.xx * rx + P.xy * ry) + P.xz * rz;
+  const double zy = (P.xy * rx + P.yy * ry) + P.yz * rz;
+  const double zz = (P.xz * rx + P.yz * ry) + P.zz * rz;
+  z[3 * k] = zx;
+  z[3 * k + 1] = zy;
+  z[3 * k + 2] = zz;
+  *r2 += (rx * rx + ry * ry) + rz * rz;
+  return (rx * zx + ry * zy) + rz * zz;
+}
+
+double total(const double* a) { return (a[0] + a[1]) + (a[2] + a[3]); }
+
+}  // namespace
+
+// Reductions run per particle, particle k into accumulator k mod 4, in plain scalar code shared by
+// both builds.
+CgResult Cg::solve(const System& sys, size_t n, double tol, int max_it, double floor2, std::vector<double>& xv) {
+  const size_t dim = 3 * n;
+  r_.resize(dim);
+  z_.resize(dim);
+  p_.resize(dim);
+  q_.resize(dim);
+  double* x = xv.data();
+  double* r = r_.data();
+  double* z = z_.data();
+  double* p = p_.data();
+  double* q = q_.data();
+  const double* b = sys.b.data();
+  const Sym3* P = sys.pre.data();
+  CgResult out;
+
+  // r = b - A x, |b|^2, |r|^2, p = z = P r, r.z.
+  product<false, false>(sys, n, x, q);
+  double bb[4] = {0, 0, 0, 0}, rr[4] = {0, 0, 0, 0}, rz[4] = {0, 0, 0, 0};
+  for (size_t k = 0; k < n; ++k) {
+    for (int c = 0; c < 3; ++c) {
+      const size_t j = 3 * k + c;
+      r[j] = b[j] - q[j];
+      bb[k & 3] += b[j] * b[j];
+    }
+    rz[k & 3] += precondition(P[k], k, r, p, &rr[k & 3]);
+  }
+  const double rhs2 = total(bb);
+  if (rhs2 == 0) {
+    std::fill(xv.begin(), xv.end(), 0.0);
+    return out;
+  }
+  const double threshold = std::max(tol * tol * std::max(rhs2, floor2), DBL_MIN);
+  double r2 = total(rr);
+  double abs_new = total(rz);
+  int i = 0;
+  if (!(r2 < threshold)) {
+    double beta = 0;
+    while (i < max_it) {
+      const double alpha =
+          abs_new / (i == 0 ? product<true, false>(sys, n, p, q) : product<true, true>(sys, n, p, q, z, beta));
+      double r2s[4] = {0, 0, 0, 0}, rzs[4] = {0, 0, 0, 0};
+      for (size_t k = 0; k < n; ++k) {
+        for (int c = 0; c < 3; ++c) {
+          const size_t j = 3 * k + c;
+          x[j] += alpha * p[j];
+          r[j] -= alpha * q[j];
+        }
+        rzs[k & 3] += precondition(P[k], k, r, z, &r2s[k & 3]);
+      }
+      r2 = total(r2s);
+      if (r2 < threshold) break;
+      const double abs_old = abs_new;
+      abs_new = total(rzs);
+      beta = abs_new / abs_old;
+      ++i;
+    }
+  }
+  out.iterations = i;
+  // Relative to the stop rule's reference max(|b|, floor): below tol whenever CG stopped by the
+  // rule (not at the cap).
+  out.residual = std::sqrt(r2 / std::max(rhs2, floor2));
+  out.capped = i >= max_it && !(r2 < threshold);
+  return out;
+}
+
+}  // namespace sim::STAPLESIM_IMPLICIT_NS

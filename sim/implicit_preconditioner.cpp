@@ -1,0 +1,63 @@
+// Block-Jacobi preconditioner of the implicit Euler system (sim/implicit_system.hpp): the inverse of
+// each particle's 3 x 3 diagonal block of A (D_i, the coupled links' B at both ends, the stencils'
+// w g_i g_i^T of free particles), summed in a fixed order (particles, links, stencils) and inverted
+// by the adjugate (+ - * / only).
+#include <algorithm>
+#include <cmath>
+
+#include "sim/implicit_system.hpp"
+
+namespace sim::STAPLESIM_IMPLICIT_NS {
+
+double build_preconditioner(const State& s, System& sys) {
+  const size_t n = s.x.size();
+  const double* im = s.inv_mass.data();
+  double bmax = 0;
+  sys.dblock.resize(n);
+  sys.pre.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    const Sym3& di = sys.diag[i];
+    sys.dblock[i] = DiagBlock{di.xx, di.xy, di.xy, di.yy, di.xz, di.yz, di.zz};
+    sys.pre[i] = di;
+    for (int c = 0; c < 3; ++c) bmax = std::max(bmax, std::fabs(sys.b[3 * i + c]));
+  }
+  auto add_block = [](Sym3& P, const CoupledLink& l) {
+    P.xx += l.xx; P.yy += l.yy; P.zz += l.zz;
+    P.xy += l.xy; P.xz += l.xz; P.yz += l.yz;
+  };
+  for (size_t k = 0; k < sys.nc; ++k) {
+    add_block(sys.pre[sys.coupled[k].a], sys.coupled[k]);
+    add_block(sys.pre[sys.coupled[k].b], sys.coupled[k]);
+  }
+  auto add_outer = [&](uint32_t p, double w, const double* gi) {
+    if (!(im[p] > 0)) return;
+    Sym3& P = sys.pre[p];
+    const double wx = w * gi[0], wy = w * gi[1], wz = w * gi[2];
+    P.xx += wx * gi[0]; P.yy += wy * gi[1]; P.zz += wz * gi[2];
+    P.xy += wx * gi[1]; P.xz += wx * gi[2]; P.yz += wy * gi[2];
+  };
+  for (const HingeRow& h : sys.hinge) {
+    static constexpr int kG[6] = {0, 1, 2, 2, 3, 3};
+    for (int i = 0; i < 6; ++i) add_outer(h.p[i], h.w, h.g + 3 * kG[i]);
+  }
+  for (const StencilRow& r : sys.general)
+    for (int i = 0; i < r.n; ++i) add_outer(r.p[i], r.w, r.g + 3 * i);
+  for (size_t i = 0; i < n; ++i) {
+    // Inverse by the adjugate (SPD block: det > 0); a singular or non-finite block falls back to
+    // the inverse of its diagonal (1 where it is 0).
+    const Sym3 P = sys.pre[i];
+    const double cxx = P.yy * P.zz - P.yz * P.yz, cxy = P.xz * P.yz - P.xy * P.zz, cxz = P.xy * P.yz - P.xz * P.yy;
+    const double cyy = P.xx * P.zz - P.xz * P.xz, cyz = P.xy * P.xz - P.xx * P.yz, czz = P.xx * P.yy - P.xy * P.xy;
+    const double det = (P.xx * cxx + P.xy * cxy) + P.xz * cxz;
+    Sym3& Q = sys.pre[i];
+    if (det > 0 && std::isfinite(det)) {
+      const double id = 1.0 / det;
+      Q = Sym3{cxx * id, cyy * id, czz * id, cxy * id, cxz * id, cyz * id};
+    } else {
+      Q = Sym3{P.xx != 0 ? 1.0 / P.xx : 1.0, P.yy != 0 ? 1.0 / P.yy : 1.0, P.zz != 0 ? 1.0 / P.zz : 1.0, 0, 0, 0};
+    }
+  }
+  return bmax;
+}
+
+}  // namespace sim::STAPLESIM_IMPLICIT_NS
