@@ -235,7 +235,11 @@ void assemble(const Scene& sc, State& s, const ForceTerms* terms, const Assembly
 
   sys.hinge.clear();
   sys.general.clear();
-  if (terms) assemble_terms(s, dt, ap, *terms, sys);
+  if (terms) {
+    sys.hinge.reserve(terms->bending);
+    sys.general.reserve(terms->stencils.size() - terms->bending);
+    assemble_terms(s, dt, ap, *terms, sys);
+  }
   sys.pinned.clear();
   for (uint32_t i = 0; i < n; ++i)
     if (!(im[i] > 0)) sys.pinned.push_back(i);

@@ -142,7 +142,7 @@ double Cg::product(const System& sys, size_t n, double* p, double* y, const doub
 namespace {
 
 // z_k = P_k r_k (P_k the inverse block of particle k); returns r_k.z_k, adds |r_k|^2 to *r2.
-double precondition(const Sym3& P, size_t k, const double* r, double* z, double* r2) {
+inline __attribute__((always_inline)) double precondition(const Sym3& P, size_t k, const double* r, double* z, double* r2) {
   const double rx = r[3 * k], ry = r[3 * k + 1], rz = r[3 * k + 2];
   const double zx = (P.xx * rx + P.xy * ry) + P.xz * rz;
   const double zy = (P.xy * rx + P.yy * ry) + P.yz * rz;

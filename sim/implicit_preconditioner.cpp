@@ -29,19 +29,28 @@ double build_preconditioner(const State& s, System& sys) {
     add_block(sys.pre[sys.coupled[k].a], sys.coupled[k]);
     add_block(sys.pre[sys.coupled[k].b], sys.coupled[k]);
   }
-  auto add_outer = [&](uint32_t p, double w, const double* gi) {
+  // w g g^T of one gradient, added to the free particles that share it (a hinge's midpoint pairs).
+  auto outer = [](double w, const double* gi) {
+    const double wx = w * gi[0], wy = w * gi[1], wz = w * gi[2];
+    return Sym3{wx * gi[0], wy * gi[1], wz * gi[2], wx * gi[1], wx * gi[2], wy * gi[2]};
+  };
+  auto add = [&](uint32_t p, const Sym3& o) {
     if (!(im[p] > 0)) return;
     Sym3& P = sys.pre[p];
-    const double wx = w * gi[0], wy = w * gi[1], wz = w * gi[2];
-    P.xx += wx * gi[0]; P.yy += wy * gi[1]; P.zz += wz * gi[2];
-    P.xy += wx * gi[1]; P.xz += wx * gi[2]; P.yz += wy * gi[2];
+    P.xx += o.xx; P.yy += o.yy; P.zz += o.zz;
+    P.xy += o.xy; P.xz += o.xz; P.yz += o.yz;
   };
   for (const HingeRow& h : sys.hinge) {
-    static constexpr int kG[6] = {0, 1, 2, 2, 3, 3};
-    for (int i = 0; i < 6; ++i) add_outer(h.p[i], h.w, h.g + 3 * kG[i]);
+    add(h.p[0], outer(h.w, h.g));
+    add(h.p[1], outer(h.w, h.g + 3));
+    const Sym3 o2 = outer(h.w, h.g + 6), o3 = outer(h.w, h.g + 9);
+    add(h.p[2], o2);
+    add(h.p[3], o2);
+    add(h.p[4], o3);
+    add(h.p[5], o3);
   }
   for (const StencilRow& r : sys.general)
-    for (int i = 0; i < r.n; ++i) add_outer(r.p[i], r.w, r.g + 3 * i);
+    for (int i = 0; i < r.n; ++i) add(r.p[i], outer(r.w, r.g + 3 * i));
   for (size_t i = 0; i < n; ++i) {
     // Inverse by the adjugate (SPD block: det > 0); a singular or non-finite block falls back to
     // the inverse of its diagonal (1 where it is 0).
