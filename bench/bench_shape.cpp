@@ -30,6 +30,7 @@ struct Summary {
   int max_inverted = 0;
   double min_wall_gap = std::numeric_limits<double>::infinity();  // m, same limb
   double min_limb_gap = std::numeric_limits<double>::infinity();  // m, other limb
+  double t_wall_gap = -1, t_limb_gap = -1;  // s: when the smallest gaps were sampled
   double max_energy_growth = -1e9;  // (E(t) - E(0)) / m g L, largest
   bool stable = true;
   int layers_cut = -1;
@@ -77,8 +78,8 @@ void measure(const sim::World& w, const std::vector<std::vector<sim::LayerShape>
   s.max_inverted = std::max(s.max_inverted, q.inverted);
   if (gaps) {
     const sim::SurfaceGaps g = sim::surface_gaps(w.state(), w.particle_limb());
-    s.min_wall_gap = std::min(s.min_wall_gap, g.same_limb);
-    s.min_limb_gap = std::min(s.min_limb_gap, g.other_limb);
+    if (g.same_limb < s.min_wall_gap) { s.min_wall_gap = g.same_limb; s.t_wall_gap = t; }
+    if (g.other_limb < s.min_limb_gap) { s.min_limb_gap = g.other_limb; s.t_limb_gap = t; }
   }
   if (print)
     std::fprintf(stderr, "    %-22s t=%5.1f s  min area %.2f  h/w %.2f  corner %.1f deg  inverted %d\n", s.name.c_str(), t,
@@ -153,17 +154,17 @@ int run(const bench::Options& opt, nlohmann::json& j) {
      << " s at rest on the table and the shipped expert session. Sampled every 100 ms. "
         "Lumen area: smallest layer area / its rest area over the run; h/w: smallest height / width of a layer; "
         "gaps: smallest particle-quad distance outside a particle's own neighbourhood (contact thickness "
-     << rc * 1e3 << " mm); energy growth: largest (E(t) - E(0)) / (m g L) at rest (no tool work).\n\n";
+     << rc * 1e3 << " mm), and the time of the sample with the smallest limb-limb gap; energy growth: largest (E(t) - E(0)) / (m g L) at rest (no tool work).\n\n";
   md << "| case | stable | min lumen area / rest (limb, layer) | min h/w | min quad corner deg | inverted quads | min wall-wall mm | "
-        "min limb-limb mm | energy growth / mgL | layers cut | CG capped steps | us/step | contact us/step |\n";
-  md << "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+        "min limb-limb mm | at t s | energy growth / mgL | layers cut | CG capped steps | us/step | contact us/step |\n";
+  md << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   nlohmann::json arr = nlohmann::json::array();
   for (const Summary& s : rows) {
     char line[512];
-    std::snprintf(line, sizeof line, "| %s | %s | %.2f (%s, %d) | %.2f | %.1f | %d | %.2f | %.2f | %s | %d | %d | %.1f | %.1f |\n",
+    std::snprintf(line, sizeof line, "| %s | %s | %.2f (%s, %d) | %.2f | %.1f | %d | %.2f | %.2f | %.1f | %s | %d | %d | %.1f | %.1f |\n",
                   s.name.c_str(), s.stable ? "yes" : "NO", s.min_area_ratio, s.min_area_limb == 0 ? "A" : "B",
                   s.min_area_layer, s.min_hw, s.min_corner_deg, s.max_inverted, s.min_wall_gap * 1e3,
-                  s.min_limb_gap * 1e3,
+                  s.min_limb_gap * 1e3, s.t_limb_gap,
                   s.max_energy_growth > -1e8 ? (std::to_string(s.max_energy_growth)).c_str() : "-", s.layers_cut,
                   s.capped_steps, s.us_per_step, s.contact_us);
     md << line;
@@ -171,7 +172,8 @@ int run(const bench::Options& opt, nlohmann::json& j) {
     arr.push_back({{"case", s.name}, {"stable", s.stable}, {"min_area_ratio", s.min_area_ratio},
                    {"min_height_over_width", s.min_hw}, {"min_corner_deg", s.min_corner_deg},
                    {"inverted", s.max_inverted}, {"min_wall_gap_mm", s.min_wall_gap * 1e3},
-                   {"min_limb_gap_mm", s.min_limb_gap * 1e3}, {"energy_growth_mgL", s.max_energy_growth},
+                   {"min_limb_gap_mm", s.min_limb_gap * 1e3},
+                   {"min_wall_gap_t_s", s.t_wall_gap}, {"min_limb_gap_t_s", s.t_limb_gap}, {"energy_growth_mgL", s.max_energy_growth},
                    {"layers_cut", s.layers_cut}, {"cg_capped_steps", s.capped_steps}, {"cg_iterations_per_step", s.cg_iterations},
                    {"us_per_step", s.us_per_step}, {"contact_us_per_step", s.contact_us},
                    {"final_area_ratio", s.final_area_ratio}});

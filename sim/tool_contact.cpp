@@ -2,7 +2,11 @@
 // After the integrator and the table contact, every free particle (a sphere of its limb's particle
 // radius), in particle order, is tested against every tool in tool order:
 //   - forceps jaw capsules: a particle closer than jaw radius + particle radius to a jaw's segment is
-//     put on the capsule's inflated surface along the closest-point direction. The jaws push only
+//     put on the capsule's inflated surface along the closest-point direction, and takes the jaw's
+//     surface velocity along that direction: the tool's linear velocity plus the sweep of an opening
+//     or closing jaw, estimated as the part of the push that the particle's own motion into the jaw
+//     does not explain, per dt, capped at kMaxJawSweepSpeed (so the push of a rotating jaw is an
+//     impulse and a tool force, not a position change with no force). The jaws push only
 //     from the outside: a particle between the two jaws (within their length, on the inner side of a
 //     jaw's centre line) is not pushed by that jaw, so tissue that the jaws close on stays between
 //     them to be grasped. Particles grasped by a forceps do not collide with that forceps.
@@ -18,6 +22,10 @@
 //     between the walls of a collapsed lumen instead of bulldozing the wall ahead of it.
 //     A fork in a lumen does not touch the particles of other limbs (they lie outside that wall;
 //     there is no contact between limbs).
+//   - the stapler's clamp: on the faces of its two forks that face each other, the contact distance
+//     is reduced so that the two walls clamped between them keep the tissue contact's reach
+//     (thickness + margin) between them (see Clamp below); a fork's other faces keep the particle
+//     radius.
 //   - fork boxes otherwise: the box inflated by the particle radius (a rounded box). A centre outside the core
 //     box goes along the closest-point direction to distance r; a centre inside the core box leaves
 //     through a face of the inflated box: the face it entered through this step (swept test, from
@@ -31,8 +39,9 @@
 // forks: more and the forks drag the wall draped over them into the limb as they are inserted); the
 // impulse m * dv, divided by dt, is the contact force on the tool. ToolState::force is
 // the total force the tissue applies to the tool: the anchor springs of its grasps (at the end of the
-// step) plus these contact forces. Rotation of a tool within a step is not modelled in the relative
-// velocity.
+// step) plus these contact forces, summed in particle order. Rotation of a tool within a step is not
+// modelled in the relative velocity of the forks (a jaw's sweep is estimated from its push, above).
+// Returns the number of particles a collider moved.
 #include <algorithm>
 #include <cmath>
 
@@ -57,6 +66,20 @@ Vec3 contact_dv(const Vec3& v, const Vec3& n, const Vec3& tool_v, double mu) {
   const double keep = tn > mu * -vn ? 1.0 - mu * -vn / tn : 0.0;
   return (tool_v + rt * keep) - v;
 }
+
+// Particles a collider moved this step (World::step counts them as tool work in its energy check).
+struct Moved {
+  std::vector<uint8_t> flag;
+  size_t count = 0;
+  void set(State& s, uint32_t p, const Vec3& x) {
+    const Vec3& o = s.x[p];
+    if (o.x != x.x || o.y != x.y || o.z != x.z) {
+      if (!flag[p]) ++count;
+      flag[p] = 1;
+    }
+    s.x[p] = x;
+  }
+};
 
 void remove_inward(State& s, uint32_t p, const Vec3& n, const Vec3& tool_v, double mu, double dt, Vec3& tool_force) {
   const Vec3 dv = contact_dv(s.v[p], n, tool_v, mu);
@@ -135,12 +158,12 @@ Vec3 wall_normal(const State& s, const LimbLayout& lay, uint32_t p) {
 }
 
 bool push_outside(State& s, uint32_t p, const LimbLayout& lay, const Box& b, const Vec3& ext, const Vec3& tool_v,
-                  double mu, double dt, Vec3& tool_force) {
+                  double mu, double dt, Vec3& tool_force, Moved& moved) {
   const Vec3 n = wall_normal(s, lay, p);
   if (!(norm2(n) > 0)) return false;
   const double t = outside_push(s.x[p], n, b, ext);
   if (!(t > 0)) return false;
-  s.x[p] += n * t;
+  moved.set(s, p, s.x[p] + n * t);
   remove_inward(s, p, n, tool_v, mu, dt, tool_force);
   return true;
 }
@@ -149,7 +172,7 @@ bool push_outside(State& s, uint32_t p, const LimbLayout& lay, const Box& b, con
 // its outward normal is cross(x_b - x_a, axis)): both ends move, in proportion to u (pinned ends not
 // at all), so that q leaves the box; the inward velocity of q is removed the same way.
 void push_link_outside(State& s, uint32_t pa, uint32_t pb, double u, const Vec3& axis, const Box& b, const Vec3& ext,
-                       const Vec3& tool_v, double mu, double dt, Vec3& tool_force) {
+                       const Vec3& tool_v, double mu, double dt, Vec3& tool_force, Moved& moved) {
   const Vec3 n = normalized(cross(s.x[pb] - s.x[pa], axis));
   if (!(norm2(n) > 0)) return;
   const Vec3 q = s.x[pa] * (1 - u) + s.x[pb] * u;
@@ -158,8 +181,8 @@ void push_link_outside(State& s, uint32_t pa, uint32_t pb, double u, const Vec3&
   const double wa = s.inv_mass[pa] > 0 ? 1 - u : 0, wb = s.inv_mass[pb] > 0 ? u : 0;
   const double W = (1 - u) * wa + u * wb;
   if (!(W > 0)) return;
-  s.x[pa] += n * (push * wa / W);
-  s.x[pb] += n * (push * wb / W);
+  moved.set(s, pa, s.x[pa] + n * (push * wa / W));
+  moved.set(s, pb, s.x[pb] + n * (push * wb / W));
   const Vec3 dv = contact_dv(s.v[pa] * (1 - u) + s.v[pb] * u, n, tool_v, mu);
   const Vec3 dva = dv * (wa / W), dvb = dv * (wb / W);
   s.v[pa] += dva;
@@ -247,9 +270,70 @@ Bounds capsule_bounds(const std::vector<Capsule>& caps, double grow) {
   return o;
 }
 
+// The stapler's clamp (issue 12). The two forks of the stapler (the scene's first anvil and first
+// cartridge) side by side clamp the walls of the two limbs between their facing faces: each fork's
+// own wall outside it, the two walls against each other. A fork pushes a particle to its face
+// inflated by the particle radius r, so facing faces a gap g apart leave g - 2 r between the two
+// walls; when that is less than the tissue contact's reach r_c + margin (sim/tissue_contact.hpp),
+// the two position projections press the walls into each other and the penalty contact between
+// them, a force in the next integrator step, cannot hold them apart against a projection after it.
+// So on the facing face a fork's contact distance is c = clamp((g - (r_c + margin)) / 2, 0, r)
+// instead of r: the clamped walls keep the tissue contact's reach between them and the
+// compression of the clamp is taken between each jaw and its wall (the particle's sphere is
+// pressed up to r - c into the jaw). The rounded-box shape is kept: the facing face of the core box
+// moves in by r - c and the core is inflated by r as everywhere else.
+struct Clamp {
+  int axis = -1;     // tool-local axis (1: width, 2: thickness) of the facing face; -1: no clamp
+  double sign = 0;   // which face of that axis faces the other fork
+  double gap = 0;    // m, between the facing faces (negative: they overlap)
+};
+
+// Local axis k of a box in the world.
+Vec3 box_axis(const Box& b, int k) {
+  Vec3 e;
+  e[k] = 1;
+  return rotate(b.q, e);
+}
+
+// The face of fork box b that faces box o, when they lie side by side (separated across their
+// length, overlapping along it and along the third axis).
+Clamp facing_face(const Box& b, const Box& o) {
+  Clamp c;
+  const Vec3 oc = o.origin + rotate(o.q, o.centre_local());
+  const Vec3 d = rotate(conj(b.q), oc - b.origin) - b.centre_local();
+  double gap[3];
+  for (int k = 0; k < 3; ++k) {
+    const Vec3 e = box_axis(b, k);
+    double support = 0;  // half extent of o along e
+    for (int j = 0; j < 3; ++j) support += std::fabs(dot(e, box_axis(o, j))) * o.half[j];
+    gap[k] = std::fabs(d[k]) - b.half[k] - support;
+  }
+  int k = 1;
+  if (gap[2] > gap[1]) k = 2;
+  if (!(gap[0] < 0) || !(gap[3 - k] < 0)) return c;  // not side by side
+  if (!finite(d)) return c;
+  c.axis = k;
+  c.sign = d[k] >= 0 ? 1.0 : -1.0;
+  c.gap = gap[k];
+  return c;
+}
+
+// The core box whose inflation by r puts the facing face c = clamp((gap - reach) / 2, 0, r) from
+// the jaw (reach: the tissue contact's r_c + margin); b itself when the clamp leaves r.
+Box clamped_box(const Box& b, const Clamp& c, double r, double reach) {
+  if (c.axis < 0) return b;
+  const double keep = std::clamp(0.5 * (c.gap - reach), 0.0, r);
+  const double in = std::min(r - keep, b.half[c.axis]);
+  if (!(in > 0)) return b;
+  Box o = b;
+  o.half[c.axis] -= 0.5 * in;
+  o.origin -= box_axis(b, c.axis) * (c.sign * 0.5 * in);
+  return o;
+}
+
 }  // namespace
 
-void resolve_tool_contacts(const ToolContext& ctx, State& s) {
+size_t resolve_tool_contacts(const ToolContext& ctx, State& s) {
   const Scene& sc = ctx.scene;
   const double dt = sc.dt;
   const size_t nt = std::min(sc.tools.size(), s.tools.size());
@@ -282,6 +366,31 @@ void resolve_tool_contacts(const ToolContext& ctx, State& s) {
       inserted_limb[t] = static_cast<int>(s.tools[t].extra[kExtraLimb]);
     }
   }
+
+  // The stapler's clamp: the facing faces of its two forks.
+  std::vector<Clamp> clamp(nt);
+  {
+    int ia = -1, ic = -1;
+    for (size_t t = 0; t < nt; ++t) {
+      if (sc.tools[t].kind == ToolKind::StaplerAnvil && ia < 0) ia = static_cast<int>(t);
+      if (sc.tools[t].kind == ToolKind::StaplerCartridge && ic < 0) ic = static_cast<int>(t);
+    }
+    const bool tissue_contact = sc.contact.present && sc.contact.stiffness > 0;
+    if (tissue_contact && ia >= 0 && ic >= 0 && !col[ia].boxes.empty() && !col[ic].boxes.empty()) {
+      clamp[ia] = facing_face(col[ia].boxes[0], col[ic].boxes[0]);
+      clamp[ic] = facing_face(col[ic].boxes[0], col[ia].boxes[0]);
+    }
+  }
+  // The tissue contact's reach r_c + margin for a particle of radius r.
+  auto reach_of = [&](double r) { return (sc.contact.thickness >= 0 ? sc.contact.thickness : r) + sc.contact.margin; };
+  // Box bi of tool t as a particle of radius r meets it (the clamp's facing face: only box 0).
+  auto contact_box = [&](size_t t, size_t bi, double r) {
+    const Box& b = col[t].boxes[bi];
+    return bi == 0 ? clamped_box(b, clamp[t], r, reach_of(r)) : b;
+  };
+
+  Moved moved;
+  moved.flag.assign(s.x.size(), 0);
 
   double rmax = 0;
   for (double r : ctx.particle_radius) rmax = std::max(rmax, r);
@@ -319,19 +428,26 @@ void resolve_tool_contacts(const ToolContext& ctx, State& s) {
       Vec3 n;
       if (dist > 0) n = d / dist;
       else n = c == 0 ? tool_up(ts) : -tool_up(ts);
-      s.x[p] = q + n * reach;
-      remove_inward(s, p, n, ts.velocity, mu[t], dt, force[t]);
+      // The jaw's surface velocity along n: the tool's linear velocity, plus the sweep of the jaw
+      // (its opening or closing, the tool's rotation: not in ts.velocity), estimated from the part
+      // of the penetration that the particle's own motion into the jaw over the step does not
+      // explain, capped at kMaxJawSweepSpeed (a jump of the jaw between samples is not a motion).
+      const double explained = std::max(0.0, -dot(s.v[p] - ts.velocity, n)) * dt;
+      const double sweep = std::clamp((reach - dist - explained) / dt, 0.0, kMaxJawSweepSpeed);
+      moved.set(s, p, q + n * reach);
+      remove_inward(s, p, n, ts.velocity + n * sweep, mu[t], dt, force[t]);
     }
   };
   // One particle against the fork box b of tool t.
-  auto box = [&](uint32_t p, size_t t, const Box& b) {
+  auto box = [&](uint32_t p, size_t t, size_t bi) {
     const ToolState& ts = s.tools[t];
     const double r = ctx.particle_radius[p];
+    const Box b = contact_box(t, bi, r);
     const Vec3 centre = b.centre_local();
     const Vec3 ext = b.half + Vec3{r, r, r};
     const int lim = inserted_limb[t];
     const bool own = lim >= 0 && lim < static_cast<int>(ctx.limbs.size()) && ctx.particle_limb[p] == lim;
-    if (own && push_outside(s, p, ctx.limbs[lim], b, ext, ts.velocity, mu[t], dt, force[t])) return;
+    if (own && push_outside(s, p, ctx.limbs[lim], b, ext, ts.velocity, mu[t], dt, force[t], moved)) return;
     const Vec3 lc = rotate(conj(b.q), s.x[p] - b.origin) - centre;
     if (std::fabs(lc.x) >= ext.x || std::fabs(lc.y) >= ext.y || std::fabs(lc.z) >= ext.z) return;
     const Vec3 core{std::clamp(lc.x, -b.half.x, b.half.x), std::clamp(lc.y, -b.half.y, b.half.y),
@@ -373,7 +489,7 @@ void resolve_tool_contacts(const ToolContext& ctx, State& s) {
       lnew = lc;
       lnew[axis] = sign * ext[axis];
     }
-    s.x[p] = b.origin + rotate(b.q, lnew + centre);
+    moved.set(s, p, b.origin + rotate(b.q, lnew + centre));
     remove_inward(s, p, rotate(b.q, nl), ts.velocity, mu[t], dt, force[t]);
   };
 
@@ -405,7 +521,7 @@ void resolve_tool_contacts(const ToolContext& ctx, State& s) {
         // A fork in a lumen touches only the wall around it: other limbs' tissue lies outside that wall.
         if (inserted_limb[t] >= 0 && ctx.particle_limb[p] != inserted_limb[t]) continue;
         for (size_t bi = 0; bi < col[t].boxes.size(); ++bi)
-          if (box_bounds_of[t][bi].near(s.x[p])) box(p, t, col[t].boxes[bi]);
+          if (box_bounds_of[t][bi].near(s.x[p])) box(p, t, bi);
       }
     }
   }
@@ -420,7 +536,6 @@ void resolve_tool_contacts(const ToolContext& ctx, State& s) {
     const LimbLayout& lay = ctx.limbs[lim];
     for (int round = 0; round < kLumenRounds; ++round)
       for (size_t bi = 0; bi < col[t].boxes.size(); ++bi) {
-        const Box& b = col[t].boxes[bi];
         const Bounds& bb = box_bounds_of[t][bi];
         for (uint32_t li = lay.first_link; li < s.links.size(); ++li) {
           const Link& l = s.links[li];
@@ -429,15 +544,17 @@ void resolve_tool_contacts(const ToolContext& ctx, State& s) {
           // The samples lie on the segment; a sample that does not move leaves it as it is.
           if (!bb.near_segment(s.x[l.a], s.x[l.b])) continue;
           const double r = 0.5 * (ctx.particle_radius[l.a] + ctx.particle_radius[l.b]);
+          const Box b = contact_box(t, bi, r);
           const Vec3 ext = b.half + Vec3{r, r, r};
           for (double u : kLinkSamples)
-            push_link_outside(s, l.a, l.b, u, lay.axis, b, ext, s.tools[t].velocity, mu[t], dt, force[t]);
+            push_link_outside(s, l.a, l.b, u, lay.axis, b, ext, s.tools[t].velocity, mu[t], dt, force[t], moved);
         }
         for (uint32_t p = lay.first_particle; p < lay.first_particle + lay.particle_count(); ++p)
-          if (s.inv_mass[p] > 0 && bb.near(s.x[p])) box(p, t, b);
+          if (s.inv_mass[p] > 0 && bb.near(s.x[p])) box(p, t, bi);
       }
   }
   for (size_t t = 0; t < nt; ++t) s.tools[t].force = force[t];
+  return moved.count;
 }
 
 }  // namespace sim

@@ -45,6 +45,12 @@ inline constexpr double kGraspMargin = 1.0e-3;           // m: reach beyond jaw 
 // a teleport) must not fling the tissue.
 inline constexpr double kMaxToolSpeed = 5.0;             // m/s
 
+// A forceps jaw that opens or closes (or a tool that turns) sweeps its capsule over the tissue: the
+// particle it pushes takes the jaw's surface speed, estimated from the push, up to this speed (a jaw
+// closed fully in 40 ms moves its 20 mm tip at about 0.25 m/s; a jump of the jaw between samples is
+// not a motion).
+inline constexpr double kMaxJawSweepSpeed = 0.25;        // m/s
+
 inline constexpr double kForcepsFriction = 0.5;          // Coulomb coefficient, toothed jaws on tissue
 inline constexpr double kForkFriction = 0.1;             // Coulomb coefficient, smooth stapler forks
 

@@ -48,6 +48,7 @@ struct FireRequest {
 // same step, after this call and before the integrator).
 bool update_tools(const ToolContext& ctx, State& s, Events& ev, FireRequest* fire);
 
-void resolve_tool_contacts(const ToolContext& ctx, State& s);
+// Returns the number of particles a collider moved (World::step: a tool that moved a particle did work).
+size_t resolve_tool_contacts(const ToolContext& ctx, State& s);
 
 }  // namespace sim

@@ -127,15 +127,7 @@ StepResult World::step(const InputFrame& frame) {
   // A tool collider that pushes a particle does work even when the contact's velocity impulse (the
   // tool force) is zero: a forceps jaw that opens or closes sweeps particles out of its capsule by
   // position, and the tool's rotation within the step is not in the relative velocity.
-  std::vector<Vec3> before_tools;
-  if (check_energy) before_tools = state_.x;
-  resolve_tool_contacts(ctx, state_);
-  bool tool_pushed = false;
-  for (size_t i = 0; i < before_tools.size() && !tool_pushed; ++i) {
-    const Vec3& a = before_tools[i];
-    const Vec3& b = state_.x[i];
-    tool_pushed = a.x != b.x || a.y != b.y || a.z != b.z;
-  }
+  const bool tool_pushed = resolve_tool_contacts(ctx, state_) > 0;
   r.stability = check_stability(*scene_, state_);
   r.stability.cg_capped = r.integrator.capped;
   if (check_energy && r.stability.stable) {
