@@ -643,3 +643,49 @@ TEST(ToolContact, AnchorReactionIsTheToolForce) {
     }
   }
 }
+
+// ---- The stapler's clamp ----------------------------------------------------------------------------
+
+// Two forks side by side, facing faces g apart: on a facing face the contact distance is
+// c = clamp((g - (r_c + margin)) / 2, 0, r) (r_c = particle radius 2 mm, margin 0.5 mm), so two walls
+// clamped between the forks keep the tissue contact's reach between them; elsewhere on the fork it is
+// the particle radius. resolve_tool_contacts returns the number of particles it moved.
+TEST(ToolContact, StaplerClampKeepsTheTissueContactReach) {
+  for (double g_mm : {6.0, 4.0, 2.0, 20.0}) {
+    json j = zero_g();
+    j["contact"] = {{"stiffness_N_per_m", 100}};
+    sim::World w(make_scene(j));
+    sim::State& s = w.mutable_state();
+    const double half_w = 0.003, y0 = half_w + 0.5e-3 * g_mm;  // fork centre lines at +-y0
+    const Vec3 heel{0.0, 0.0, 0.100};                          // 100 mm up: far from the limbs
+    s.tools[kAnvil].position = heel + Vec3{0, y0, 0};
+    s.tools[kCartridge].position = heel + Vec3{0, -y0, 0};
+    const double r = 0.002, reach = r + 0.0005;
+    const double c = std::clamp(0.5 * (g_mm * 1e-3 - reach), 0.0, r);
+    // Particles 0.9 c (when c > 0) from the anvil's and the cartridge's facing faces, and one 1 mm
+    // over the anvil's up face.
+    const uint32_t pa = w.limbs()[0].particle(10, 0), pb = w.limbs()[1].particle(10, 0), pu = w.limbs()[0].particle(10, 1);
+    const double in = c > 0 ? 0.9 * c : 0.5 * r;
+    s.x[pa] = heel + Vec3{0.030, y0 - half_w - in, 0};
+    s.x[pb] = heel + Vec3{0.030, -(y0 - half_w - in), 0};
+    s.x[pu] = heel + Vec3{0.030, y0, 0.002 + 0.001};
+    for (uint32_t p : {pa, pb, pu}) s.v[p] = {};
+    const std::vector<Vec3> before = s.x;
+    const size_t moved = sim::resolve_tool_contacts(w.tool_context(), s);
+    size_t changed = 0;
+    for (size_t i = 0; i < s.x.size(); ++i) changed += !(s.x[i] == before[i]);
+    const double da = (y0 - half_w) - s.x[pa].y, db = s.x[pb].y + (y0 - half_w);
+    const double du = s.x[pu].z - (heel.z + 0.002);
+    std::printf("[clamp] facing faces %.1f mm apart: wall particles %.4f / %.4f mm from the jaws (expected %.4f), "
+                "%.4f mm over the up face; walls %.4f mm apart; %zu particles moved\n",
+                g_mm, da * 1e3, db * 1e3, c * 1e3, du * 1e3, (s.x[pa].y - s.x[pb].y) * 1e3, moved);
+    EXPECT_EQ(moved, changed);
+    EXPECT_EQ(moved, c > 0 ? 3u : 1u);  // c = 0: a particle at the face is not inside it
+    if (c > 0) {
+      EXPECT_NEAR(da, c, 1e-12);
+      EXPECT_NEAR(db, c, 1e-12);
+      EXPECT_GE(s.x[pa].y - s.x[pb].y, std::min(reach, g_mm * 1e-3) - 1e-12);
+    }
+    EXPECT_NEAR(du, r, 1e-12);  // the up face keeps the particle radius
+  }
+}
