@@ -79,7 +79,9 @@ TEST(EnergyCheck, UnstableIntegrationStopsWithTheEvent) {
     const double growth = (w.mechanical_energy() - e0) / scale;
     if (r.stable) {
       // A checked step that passed grew by at most 1 % of m g L.
-      if (step % 10 == 0) ASSERT_LE(growth, 0.01) << "step " << step;
+      if (step % 10 == 0) {
+        ASSERT_LE(growth, 0.01) << "step " << step;
+      }
       continue;
     }
     stop = step;
