@@ -124,6 +124,7 @@ TEST(StepLoop, NoOtherLoopOverWorldStep) {
       "tests/sim/split_join_test.cpp",    // prescribes particle motion through mutable_state between steps
       "tests/sim/tissue_shape_test.cpp",  // World::step: shape, contact and energy of the tissue model per step
       "tests/sim/contact_cache_test.cpp", // World::step: its contact list against a fresh broadphase per step
+      "tests/sim/energy_check_test.cpp",  // World::step: the energy check of one step
   };
   const std::regex& call = world_step_call();
   std::vector<std::string> found;
