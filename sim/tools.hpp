@@ -23,7 +23,8 @@ struct SampleOutcome {
   std::string reason;    // why it was rejected
 };
 
-// Static facts the tools need about the model, computed once by World.
+// Static facts the tools need: a view of the sim::Model (sim/model.hpp), made by Model::tool_context();
+// the references live as long as the Model.
 struct ToolContext {
   const Scene& scene;
   const std::vector<LimbLayout>& limbs;
