@@ -47,8 +47,8 @@ TEST(SessionSchema, SetsApplicationIdVersionAndTheTables) {
   ASSERT_EQ(sqlite3_prepare_v2(db, "SELECT name FROM sqlite_schema WHERE type = 'table'", -1, &s, nullptr), SQLITE_OK);
   while (sqlite3_step(s) == SQLITE_ROW) tables.insert(reinterpret_cast<const char*>(sqlite3_column_text(s, 0)));
   sqlite3_finalize(s);
-  EXPECT_EQ(tables, (std::set<std::string>{"meta", "meshes", "tools", "samples", "rejected_samples", "events",
-                                           "hash_runs", "checkpoints", "questionnaire"}));
+  EXPECT_EQ(tables, (std::set<std::string>{"meta", "meshes", "limb_meshes", "tools", "samples", "rejected_samples",
+                                           "events", "hash_runs", "checkpoints", "questionnaire"}));
   std::set<std::string> views;
   ASSERT_EQ(sqlite3_prepare_v2(db, "SELECT name FROM sqlite_schema WHERE type = 'view'", -1, &s, nullptr), SQLITE_OK);
   while (sqlite3_step(s) == SQLITE_ROW) views.insert(reinterpret_cast<const char*>(sqlite3_column_text(s, 0)));
