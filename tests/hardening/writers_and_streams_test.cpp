@@ -68,7 +68,8 @@ TEST(RecordingLock, StaleLockFileOfAKilledRecorderDoesNotBlock) {
 TEST(EnvironmentFailure, DiskFullWhileRecordingExitsFive) {
   const std::string dir = temp_dir("full");
   const std::string db = dir + "/s.db";
-  const Result r = run({"record", "--scene", kScene, "--input", kTrajectory, "--out", db}, "", rlim_t{1200} << 10);
+  // 1.6 MiB: the embedded meshes (0.91 MB of files + 0.30 MB of welded arrays) fit, the 60 s do not.
+  const Result r = run({"record", "--scene", kScene, "--input", kTrajectory, "--out", db}, "", rlim_t{1600} << 10);
   EXPECT_EQ(r.code, 5) << r.err;
   EXPECT_NE(r.err.find("environment failure"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("s.db"), std::string::npos) << r.err;

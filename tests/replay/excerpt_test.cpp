@@ -32,6 +32,9 @@ std::string out_path(const std::string& name) {
 int64_t mesh_bytes(const record::SessionReader& r) {
   int64_t n = 0;
   for (const sim::MeshBlob& b : r.mesh_blobs()) n += static_cast<int64_t>(b.bytes.size());
+  // The welded arrays (format 3) are, like the files, in every excerpt whole.
+  for (const sim::LimbMesh& m : r.limb_meshes())
+    n += static_cast<int64_t>(24 * m.mesh.vertices.size() + 12 * m.mesh.triangles.size());
   return n;
 }
 
