@@ -58,7 +58,8 @@ struct Fit {
 
 // Projects x onto the triangle of quad p that Algorithm 1 would use, clamps (u, v) to [0, 1] and
 // takes h as the normal component of what is left.
-Fit fit_quad(const State& s, const std::array<uint32_t, 4>& p, const Vec3& x, double v_lo = 0, double v_hi = 1) {
+Fit fit_quad(const State& s, const std::array<uint32_t, 4>& p, const Vec3& x, double v_lo = 0, double v_hi = 1,
+             bool clamp_u = true) {
   const Vec3 &p0 = s.x[p[0]], &p1 = s.x[p[1]], &p2 = s.x[p[2]], &p3 = s.x[p[3]];
   Fit f;
   double a, b;
@@ -79,7 +80,7 @@ Fit fit_quad(const State& s, const std::array<uint32_t, 4>& p, const Vec3& x, do
     f.u = f.v = 0;
     f.inside = false;
   }
-  f.u = std::clamp(f.u, 0.0, 1.0);
+  if (clamp_u) f.u = std::clamp(f.u, 0.0, 1.0);
   f.v = std::clamp(f.v, v_lo, v_hi);
   // h from the very triangle skin_vertex will pick for the stored (u, v).
   const Surface sf = algorithm1(p0, p1, p2, p3, f.u, f.v);
@@ -206,6 +207,43 @@ Binding fit_to_quad(const State& s, uint32_t q, const Vec3& x, double v_lo, doub
   b.v = f.v;
   b.h = f.h;
   return b;
+}
+
+Binding fit_to_quad_unclamped(const State& s, uint32_t q, const Vec3& x) {
+  // Two candidates, each in the plane of one Algorithm 1 triangle and stored so that skin_vertex picks
+  // that very triangle (u + v <= 1: the first, u + v > 1: the second); a point whose projection falls
+  // on the other triangle's side of the diagonal (a folded quad) is put on the diagonal. The one that
+  // reproduces x best wins (ties: the first).
+  const std::array<uint32_t, 4>& p = s.quads[q].p;
+  const Vec3 &p0 = s.x[p[0]], &p1 = s.x[p[1]], &p2 = s.x[p[2]], &p3 = s.x[p[3]];
+  Binding best;
+  best.kind = BindKind::Quad;
+  best.element = q;
+  double best_err = std::numeric_limits<double>::infinity();
+  auto consider = [&](double u, double v) {
+    const Surface sf = algorithm1(p0, p1, p2, p3, u, v);
+    const Vec3 r = x - sf.w;
+    const double h = dot(sf.n, r);
+    const double err = norm(r - h * sf.n);
+    if (err < best_err) {
+      best_err = err;
+      best.u = u;
+      best.v = v;
+      best.h = h;
+    }
+  };
+  double a, b;
+  if (plane_coords(x, p0, p3 - p0, p1 - p0, &a, &b)) {
+    if (a + b > 1) {
+      const double d = 0.5 * (a + b - 1);
+      a -= d;
+      b = 1 - a;
+    }
+    consider(a, b);
+  }
+  if (plane_coords(x, p2, p1 - p2, p3 - p2, &a, &b) && (1 - a) + (1 - b) > 1) consider(1 - a, 1 - b);
+  if (!(best_err < std::numeric_limits<double>::infinity())) return fit_to_quad(s, q, x);  // degenerate quad
+  return best;
 }
 
 Vec3 skin_vertex(const State& s, const Binding& b) {
