@@ -141,6 +141,7 @@ void fields(IO& io, sim::JoinEvent& e) {
   io("rest_length", e.rest_length);
   io.real("end_u", e.end_u, sim::kEventLinkSteps);
   io("seam_at_cut", e.seam_at_cut);
+  io("seam", e.seam);
 }
 template <class IO>
 void fields(IO& io, sim::SplitRejectedEvent& e) {

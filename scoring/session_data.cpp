@@ -6,7 +6,7 @@
 #include "scoring/metrics.hpp"
 #include "scoring/sha256.hpp"
 #include "sim/input.hpp"
-#include "sim/world.hpp"
+#include "sim/model.hpp"
 
 namespace scoring {
 
@@ -44,9 +44,11 @@ SessionData read_session(const std::string& path) {
 
   const std::shared_ptr<const sim::Scene> scene = replay::scene_of(r);
   {
-    const sim::World w(scene);  // the limb layouts (radius, layer spacing) as the simulator builds them
+    // The limb layouts (radius, layer spacing) as the simulator builds them: the compiled model, no
+    // world (nothing is stepped here).
+    const std::shared_ptr<const sim::Model> model = sim::Model::compile(scene);
     for (size_t l = 0; l < scene->limbs.size(); ++l) {
-      const sim::LimbLayout& lay = w.limbs()[l];
+      const sim::LimbLayout& lay = model->limbs()[l];
       s.limbs.push_back({scene->limbs[l].name, lay.layers, lay.per_layer, scene->limbs[l].antimesenteric,
                          lay.radius * 1e3, lay.layer_spacing * 1e3});
     }

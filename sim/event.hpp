@@ -107,6 +107,9 @@ struct JoinEvent {
   // The options the join ran with.
   bool rebuild_bending = false, conforming_seam = false, seam_at_cut = false;
   std::string rest_length;  // "current" | "removed_average"
+  // The seam the join built: "bridged" (strips of new triangles, SplitJoinOptions::bridge with
+  // L_c >= 2), "merged" or "merged_at_cut" (the two limbs' seam points identified).
+  std::string seam;
   double end_u = 0;
   bool operator==(const JoinEvent&) const = default;
 };

@@ -293,6 +293,7 @@ Events split_join_events(int64_t step, const FireRequest& f, const SplitJoinResu
   j.rest_length = opt.rest_length == SplitJoinOptions::RestLength::Current ? "current" : "removed_average";
   j.end_u = event_round(opt.end_u, kEventLinkSteps);
   j.seam_at_cut = opt.seam_at_cut;
+  j.seam = r.bridged ? "bridged" : (opt.seam_at_cut ? "merged_at_cut" : "merged");
   return {{step, SplitEvent{cut, r.split}}, {step, std::move(j)}};
 }
 

@@ -118,6 +118,7 @@ TEST(BentLimbs, ExpertSessionFiresJoinsAndReplaysBitForBit) {
   EXPECT_EQ(splits, 1);
   ASSERT_EQ(joins, 1);
   ASSERT_TRUE(join.contains("max_vertex_shift_mm"));
+  EXPECT_EQ(join.value("seam", ""), "bridged");  // the default seam, named in the event
   const double shift = join["max_vertex_shift_mm"];
   std::printf("[bent] join: max_vertex_shift_mm %.3f, max_shift_mm %.3f\n", shift, join["max_shift_mm"].get<double>());
   EXPECT_GE(shift, 0.0);

@@ -656,7 +656,7 @@ TEST(ToolContact, StaplerClampKeepsTheTissueContactReach) {
     json j = zero_g();
     j["contact"] = {{"stiffness_N_per_m", 100}};
     sim::World w(make_scene(j));
-    sim::State& s = w.mutable_state();
+    sim::State& s = sim::testing::edit_state(w);
     const double half_w = 0.003, y0 = half_w + 0.5e-3 * g_mm;  // fork centre lines at +-y0
     const Vec3 heel{0.0, 0.0, 0.100};                          // 100 mm up: far from the limbs
     s.tools[kAnvil].position = heel + Vec3{0, y0, 0};
