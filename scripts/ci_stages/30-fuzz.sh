@@ -27,8 +27,9 @@ export ASAN_OPTIONS=detect_leaks=0:abort_on_error=0
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 mkdir -p build-san/fuzz-artifacts
 run_one() {
-  local t=$1 max_len=16384
+  local t=$1 max_len=16384 quiet=()
   [ "$t" = session ] && max_len=65536
+  [ "$t" = ndjson ] && quiet=(-close_fd_mask=2)  # its malformed-line reports, not libFuzzer's stats
   mkdir -p "build-san/fuzz-work/$t"
   local runs=()
   if [ -z "$explore" ]; then
@@ -37,14 +38,14 @@ run_one() {
     runs+=(-seed="$seed")
   fi
   rm -rf "build-san/fuzz-work/$t" && mkdir -p "build-san/fuzz-work/$t"
-  if ! "build-san/tests/fuzz/fuzz_$t" "${runs[@]}" -max_total_time="$seconds" -max_len=$max_len -timeout=10 -rss_limit_mb=1024 \
+  if ! "build-san/tests/fuzz/fuzz_$t" "${runs[@]}" ${quiet[@]+"${quiet[@]}"} -max_total_time="$seconds" -max_len=$max_len -timeout=10 -rss_limit_mb=1024 \
       -print_final_stats=1 -artifact_prefix="build-san/fuzz-artifacts/$t-" \
       "build-san/fuzz-work/$t" "tests/fuzz/corpus/$t" >"build-san/fuzz-$t.log" 2>&1; then
     echo "30-fuzz: fuzz_$t FAILED (build-san/fuzz-$t.log):" >&2
     tail -40 "build-san/fuzz-$t.log" >&2
     return 1
   fi
-  echo "30-fuzz: fuzz_$t clean: $(grep -m1 -o 'stat::number_of_executed_units: *[0-9]*' "build-san/fuzz-$t.log" | grep -o '[0-9]*$') runs in ${seconds} s" >&2
+  echo "30-fuzz: fuzz_$t clean: $(grep -m1 -o 'stat::number_of_executed_units: *[0-9]*' "build-san/fuzz-$t.log" | grep -o '[0-9]*$') runs (time cap ${seconds} s)" >&2
 }
 export -f run_one
 export seconds seed explore
