@@ -65,6 +65,27 @@ namespace {
 
 using simd::F2;
 
+// The (x, y, z) of two particles, one per lane, and the pair update both sweeps make:
+// a -= d * sa, b += d * sb, component by component.
+struct F2x3 {
+  F2 x, y, z;
+};
+inline F2x3 gather3(const double* p0, const double* p1) {
+  return {simd::gather(p0, p1), simd::gather(p0 + 1, p1 + 1), simd::gather(p0 + 2, p1 + 2)};
+}
+inline void scatter3(double* p0, double* p1, const F2x3& v) {
+  simd::scatter(p0, p1, v.x);
+  simd::scatter(p0 + 1, p1 + 1, v.y);
+  simd::scatter(p0 + 2, p1 + 2, v.z);
+}
+inline void move_apart(double* pa0, double* pa1, double* pb0, double* pb1, F2x3 a, F2x3 b, const F2x3& d, F2 sa,
+                       F2 sb) {
+  a = {a.x - d.x * sa, a.y - d.y * sa, a.z - d.z * sa};
+  b = {b.x + d.x * sb, b.y + d.y * sb, b.z + d.z * sb};
+  scatter3(pa0, pa1, a);
+  scatter3(pb0, pb1, b);
+}
+
 // Links of one kind (position constraints or dashpots) in colour order, structure of arrays.
 struct LinkSoA {
   std::vector<uint32_t> a, b;
@@ -365,10 +386,9 @@ class Xpbd final : public Integrator {
     double* pa1 = xd + 3 * size_t{L.a[k + 1]};
     double* pb0 = xd + 3 * size_t{L.b[k]};
     double* pb1 = xd + 3 * size_t{L.b[k + 1]};
-    F2 ax = simd::gather(pa0, pa1), ay = simd::gather(pa0 + 1, pa1 + 1), az = simd::gather(pa0 + 2, pa1 + 2);
-    F2 bx = simd::gather(pb0, pb1), by = simd::gather(pb0 + 1, pb1 + 1), bz = simd::gather(pb0 + 2, pb1 + 2);
-    const F2 dx = bx - ax, dy = by - ay, dz = bz - az;
-    const F2 len2 = (dx * dx + dy * dy) + dz * dz;
+    const F2x3 a = gather3(pa0, pa1), b = gather3(pb0, pb1);
+    const F2x3 d{b.x - a.x, b.y - a.y, b.z - a.z};
+    const F2 len2 = (d.x * d.x + d.y * d.y) + d.z * d.z;
     if (!simd::both_positive(len2)) {  // a zero-length link: one by one
       project_one(L, k, xd);
       project_one(L, k + 1, xd);
@@ -378,20 +398,7 @@ class Xpbd final : public Integrator {
     const F2 inv_len = simd::splat(1.0) / len;
     const F2 dl = -(len - simd::load(&L.rest[k])) * simd::load(&L.inv_den[k]);
     const F2 q = dl * inv_len;
-    const F2 sa = simd::load(&L.wa[k]) * q;
-    const F2 sb = simd::load(&L.wb[k]) * q;
-    ax = ax - dx * sa;
-    ay = ay - dy * sa;
-    az = az - dz * sa;
-    bx = bx + dx * sb;
-    by = by + dy * sb;
-    bz = bz + dz * sb;
-    simd::scatter(pa0, pa1, ax);
-    simd::scatter(pa0 + 1, pa1 + 1, ay);
-    simd::scatter(pa0 + 2, pa1 + 2, az);
-    simd::scatter(pb0, pb1, bx);
-    simd::scatter(pb0 + 1, pb1 + 1, by);
-    simd::scatter(pb0 + 2, pb1 + 2, bz);
+    move_apart(pa0, pa1, pb0, pb1, a, b, d, simd::load(&L.wa[k]) * q, simd::load(&L.wb[k]) * q);
   }
 
   void project_sweep(double* xd) const {
@@ -424,10 +431,9 @@ class Xpbd final : public Integrator {
   static XPBD_INLINE void damp_two(const LinkView& L, size_t k, const double* xd, double* vd) {
     const size_t ia0 = 3 * size_t{L.a[k]}, ia1 = 3 * size_t{L.a[k + 1]};
     const size_t ib0 = 3 * size_t{L.b[k]}, ib1 = 3 * size_t{L.b[k + 1]};
-    const F2 dx = simd::gather(xd + ib0, xd + ib1) - simd::gather(xd + ia0, xd + ia1);
-    const F2 dy = simd::gather(xd + ib0 + 1, xd + ib1 + 1) - simd::gather(xd + ia0 + 1, xd + ia1 + 1);
-    const F2 dz = simd::gather(xd + ib0 + 2, xd + ib1 + 2) - simd::gather(xd + ia0 + 2, xd + ia1 + 2);
-    const F2 len2 = (dx * dx + dy * dy) + dz * dz;
+    const F2x3 xa = gather3(xd + ia0, xd + ia1), xb = gather3(xd + ib0, xd + ib1);
+    const F2x3 d{xb.x - xa.x, xb.y - xa.y, xb.z - xa.z};
+    const F2 len2 = (d.x * d.x + d.y * d.y) + d.z * d.z;
     if (!simd::both_positive(len2)) {
       damp_one(L, k, xd, vd);
       damp_one(L, k + 1, xd, vd);
@@ -437,25 +443,10 @@ class Xpbd final : public Integrator {
     double* pa1 = vd + ia1;
     double* pb0 = vd + ib0;
     double* pb1 = vd + ib1;
-    F2 ax = simd::gather(pa0, pa1), ay = simd::gather(pa0 + 1, pa1 + 1), az = simd::gather(pa0 + 2, pa1 + 2);
-    F2 bx = simd::gather(pb0, pb1), by = simd::gather(pb0 + 1, pb1 + 1), bz = simd::gather(pb0 + 2, pb1 + 2);
-    const F2 rv = ((bx - ax) * dx + (by - ay) * dy) + (bz - az) * dz;
-    const F2 nfac = -simd::load(&L.fac[k]);
-    const F2 q = (nfac * rv) / len2;
-    const F2 sa = simd::load(&L.wa[k]) * q;
-    const F2 sb = simd::load(&L.wb[k]) * q;
-    ax = ax - dx * sa;
-    ay = ay - dy * sa;
-    az = az - dz * sa;
-    bx = bx + dx * sb;
-    by = by + dy * sb;
-    bz = bz + dz * sb;
-    simd::scatter(pa0, pa1, ax);
-    simd::scatter(pa0 + 1, pa1 + 1, ay);
-    simd::scatter(pa0 + 2, pa1 + 2, az);
-    simd::scatter(pb0, pb1, bx);
-    simd::scatter(pb0 + 1, pb1 + 1, by);
-    simd::scatter(pb0 + 2, pb1 + 2, bz);
+    const F2x3 a = gather3(pa0, pa1), b = gather3(pb0, pb1);
+    const F2 rv = ((b.x - a.x) * d.x + (b.y - a.y) * d.y) + (b.z - a.z) * d.z;
+    const F2 q = (-simd::load(&L.fac[k]) * rv) / len2;
+    move_apart(pa0, pa1, pb0, pb1, a, b, d, simd::load(&L.wa[k]) * q, simd::load(&L.wb[k]) * q);
   }
 
   void damp_sweep(const double* xd, double* vd) const {
