@@ -228,6 +228,21 @@ void TissueContact::terms(const Scene& sc, const State& s, const std::vector<dou
       const Vec3 &c0 = s.x[q.p[0]], &c1 = s.x[q.p[1]], &c2 = s.x[q.p[2]], &c3 = s.x[q.p[3]];
       ++st.candidates;
       const double rc = (cs.thickness >= 0 ? cs.thickness : radius[p]) + cs.margin;
+      // Most listed pairs lie beyond r_c (the list holds r_c + skin): the distance to the corners'
+      // bounding box is a lower bound of the distance to both triangles, so a box farther than r_c
+      // (by 1e-6 relative, far above the rounding of either distance) cannot give a contact; a NaN
+      // position fails the test and goes the full way. Skipping them changes no contact.
+      {
+        auto outside = [](double p, double a, double b, double c, double d) {
+          const double lo = std::min(std::min(a, b), std::min(c, d));
+          const double hi = std::max(std::max(a, b), std::max(c, d));
+          return std::max(std::max(lo - p, p - hi), 0.0);
+        };
+        const double ox = outside(xp.x, c0.x, c1.x, c2.x, c3.x);
+        const double oy = outside(xp.y, c0.y, c1.y, c2.y, c3.y);
+        const double oz = outside(xp.z, c0.z, c1.z, c2.z, c3.z);
+        if ((ox * ox + oy * oy) + oz * oz > (rc * rc) * (1 + 1e-6)) continue;
+      }
       double wa[3], wb[3];
       const double da = closest_on_triangle(xp, c0, c1, c2, wa);
       const double db = closest_on_triangle(xp, c0, c2, c3, wb);
