@@ -37,6 +37,16 @@ Cell measure(const sim::Scene& base, int n, int K, sim::IntegratorKind kind, boo
   sim::Scene sc = bench::resized(base, n, n);
   for (auto& l : sc.limbs) l.rings = K;
   sc.integrator.kind = kind;
+  // The scene's CG cap (100 iterations) stops grids from about 80 x 80 in their first step (the
+  // capped solve lets the energy grow, and the energy check stops the world); the scaling is
+  // measured with a cap of 1000 and the capped steps counted.
+  sc.integrator.cg_max_iterations = 1000;
+  // The contact excludes only a particle's ring-1 neighbours, so once the spacing falls below about
+  // half the contact distance (the default 2 mm radius; 80 x 80 has 1.2 mm around the ring) the
+  // rest shape is in self-contact everywhere and the first step is a false energy alarm. The
+  // radius is scaled with the spacing above 40 particles per ring (the limitation is in README).
+  for (auto& l : sc.limbs)
+    if (l.per_layer > 40) l.particle_radius *= 40.0 / l.per_layer;
   Cell c;
   c.n = n;
   c.K = K;
@@ -112,7 +122,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   md << "Two limbs of N x N particles with K link rings, the default scene otherwise (table, tools idle, dt = "
      << dt_us << " us); thread CPU time per `World::step` after " << (opt.quick ? 100 : 300)
      << " settling steps, best of three blocks of ~0.2 s; CG = mean implicit-Euler CG iterations per step (capped "
-        "steps counted apart). Exponent b: least-squares fit of time = a links^b over the N of the row.\n\n";
+        "steps counted apart; CG capped at 1000 iterations instead of the scene's 100, which stops the 80 x 80 grid in its first step). Exponent b: least-squares fit of time = a links^b over the N of the row.\n\n";
   md << "| integrator | K |";
   for (int n : ns) md << " " << n << "x" << n << " us (links) |";
   md << " exponent b | largest real-time N |\n|---|---|";
