@@ -57,12 +57,6 @@ Row measure(const sim::Scene& base, int N, int settle) {
   sc0.integrator.kind = sim::IntegratorKind::ImplicitEuler;
   // The default cap (100) stops the 80 x 80 grid in its first step (capped CG, energy check).
   sc0.integrator.cg_max_iterations = 1000;
-  // The contact excludes only a particle's ring-1 neighbours, so once the spacing falls below about
-  // half the contact distance (the default 2 mm radius; 80 x 80 has 1.2 mm around the ring) the
-  // rest shape is in self-contact everywhere and the first step is a false energy alarm. The
-  // radius is scaled with the spacing above 40 particles per ring (the limitation is in README).
-  for (auto& l : sc0.limbs)
-    if (l.per_layer > 40) l.particle_radius *= 40.0 / l.per_layer;
   auto sc = std::make_shared<const sim::Scene>(std::move(sc0));
   sim::World w(sc);
   bench::step_n(w, settle);
@@ -71,7 +65,7 @@ Row measure(const sim::Scene& base, int N, int settle) {
   sim::bending_terms(s, terms);
   if (sc->contact.present) {
     sim::TissueContact tc;
-    tc.terms(*sc, s, w.particle_radius(), w.particle_limb(), terms, nullptr);
+    tc.terms(*sc, s, w.particle_radius(), w.particle_limb(), terms, nullptr, &w.model().initial_state().x);
   }
   I::AssemblyParams ap;
   ap.dt = sc->dt;

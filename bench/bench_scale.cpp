@@ -41,12 +41,6 @@ Cell measure(const sim::Scene& base, int n, int K, sim::IntegratorKind kind, boo
   // capped solve lets the energy grow, and the energy check stops the world); the scaling is
   // measured with a cap of 1000 and the capped steps counted.
   sc.integrator.cg_max_iterations = 1000;
-  // The contact excludes only a particle's ring-1 neighbours, so once the spacing falls below about
-  // half the contact distance (the default 2 mm radius; 80 x 80 has 1.2 mm around the ring) the
-  // rest shape is in self-contact everywhere and the first step is a false energy alarm. The
-  // radius is scaled with the spacing above 40 particles per ring (the limitation is in README).
-  for (auto& l : sc.limbs)
-    if (l.per_layer > 40) l.particle_radius *= 40.0 / l.per_layer;
   Cell c;
   c.n = n;
   c.K = K;

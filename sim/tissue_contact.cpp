@@ -66,7 +66,8 @@ void TissueContact::neighbours(const State& s) {
   for (size_t i = 0; i < n; ++i) std::sort(nb_.begin() + nb_start_[i], nb_.begin() + nb_start_[i + 1]);
 }
 
-void TissueContact::build_pairs(const State& s, const std::vector<uint16_t>& limb, double infl, bool self) {
+void TissueContact::build_pairs(const State& s, const std::vector<uint16_t>& limb, double infl, bool self,
+                                const std::vector<Vec3>* rest, const std::vector<double>& rc) {
   const size_t n = s.x.size();
   pairs_.clear();
   // Grid over the particles' bounding box; the quads, inflated by r_c, are binned into the cells
@@ -143,6 +144,13 @@ void TissueContact::build_pairs(const State& s, const std::vector<uint16_t>& lim
     const uint32_t* e = nb_.data() + nb_start_[p + 1];
     for (uint32_t c : q.p)
       if (c == p || std::binary_search(b, e, c)) return true;
+    if (rest && limb[p] == q.limb) {
+      const std::vector<Vec3>& r = *rest;
+      double w[3];
+      const double d2 = std::min(closest_on_triangle(r[p], r[q.p[0]], r[q.p[1]], r[q.p[2]], w),
+                                 closest_on_triangle(r[p], r[q.p[0]], r[q.p[2]], r[q.p[3]], w));
+      if (d2 < rc[p] * rc[p]) return true;
+    }
     return false;
   };
 
@@ -162,7 +170,8 @@ void TissueContact::build_pairs(const State& s, const std::vector<uint16_t>& lim
 }
 
 void TissueContact::terms(const Scene& sc, const State& s, const std::vector<double>& radius,
-                          const std::vector<uint16_t>& limb, ForceTerms& out, ContactStats* stats) {
+                          const std::vector<uint16_t>& limb, ForceTerms& out, ContactStats* stats,
+                          const std::vector<Vec3>* rest) {
   ContactStats st;
   const ContactSpec& cs = sc.contact;
   const size_t n = s.x.size();
@@ -190,8 +199,13 @@ void TissueContact::terms(const Scene& sc, const State& s, const std::vector<dou
     return;
   }
   neighbours(s);
+  if (rest && rest->size() != n) rest = nullptr;
+  rc_.resize(n);
   double rc_max = 0;
-  for (uint32_t i = 0; i < n; ++i) rc_max = std::max(rc_max, (cs.thickness >= 0 ? cs.thickness : radius[i]) + cs.margin);
+  for (uint32_t i = 0; i < n; ++i) {
+    rc_[i] = (cs.thickness >= 0 ? cs.thickness : radius[i]) + cs.margin;
+    rc_max = std::max(rc_max, rc_[i]);
+  }
   if (!(rc_max > 0)) {
     if (stats) *stats = st;
     return;
@@ -205,13 +219,14 @@ void TissueContact::terms(const Scene& sc, const State& s, const std::vector<dou
   // was built (a fresh TissueContact, e.g. after a checkpoint restore, gives the same bits).
   const double skin = rc_max;
   bool rebuild = !(list_n_ == n && list_version_ == s.topology_version && list_quads_ == s.quads.size() &&
-                   list_rc_ == rc_max && list_self_ == cs.self);
+                   list_rc_ == rc_max && list_self_ == cs.self && list_rest_ == (rest != nullptr));
   if (!rebuild) {
     const double lim = (0.4 * skin) * (0.4 * skin);
     for (uint32_t i = 0; i < n && !rebuild; ++i) rebuild = !(norm2(s.x[i] - x_ref_[i]) <= lim);
   }
   if (rebuild) {
-    build_pairs(s, limb, rc_max + skin, cs.self);
+    build_pairs(s, limb, rc_max + skin, cs.self, rest, rc_);
+    list_rest_ = rest != nullptr;
     x_ref_ = s.x;
     list_n_ = n;
     list_version_ = s.topology_version;

@@ -40,13 +40,19 @@ struct ContactStats {
 class TissueContact {
  public:
   // Appends the table and tissue contact terms at the state's positions.
+  // `rest`: the rest positions (the model's initial state). With them a particle and a quad of the
+  // same limb that lie within the contact distance in the rest shape are never a contact pair: they
+  // are the same stretch of wall (on a fine grid, spacing under half the contact distance, they
+  // would otherwise be in self-contact at rest). Without them only a particle's own quads and its
+  // ring-1 neighbours' are left out.
   void terms(const Scene& sc, const State& s, const std::vector<double>& radius, const std::vector<uint16_t>& limb,
-             ForceTerms& out, ContactStats* stats);
+             ForceTerms& out, ContactStats* stats, const std::vector<Vec3>* rest = nullptr);
 
  private:
   void neighbours(const State& s);
   // Rebuilds pairs_: (particle, quad) pairs passing the broadphase with quads inflated by `infl`.
-  void build_pairs(const State& s, const std::vector<uint16_t>& limb, double infl, bool self);
+  void build_pairs(const State& s, const std::vector<uint16_t>& limb, double infl, bool self,
+                   const std::vector<Vec3>* rest, const std::vector<double>& rc);
   uint64_t nb_version_ = ~uint64_t{0};
   size_t nb_links_ = 0, nb_n_ = 0;
   std::vector<uint32_t> nb_start_, nb_;
@@ -68,6 +74,8 @@ class TissueContact {
   uint64_t list_version_ = 0;
   double list_rc_ = 0;
   bool list_self_ = false;
+  bool list_rest_ = false;
+  std::vector<double> rc_;  // per particle: contact distance (thickness or radius, + margin)
 };
 
 // Closest point of triangle (a, b, c) to p (Ericson, Real-Time Collision Detection 5.1.5):

@@ -88,7 +88,8 @@ StepResult World::step(const InputFrame& frame) {
   bending_terms(state_, terms_);
   if (sc.contact.present) {
     const auto c0 = std::chrono::steady_clock::now();
-    contact_.terms(sc, state_, model_->particle_radius(), model_->particle_limb(), terms_, &r.contact);
+    contact_.terms(sc, state_, model_->particle_radius(), model_->particle_limb(), terms_, &r.contact,
+                   &model_->initial_state().x);
     r.timings.contact_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - c0).count();
   }
   integrator_->advance(sc, state_, &r.integrator, &terms_);
