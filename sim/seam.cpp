@@ -122,6 +122,18 @@ void side_chain(const MeshCut& mc, int limb_side, SeamSide side, std::vector<uin
   params->push_back(mc.seam_t[m]);
 }
 
+// Largest move at firing of one limb's splitting vertices and their duplicates (from where they were
+// cut), into max_vertex_shift_mm.
+void chain_shifts(const State& s, const SkinnedMesh& M, const MeshCut& c, JoinStats& st) {
+  for (size_t k = 0; k < c.chain.size() && k < c.chain_pos.size(); ++k) {
+    st.max_vertex_shift_mm =
+        std::max(st.max_vertex_shift_mm, 1e3 * norm(skin_vertex(s, M.bindings[c.chain[k]]) - c.chain_pos[k]));
+    if (k < c.dup.size())
+      st.max_vertex_shift_mm =
+          std::max(st.max_vertex_shift_mm, 1e3 * norm(skin_vertex(s, M.bindings[c.dup[k]]) - c.chain_pos[k]));
+  }
+}
+
 }  // namespace
 
 std::array<std::array<std::vector<uint32_t>, 2>, 2> build_seams(State& s, const Cut& cut, const SeamElements& se,
@@ -194,38 +206,13 @@ std::array<std::array<std::vector<uint32_t>, 2>, 2> build_seams(State& s, const 
         }
       }
     }
-    // Splitting vertices and their duplicates: from where they were cut.
-    const MeshCut& c = mc[l];
-    for (size_t k = 0; k < c.chain.size() && k < c.chain_pos.size(); ++k) {
-      st.max_vertex_shift_mm =
-          std::max(st.max_vertex_shift_mm, 1e3 * norm(skin_vertex(s, M.bindings[c.chain[k]]) - c.chain_pos[k]));
-      if (k < c.dup.size())
-        st.max_vertex_shift_mm =
-            std::max(st.max_vertex_shift_mm, 1e3 * norm(skin_vertex(s, M.bindings[c.dup[k]]) - c.chain_pos[k]));
-    }
+    chain_shifts(s, M, mc[l], st);
   }
   st.max_vertex_shift_mm = std::max(st.max_vertex_shift_mm, st.max_shift_mm);
   return out;
 }
 
 namespace {
-
-// Largest move at firing of the splitting vertices and their duplicates (from where they were cut).
-void chain_shifts(const State& s, const Cut& cut, const std::array<MeshCut, 2>& mc, JoinStats& st) {
-  for (int l = 0; l < 2; ++l) {
-    if (!cut.has_mesh[l]) continue;
-    const SkinnedMesh& M = s.meshes[cut.limb[l]];
-    const MeshCut& c = mc[l];
-    for (size_t k = 0; k < c.chain.size() && k < c.chain_pos.size(); ++k) {
-      st.max_vertex_shift_mm =
-          std::max(st.max_vertex_shift_mm, 1e3 * norm(skin_vertex(s, M.bindings[c.chain[k]]) - c.chain_pos[k]));
-      if (k < c.dup.size())
-        st.max_vertex_shift_mm =
-            std::max(st.max_vertex_shift_mm, 1e3 * norm(skin_vertex(s, M.bindings[c.dup[k]]) - c.chain_pos[k]));
-    }
-  }
-  st.max_vertex_shift_mm = std::max(st.max_vertex_shift_mm, st.max_shift_mm);
-}
 
 bool same_binding(const Binding& a, const Binding& b) {
   return a.kind == b.kind && a.element == b.element && a.u == b.u && a.v == b.v && a.h == b.h;
@@ -242,7 +229,9 @@ std::array<std::array<std::vector<uint32_t>, 2>, 2> build_bridge(State& s, const
   for (int l = 0; l < 2; ++l)
     if (cut.has_mesh[l] && !mc[l].chain.empty())
       for (SeamSide side : {kTop, kBottom}) side_chain(mc[l], l, side, &out[l][side], &param[l][side]);
-  chain_shifts(s, cut, mc, st);
+  for (int l = 0; l < 2; ++l)
+    if (cut.has_mesh[l]) chain_shifts(s, s.meshes[cut.limb[l]], mc[l], st);
+  st.max_vertex_shift_mm = std::max(st.max_vertex_shift_mm, st.max_shift_mm);
   if (!(cut.has_mesh[0] && cut.has_mesh[1]) || mc[0].chain.size() < 2 || mc[1].chain.size() < 2) return out;
 
   SkinnedMesh& MA = s.meshes[cut.limb[0]];
