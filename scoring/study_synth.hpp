@@ -5,7 +5,8 @@
 //
 // The output feeds the simulation, so it is computed with + - * / sqrt and sim::det only, from a
 // counter-based generator (sim::CounterRng, one stream per error model): the same expert file,
-// scene, cohort, seed and deficit give the same bytes on every machine.
+// scene, cohort, seed and deficit give the same bytes on every machine. The error models are in
+// scoring/study_error_models.cpp, the keyframes they work on in scoring/study_synth_trajectory.hpp.
 //
 // Error models, each scaled by the skill deficit s (novice 1.0, intermediate 0.5, expert 0.1 by
 // default; U(a, b) is a uniform draw). The rule: every model's size (a length, an angle, a time) is s
