@@ -1,5 +1,6 @@
 // staplesim bench step: time per step of the default scene for every integrator, and the paper's
-// Table 1 grid sizes (two limbs of L x C particles each), single-threaded.
+// Table 1 grid sizes (two limbs of L x C particles each), single-threaded; implicit Euler also with
+// its two-thread step.
 #include <chrono>
 #include <cstdio>
 #include <sstream>
@@ -19,6 +20,7 @@ struct Row {
   int particles;
   double contact_us = 0;  // of which tissue contact (broadphase and terms), same block
   double cg = 0;          // CG iterations per step (implicit), same block
+  double us_2t = -1;      // implicit Euler: the same with the two-thread step (us_per_step: one thread)
 };
 
 struct Timing {
@@ -68,11 +70,19 @@ int run(const bench::Options& opt, nlohmann::json& j) {
         l.pinned_layers = {L - 1};
         l.antimesenteric = l.antimesenteric * C / 20;
       }
+      // Implicit Euler with one thread and with two (sim/parallel.hpp; the same bits), side by side.
+      const bool implicit = k == sim::IntegratorKind::ImplicitEuler;
+      if (implicit) sc.integrator.threads = 1;
+      sim::Scene sc2 = sc;
+      sc2.integrator.threads = 2;
       auto p = std::make_shared<const sim::Scene>(std::move(sc));
       const Timing t = time_steps(p, warm, steps);
       rows.push_back({L, C, sim::integrator_name(k), t.us, 2 * L * C, t.contact_us, t.cg});
-      std::fprintf(stderr, "  %2d x %2d  %-16s %8.1f us/step (contact %.1f us, CG %.1f)\n", L, C,
+      if (implicit) rows.back().us_2t = time_steps(std::make_shared<const sim::Scene>(std::move(sc2)), warm, steps).us;
+      std::fprintf(stderr, "  %2d x %2d  %-16s %8.1f us/step (contact %.1f us, CG %.1f)", L, C,
                    rows.back().integrator.c_str(), rows.back().us_per_step, t.contact_us, t.cg);
+      if (implicit) std::fprintf(stderr, "; 2 threads %.1f us/step", rows.back().us_2t);
+      std::fprintf(stderr, "\n");
     }
   }
   const double dt_us = base.dt * 1e6;
@@ -85,8 +95,11 @@ int run(const bench::Options& opt, nlohmann::json& j) {
      << steps << " steps; the tissue-contact share of the step (broadphase and terms) and the CG iterations per "
         "step of implicit Euler in that block in the last table. "
         "Real-time factor = dt / time per step (target for the default 20 x 20 scene: >= 4 with every integrator).\n\n";
-  md << "| L x C per limb | particles | symplectic Euler us | x RT | implicit Euler us | x RT | XPBD us | x RT |\n";
-  md << "|---|---|---|---|---|---|---|---|\n";
+  md << "Implicit Euler runs with one thread and again with the two-thread step (sim/parallel.hpp: the two "
+        "limbs side by side on a persistent worker, the same bits; STAPLESIM_THREADS in the environment "
+        "overrides both).\n\n";
+  md << "| L x C per limb | particles | symplectic Euler us | x RT | implicit Euler us | x RT | implicit Euler 2 threads us | x RT | XPBD us | x RT |\n";
+  md << "|---|---|---|---|---|---|---|---|---|---|\n";
   nlohmann::json arr = nlohmann::json::array();
   auto cell = [&](const Row& r) {
     char c[64];
@@ -97,7 +110,10 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   for (size_t i = 0; i < rows.size(); i += 3) {
     char head[64];
     std::snprintf(head, sizeof head, "| %d x %d | %d | ", rows[i].L, rows[i].C, rows[i].particles);
-    const std::string line = head + cell(rows[i]) + "| " + cell(rows[i + 1]) + "| " + cell(rows[i + 2]) + "|\n";
+    Row two = rows[i + 1];
+    two.us_per_step = two.us_2t;
+    const std::string line =
+        head + cell(rows[i]) + "| " + cell(rows[i + 1]) + "| " + cell(two) + "| " + cell(rows[i + 2]) + "|\n";
     md << line;
     std::printf("%s", line.c_str());
   }
@@ -109,6 +125,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
     arr.push_back({{"layers", r.L}, {"per_layer", r.C}, {"particles", r.particles}, {"integrator", r.integrator},
                    {"stable", r.us_per_step >= 0}, {"us_per_step", r.us_per_step}, {"contact_us", r.contact_us},
                    {"cg_iterations", r.cg},
+                   {"us_per_step_2_threads", r.us_2t},
                    {"realtime_factor", r.us_per_step > 0 ? dt_us / r.us_per_step : 0.0}});
   j["rows"] = arr;
   if (!opt.results_md.empty()) bench::write_results_section(opt.results_md, "step: time per step", md.str());

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <tuple>
 
+#include "sim/parallel.hpp"
+
 namespace sim {
 
 namespace {
@@ -159,18 +161,40 @@ std::array<size_t, 2> sync_hinges(State& s) {
   return {died, added};
 }
 
-void bending_terms(const State& s, ForceTerms& out) {
-  for (const Hinge& h : s.hinges) {
-    if (!h.alive || !(h.stiffness > 0 || h.damping > 0)) continue;
-    Stencil st;
-    double psi = 0;
-    if (!hinge_psi(s.x, h, &psi, &st.g)) continue;
-    st.p = h.p;
-    st.n = 6;
-    st.phi = psi - h.rest;
-    st.k = h.stiffness;
-    st.c = h.damping;
-    out.stencils.push_back(st);
+void bending_terms(const State& s, ForceTerms& out, Parallel* par) {
+  // Each stencil depends on its hinge only, so the bits do not depend on how the hinges are cut:
+  // with two threads hinges [0, H/2) are appended on the caller and [H/2, H) into the worker's
+  // scratch, appended after them.
+  const Hinge* hs = s.hinges.data();
+  const size_t nh = s.hinges.size();
+  auto emit = [&](size_t lo, size_t hi, std::vector<Stencil>& o) {
+    for (size_t i = lo; i < hi; ++i) {
+      const Hinge& h = hs[i];
+      if (!h.alive || !(h.stiffness > 0 || h.damping > 0)) continue;
+      o.emplace_back();
+      Stencil& st = o.back();
+      double psi = 0;
+      if (!hinge_psi(s.x, h, &psi, &st.g)) {
+        o.pop_back();
+        continue;
+      }
+      st.p = h.p;
+      st.n = 6;
+      st.phi = psi - h.rest;
+      st.k = h.stiffness;
+      st.c = h.damping;
+    }
+  };
+  if (par && par->threads() == 2) {
+    std::vector<Stencil>& tail = par->stencil_scratch();
+    tail.clear();
+    out.stencils.reserve(out.stencils.size() + nh);
+    tail.reserve(nh - nh / 2);
+    par->run([&](int p) { p == 0 ? emit(0, nh / 2, out.stencils) : emit(nh / 2, nh, tail); });
+    out.stencils.insert(out.stencils.end(), tail.begin(), tail.end());
+  } else {
+    out.stencils.reserve(out.stencils.size() + nh);
+    emit(0, nh, out.stencils);
   }
   out.bending = out.stencils.size();
 }

@@ -18,6 +18,8 @@
 
 namespace sim {
 
+class Parallel;
+
 // psi of hinge h at positions x, and its gradient (g[0..5] for h.p[0..5]). False when degenerate
 // (a zero-area triangle, or theta within ~170 degrees of a fold onto itself): no force this step.
 bool hinge_psi(const std::vector<Vec3>& x, const Hinge& h, double* psi, std::array<Vec3, 6>* g);
@@ -32,8 +34,9 @@ size_t build_hinges(State& s, const std::vector<double>& plate_stiffness_per_lim
 // hinges that died (none die: none added). Returns {died, added}.
 std::array<size_t, 2> sync_hinges(State& s);
 
-// Hinge stencils of the alive hinges at s.x, in hinge order.
-void bending_terms(const State& s, ForceTerms& out);
+// Hinge stencils of the alive hinges at s.x, in hinge order; with `par` (the integrator's,
+// sim/parallel.hpp) the two halves of the hinges side by side (the same bits).
+void bending_terms(const State& s, ForceTerms& out, Parallel* par = nullptr);
 
 double bending_energy(const State& s);
 

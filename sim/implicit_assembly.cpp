@@ -19,111 +19,109 @@ namespace {
 
 using simd::F2;
 
-void assemble_links(const State& s, double dt, const AssemblyParams& ap, System& sys) {
+// The links of part q that act (scanner 0's, then scanner 1's): their blocks and rhs. A run of
+// equal a split between the scanners gives the same additions in the same order (b of a is stored
+// and loaded back), and its coupled links stay consecutive.
+void assemble_links(const State& s, double dt, const AssemblyParams& ap, int q, System& sys) {
   const double dt2 = dt * dt;
   const Vec3* X = s.x.data();
   const Vec3* V = s.v.data();
   const double* im = s.inv_mass.data();
   const Link* links = s.links.data();
-  sys.sel.resize(s.links.size());
-  sys.len.resize(s.links.size() + 1);
-  sys.inv_len.resize(s.links.size() + 1);
-  sys.coupled.resize(s.links.size());
-  uint32_t* sel = sys.sel.data();
-  double* len_ = sys.len.data();
-  double* inv_len_ = sys.inv_len.data();
+  Part& part = sys.part[q];
+  const size_t total = sys.scan[0][q].n + sys.scan[1][q].n;
+  if (part.coupled.size() < total) part.coupled.resize(total);
   double* b = sys.b.data();
-  size_t ns = 0;
-  for (uint32_t li = 0; li < s.links.size(); ++li) {
-    const Link& l = links[li];
-    if (!l.alive || l.a == l.b) continue;  // a self-link has no direction and no force
-    if (!(im[l.a] > 0) && !(im[l.b] > 0)) continue;
-    sel[ns] = li;
-    len_[ns] = norm2(X[l.b] - X[l.a]);
-    ++ns;
-  }
-  {
-    size_t m = 0;
-    const F2 one = simd::splat(1.0);
-    for (; m + 2 <= ns; m += 2) {
-      const F2 l2 = simd::sqrt(simd::load(&len_[m]));
-      simd::store(&len_[m], l2);
-      simd::store(&inv_len_[m], one / l2);
-    }
-    for (; m < ns; ++m) {
-      len_[m] = std::sqrt(len_[m]);
-      inv_len_[m] = 1.0 / len_[m];
-    }
-  }
+  CoupledLink* coupled = part.coupled.data();
   size_t nc = 0;
-  size_t m = 0;
-  while (m < ns) {
-    const uint32_t a = links[sel[m]].a;
-    const bool fa = im[a] > 0;
-    F2 baxy = simd::load(&b[3 * a]);
-    double baz = b[3 * a + 2];
-    const F2 xaxy = simd::load(&X[a].x), vaxy = simd::load(&V[a].x);
-    const double xaz = X[a].z, vaz = V[a].z;
-    do {
-      const Link& l = links[sel[m]];
-      const double len = len_[m], inv_len = inv_len_[m];
-      ++m;
-      if (!(len > 0)) continue;  // coincident particles: no direction, no force, no Jacobian
-      const bool fb = im[l.b] > 0;
-      const F2 uxy = (simd::load(&X[l.b].x) - xaxy) * simd::splat(inv_len);
-      const double uz = (X[l.b].z - xaz) * inv_len;
-      const double uy = simd::hi(uxy);
-      const double gc = std::max(0.0, 1.0 - l.rest * inv_len);
-      const double ks = dt2 * l.stiffness;
-      const double beta = ks * gc;
-      const double ab = (ks + dt * ap.damping_of(l.stiffness, l.damping)) - beta;
-      const F2 wxy = simd::splat(ab) * uxy;              // (ab ux, ab uy)
-      const F2 t0 = simd::dup_lo(wxy) * uxy;             // (ab ux ux, ab ux uy)
-      const F2 c0 = simd::add_lo(t0, beta);              // (xx, xy)
-      const double bxy = simd::hi(t0);
-      const double byy = beta + simd::hi(wxy) * uy;
-      const F2 c1 = simd::make(bxy, byy);                // (xy, yy)
-      const F2 c2 = wxy * simd::splat(uz);               // (xz, yz)
-      const double bzz = beta + (ab * uz) * uz;
-      const F2 dvxy = simd::load(&V[l.b].x) - vaxy;
-      const double dvz = V[l.b].z - vaz;
-      const double udv = simd::sum(uxy * dvxy) + uz * dvz;
-      const double sl = dt * l.stiffness * (len - l.rest) + ab * udv;
-      const F2 rxy = dvxy * simd::splat(beta) + uxy * simd::splat(sl);
-      const double rz = dvz * beta + uz * sl;
-      if (fa) {
-        baxy = baxy + rxy;
-        baz += rz;
+  for (int sc = 0; sc < 2; ++sc) {
+    Scan& seg = sys.scan[sc][q];
+    const size_t ns = seg.n;
+    const uint32_t* sel = seg.sel.data();
+    double* len_ = seg.len.data();
+    double* inv_len_ = seg.inv_len.data();
+    {
+      size_t m = 0;
+      const F2 one = simd::splat(1.0);
+      for (; m + 2 <= ns; m += 2) {
+        const F2 l2 = simd::sqrt(simd::load(&len_[m]));
+        simd::store(&len_[m], l2);
+        simd::store(&inv_len_[m], one / l2);
       }
-      if (fb) {
-        double* bb = &b[3 * l.b];
-        simd::store(bb, simd::load(bb) - rxy);
-        bb[2] -= rz;
+      for (; m < ns; ++m) {
+        len_[m] = std::sqrt(len_[m]);
+        inv_len_[m] = 1.0 / len_[m];
       }
-      if (fa && fb) {
-        CoupledLink& c = sys.coupled[nc++];
-        simd::store_aligned(&c.xx, c0);
-        simd::store_aligned(&c.xy1, c1);
-        simd::store_aligned(&c.xz, c2);
-        c.zz = bzz;
-        c.a = a;
-        c.b = l.b;
-      } else {  // one end pinned: B on the free end's diagonal block
-        Sym3& D = sys.diag[fa ? a : l.b];
-        D.xx += simd::lo(c0); D.yy += byy; D.zz += bzz;
-        D.xy += bxy; D.xz += simd::lo(c2); D.yz += simd::hi(c2);
-      }
-    } while (m < ns && links[sel[m]].a == a);
-    simd::store(&b[3 * a], baxy);
-    b[3 * a + 2] = baz;
+    }
+    size_t m = 0;
+    while (m < ns) {
+      const uint32_t a = links[sel[m]].a;
+      const bool fa = im[a] > 0;
+      F2 baxy = simd::load(&b[3 * a]);
+      double baz = b[3 * a + 2];
+      const F2 xaxy = simd::load(&X[a].x), vaxy = simd::load(&V[a].x);
+      const double xaz = X[a].z, vaz = V[a].z;
+      do {
+        const Link& l = links[sel[m]];
+        const double len = len_[m], inv_len = inv_len_[m];
+        ++m;
+        if (!(len > 0)) continue;  // coincident particles: no direction, no force, no Jacobian
+        const bool fb = im[l.b] > 0;
+        const F2 uxy = (simd::load(&X[l.b].x) - xaxy) * simd::splat(inv_len);
+        const double uz = (X[l.b].z - xaz) * inv_len;
+        const double uy = simd::hi(uxy);
+        const double gc = std::max(0.0, 1.0 - l.rest * inv_len);
+        const double ks = dt2 * l.stiffness;
+        const double beta = ks * gc;
+        const double ab = (ks + dt * ap.damping_of(l.stiffness, l.damping)) - beta;
+        const F2 wxy = simd::splat(ab) * uxy;              // (ab ux, ab uy)
+        const F2 t0 = simd::dup_lo(wxy) * uxy;             // (ab ux ux, ab ux uy)
+        const F2 c0 = simd::add_lo(t0, beta);              // (xx, xy)
+        const double bxy = simd::hi(t0);
+        const double byy = beta + simd::hi(wxy) * uy;
+        const F2 c1 = simd::make(bxy, byy);                // (xy, yy)
+        const F2 c2 = wxy * simd::splat(uz);               // (xz, yz)
+        const double bzz = beta + (ab * uz) * uz;
+        const F2 dvxy = simd::load(&V[l.b].x) - vaxy;
+        const double dvz = V[l.b].z - vaz;
+        const double udv = simd::sum(uxy * dvxy) + uz * dvz;
+        const double sl = dt * l.stiffness * (len - l.rest) + ab * udv;
+        const F2 rxy = dvxy * simd::splat(beta) + uxy * simd::splat(sl);
+        const double rz = dvz * beta + uz * sl;
+        if (fa) {
+          baxy = baxy + rxy;
+          baz += rz;
+        }
+        if (fb) {
+          double* bb = &b[3 * l.b];
+          simd::store(bb, simd::load(bb) - rxy);
+          bb[2] -= rz;
+        }
+        if (fa && fb) {
+          CoupledLink& c = coupled[nc++];
+          simd::store_aligned(&c.xx, c0);
+          simd::store_aligned(&c.xy1, c1);
+          simd::store_aligned(&c.xz, c2);
+          c.zz = bzz;
+          c.a = a;
+          c.b = l.b;
+        } else {  // one end pinned: B on the free end's diagonal block
+          Sym3& D = sys.diag[fa ? a : l.b];
+          D.xx += simd::lo(c0); D.yy += byy; D.zz += bzz;
+          D.xy += bxy; D.xz += simd::lo(c2); D.yz += simd::hi(c2);
+        }
+      } while (m < ns && links[sel[m]].a == a);
+      simd::store(&b[3 * a], baxy);
+      b[3 * a + 2] = baz;
+    }
   }
-  sys.nc = nc;
+  part.nc = nc;
 }
 
 // Force terms (sim/force_terms.hpp): table penalties on the diagonal blocks; stencils as rank-1
 // blocks w g g^T, w = dt^2 k + dt c, with rhs -g (dt k phi + w g.v0) (K = -k g g^T, D = -c g g^T).
 // Entries of pinned particles are left out (their rows stay the identity).
-void assemble_terms(const State& s, double dt, const AssemblyParams& ap, const ForceTerms& terms, System& sys) {
+void assemble_table(const State& s, double dt, const ForceTerms& terms, System& sys) {
   const double dt2 = dt * dt;
   const Vec3* V = s.v.data();
   const double* im = s.inv_mass.data();
@@ -138,12 +136,30 @@ void assemble_terms(const State& s, double dt, const AssemblyParams& ap, const F
     b[3 * p + 1] += dt * (-t.ct * V[p].y);
     b[3 * p + 2] += dt * (t.k * t.depth - t.c * V[p].z) - dt2 * t.k * V[p].z;
   }
-  // Rows for the product: a hinge's two midpoint pairs share one gradient (sim/bending.hpp), so
-  // it keeps 4 gradients for 6 particles; other stencils keep one per particle. The product
-  // uses the gradients unmasked (p is exactly 0 on pinned particles, and their rows of y are
-  // reset to the identity's afterwards); the right-hand side and the preconditioner leave
-  // pinned particles out.
-  for (size_t k = 0; k < terms.stencils.size(); ++k) {
+}
+
+// The stencils of one part (Part::stencils, in stencil order).
+// Rows for the product: a hinge's two midpoint pairs share one gradient (sim/bending.hpp), so
+// it keeps 4 gradients for 6 particles; other stencils keep one per particle. The product
+// uses the gradients unmasked (p is exactly 0 on pinned particles, and their rows of y are
+// reset to the identity's afterwards); the right-hand side and the preconditioner leave
+// pinned particles out.
+void assemble_stencils(const State& s, double dt, const AssemblyParams& ap, const ForceTerms& terms, int q,
+                       System& sys) {
+  const double dt2 = dt * dt;
+  const Vec3* V = s.v.data();
+  const double* im = s.inv_mass.data();
+  double* b = sys.b.data();
+  Part& part = sys.part[q];
+  const size_t ns = sys.scan[0][q].ns + sys.scan[1][q].ns;
+  if (part.hinge.size() < ns) part.hinge.resize(ns);
+  if (part.general.size() < ns) part.general.resize(ns);
+  HingeRow* hinge = part.hinge.data();
+  StencilRow* general = part.general.data();
+  size_t nh = 0, ng = 0;
+  for (size_t j = 0; j < ns; ++j) {
+    const size_t n0 = sys.scan[0][q].ns;
+    const size_t k = j < n0 ? sys.scan[0][q].stencils[j] : sys.scan[1][q].stencils[j - n0];
     const Stencil& st = terms.stencils[k];
     const bool tissue = k < terms.bending;  // hinges are tissue dashpots; contacts are not
     const double c = tissue ? ap.damping_of(st.k, st.c) : st.c;
@@ -165,18 +181,17 @@ void assemble_terms(const State& s, double dt, const AssemblyParams& ap, const F
     }
     auto same = [](const Vec3& u, const Vec3& v) { return u.x == v.x && u.y == v.y && u.z == v.z; };
     if (st.n == 6 && same(st.g[2], st.g[3]) && same(st.g[4], st.g[5])) {
-      HingeRow row;
+      HingeRow& row = hinge[nh++];
       for (int i = 0; i < 6; ++i) row.p[i] = st.p[i];
       const Vec3* gs[4] = {&st.g[0], &st.g[1], &st.g[2], &st.g[4]};
-      for (int j = 0; j < 4; ++j) {
-        row.g[3 * j] = gs[j]->x;
-        row.g[3 * j + 1] = gs[j]->y;
-        row.g[3 * j + 2] = gs[j]->z;
+      for (int j2 = 0; j2 < 4; ++j2) {
+        row.g[3 * j2] = gs[j2]->x;
+        row.g[3 * j2 + 1] = gs[j2]->y;
+        row.g[3 * j2 + 2] = gs[j2]->z;
       }
       row.w = w;
-      sys.hinge.push_back(row);
     } else {
-      StencilRow row;
+      StencilRow& row = general[ng++];
       row.n = st.n;
       row.w = w;
       for (int i = 0; i < st.n; ++i) {
@@ -185,24 +200,78 @@ void assemble_terms(const State& s, double dt, const AssemblyParams& ap, const F
         row.g[3 * i + 1] = st.g[i].y;
         row.g[3 * i + 2] = st.g[i].z;
       }
-      sys.general.push_back(row);
     }
   }
+  part.nh = nh;
+  part.ng = ng;
 }
 
 }  // namespace
 
-void assemble(const Scene& sc, State& s, const ForceTerms* terms, const AssemblyParams& ap, System& sys) {
+void assemble_prepare(const State& s, uint32_t split, System& sys) {
   const size_t n = s.x.size();
-  const double dt = ap.dt;
-  const double dt2 = dt * dt;
+  sys.n = n;
+  sys.split = split;
   sys.diag.resize(n);
   sys.b.resize(3 * n);
+  sys.dblock.resize(n);
+  sys.pre.resize(n);
+}
 
+void assemble_scan(int scanner, const State& s, const ForceTerms* terms, System& sys) {
+  const Vec3* X = s.x.data();
+  const double* im = s.inv_mass.data();
+  const Link* links = s.links.data();
+  const size_t nl = s.links.size();
+  const size_t lo = scanner == 0 ? 0 : nl / 2, hi = scanner == 0 ? nl / 2 : nl;
+  Scan* out = sys.scan[scanner];
+  uint32_t* sel[3];
+  double* len[3];
+  for (int q = 0; q < 3; ++q) {
+    Scan& o = out[q];
+    if (o.sel.size() < hi - lo) {
+      o.sel.resize(hi - lo);
+      o.len.resize(hi - lo + 1);
+      o.inv_len.resize(hi - lo + 1);
+    }
+    sel[q] = o.sel.data();
+    len[q] = o.len.data();
+  }
+  size_t cnt[3] = {0, 0, 0};
+  for (size_t li = lo; li < hi; ++li) {
+    const Link& l = links[li];
+    if (!l.alive || l.a == l.b) continue;  // a self-link has no direction and no force
+    if (!(im[l.a] > 0) && !(im[l.b] > 0)) continue;
+    const int q = sys.part_of(l.a, l.b);
+    sel[q][cnt[q]] = static_cast<uint32_t>(li);
+    len[q][cnt[q]] = norm2(X[l.b] - X[l.a]);
+    ++cnt[q];
+  }
+  for (int q = 0; q < 3; ++q) out[q].n = cnt[q];
+  size_t c[3] = {0, 0, 0};
+  if (terms) {
+    const size_t nst = terms->stencils.size();
+    const size_t slo = scanner == 0 ? 0 : nst / 2, shi = scanner == 0 ? nst / 2 : nst;
+    for (int q = 0; q < 3; ++q)
+      if (out[q].stencils.size() < shi - slo) out[q].stencils.resize(shi - slo);
+    const uint32_t split = sys.split;
+    for (size_t k = slo; k < shi; ++k) {
+      const Stencil& st = terms->stencils[k];
+      int below = 0, above = 0;
+      for (int i = 0; i < st.n; ++i) (st.p[i] < split ? below : above) = 1;
+      const int q = below && above ? 2 : above;
+      out[q].stencils[c[q]++] = static_cast<uint32_t>(k);
+    }
+  }
+  for (int q = 0; q < 3; ++q) out[q].ns = c[q];
+}
+
+void assemble_part(int p, const Scene& sc, State& s, const ForceTerms* terms, const AssemblyParams& ap, System& sys) {
+  const double dt = ap.dt;
   // Particles: D_i = M (free) or I (pinned); rhs dt m g (free) or 0 (pinned).
   const Vec3 g = sc.gravity;
   const double* im = s.inv_mass.data();
-  for (size_t i = 0; i < n; ++i) {
+  for (size_t i = sys.begin(p), e = sys.end(p); i < e; ++i) {
     const bool freep = im[i] > 0;
     if (!freep) s.v[i] = {};
     const double m = freep ? s.mass[i] : 1.0;
@@ -212,8 +281,18 @@ void assemble(const Scene& sc, State& s, const ForceTerms* terms, const Assembly
     sys.b[3 * i + 1] = bi.y;
     sys.b[3 * i + 2] = bi.z;
   }
+  assemble_links(s, dt, ap, p, sys);
+  if (terms) assemble_stencils(s, dt, ap, *terms, p, sys);
+  else sys.part[p].nh = sys.part[p].ng = 0;
+}
 
-  assemble_links(s, dt, ap, sys);
+void assemble_cross(const Scene& sc, State& s, const ForceTerms* terms, const AssemblyParams& ap, System& sys) {
+  (void)sc;
+  const size_t n = s.x.size();
+  const double dt = ap.dt;
+  const double dt2 = dt * dt;
+  const double* im = s.inv_mass.data();
+  assemble_links(s, dt, ap, 2, sys);
 
   // Anchors: force dt (k (target - x) + c (target_v - v)), Jacobian (dt^2 k + dt c) I, rhs
   // += dt^2 (-k v0).
@@ -233,12 +312,11 @@ void assemble(const Scene& sc, State& s, const ForceTerms* terms, const Assembly
     sys.b[3 * p + 2] += add.z;
   }
 
-  sys.hinge.clear();
-  sys.general.clear();
   if (terms) {
-    sys.hinge.reserve(terms->bending);
-    sys.general.reserve(terms->stencils.size() - terms->bending);
-    assemble_terms(s, dt, ap, *terms, sys);
+    assemble_table(s, dt, *terms, sys);
+    assemble_stencils(s, dt, ap, *terms, 2, sys);
+  } else {
+    sys.part[2].nh = sys.part[2].ng = 0;
   }
   sys.pinned.clear();
   for (uint32_t i = 0; i < n; ++i)

@@ -29,10 +29,11 @@ using simd::F2;
 // y = A p; returns p.Ap when Quad. With Update, first p = z + beta p (CG's direction update, fused
 // into the particle pass).
 template <bool Quad, bool Update>
-double Cg::product(const System& sys, size_t n, double* p, double* y, const double* z, double beta) const {
+double Cg::product(int part, const System& sys, double* p, double* y, const double* z, double beta) const {
   const DiagBlock* D = sys.dblock.data();
+  const Part& rows = sys.part[part];
   double qd[4] = {0, 0, 0, 0};  // lane k mod 4 of the particles' quadratic forms
-  for (size_t k = 0; k < n; ++k) {
+  for (size_t k = part == 2 ? 0 : sys.begin(part), e = part == 2 ? 0 : sys.end(part); k < e; ++k) {
     const DiagBlock& d = D[k];
     double* pk = p + 3 * k;
     double* yk = y + 3 * k;
@@ -53,8 +54,8 @@ double Cg::product(const System& sys, size_t n, double* p, double* y, const doub
   }
   double ql[4] = {0, 0, 0, 0};  // lane r mod 4: the runs' quadratic forms
   size_t run = 0;
-  const CoupledLink* L = sys.coupled.data();
-  const size_t nc = sys.nc;
+  const CoupledLink* L = rows.coupled.data();
+  const size_t nc = rows.nc;
   size_t k = 0;
   while (k < nc) {
     const uint32_t a = L[k].a;
@@ -92,7 +93,8 @@ double Cg::product(const System& sys, size_t n, double* p, double* y, const doub
     simd::store(yi, simd::load(yi) + sxy);
     yi[2] += sz;
   };
-  for (const HingeRow& h : sys.hinge) {
+  for (size_t kh = 0; kh < rows.nh; ++kh) {
+    const HingeRow& h = rows.hinge[kh];
     const double* p0 = p + 3 * h.p[0];
     const double* p1 = p + 3 * h.p[1];
     const double* p2 = p + 3 * h.p[2];
@@ -119,7 +121,8 @@ double Cg::product(const System& sys, size_t n, double* p, double* y, const doub
     if (Quad) qs[0] += ws * sp;
   }
   // Other stencils (contacts), in their order: sp = sum_i ((gx px + gy py) + gz pz).
-  for (const StencilRow& st : sys.general) {
+  for (size_t kg = 0; kg < rows.ng; ++kg) {
+    const StencilRow& st = rows.general[kg];
     double sp = 0;
     for (int i = 0; i < st.n; ++i) {
       const double* pi = p + 3 * st.p[i];
@@ -131,11 +134,12 @@ double Cg::product(const System& sys, size_t n, double* p, double* y, const doub
     if (Quad) qs[1] += ws * sp;
   }
   // Pinned rows are the identity (their p is 0, so the stencils added nothing to p.Ap).
-  for (const uint32_t i : sys.pinned) {
-    y[3 * i] = p[3 * i];
-    y[3 * i + 1] = p[3 * i + 1];
-    y[3 * i + 2] = p[3 * i + 2];
-  }
+  if (part == 2)
+    for (const uint32_t i : sys.pinned) {
+      y[3 * i] = p[3 * i];
+      y[3 * i + 1] = p[3 * i + 1];
+      y[3 * i + 2] = p[3 * i + 2];
+    }
   return (((qd[0] + qd[1]) + (qd[2] + qd[3])) + ((ql[0] + ql[1]) + (ql[2] + ql[3]))) + (qs[0] + qs[1]);
 }
 
@@ -158,10 +162,10 @@ double total(const double* a) { return (a[0] + a[1]) + (a[2] + a[3]); }
 
 }  // namespace
 
-// Reductions run per particle, particle k into accumulator k mod 4, in plain scalar code shared by
-// both builds.
-CgResult Cg::solve(const System& sys, size_t n, double tol, int max_it, double floor2, std::vector<double>& xv) {
-  const size_t dim = 3 * n;
+// Reductions run per particle, particle k into accumulator k mod 4 of its part, in plain scalar
+// code shared by both builds; the parts' sums are combined as part 0 + part 1.
+CgResult Cg::solve(Parallel& par, const System& sys, double tol, int max_it, double floor2, std::vector<double>& xv) {
+  const size_t dim = 3 * sys.n;
   r_.resize(dim);
   z_.resize(dim);
   p_.resize(dim);
@@ -176,43 +180,62 @@ CgResult Cg::solve(const System& sys, size_t n, double tol, int max_it, double f
   CgResult out;
 
   // r = b - A x, |b|^2, |r|^2, p = z = P r, r.z.
-  product<false, false>(sys, n, x, q);
-  double bb[4] = {0, 0, 0, 0}, rr[4] = {0, 0, 0, 0}, rz[4] = {0, 0, 0, 0};
-  for (size_t k = 0; k < n; ++k) {
-    for (int c = 0; c < 3; ++c) {
-      const size_t j = 3 * k + c;
-      r[j] = b[j] - q[j];
-      bb[k & 3] += b[j] * b[j];
+  par.run([&](int part) { product<false, false>(part, sys, x, q); });
+  product<false, false>(2, sys, x, q);
+  double bb[2][4] = {}, rr[2][4] = {}, rz[2][4] = {};
+  par.run([&](int part) {
+    double bbp[4] = {0, 0, 0, 0}, rrp[4] = {0, 0, 0, 0}, rzp[4] = {0, 0, 0, 0};  // local: no false sharing
+    for (size_t k = sys.begin(part), e = sys.end(part); k < e; ++k) {
+      for (int c = 0; c < 3; ++c) {
+        const size_t j = 3 * k + c;
+        r[j] = b[j] - q[j];
+        bbp[k & 3] += b[j] * b[j];
+      }
+      rzp[k & 3] += precondition(P[k], k, r, p, &rrp[k & 3]);
     }
-    rz[k & 3] += precondition(P[k], k, r, p, &rr[k & 3]);
-  }
-  const double rhs2 = total(bb);
+    for (int c = 0; c < 4; ++c) {
+      bb[part][c] = bbp[c];
+      rr[part][c] = rrp[c];
+      rz[part][c] = rzp[c];
+    }
+  });
+  const double rhs2 = total(bb[0]) + total(bb[1]);
   if (rhs2 == 0) {
     std::fill(xv.begin(), xv.end(), 0.0);
     return out;
   }
   const double threshold = std::max(tol * tol * std::max(rhs2, floor2), DBL_MIN);
-  double r2 = total(rr);
-  double abs_new = total(rz);
+  double r2 = total(rr[0]) + total(rr[1]);
+  double abs_new = total(rz[0]) + total(rz[1]);
   int i = 0;
   if (!(r2 < threshold)) {
     double beta = 0;
     while (i < max_it) {
-      const double alpha =
-          abs_new / (i == 0 ? product<true, false>(sys, n, p, q) : product<true, true>(sys, n, p, q, z, beta));
-      double r2s[4] = {0, 0, 0, 0}, rzs[4] = {0, 0, 0, 0};
-      for (size_t k = 0; k < n; ++k) {
-        for (int c = 0; c < 3; ++c) {
-          const size_t j = 3 * k + c;
-          x[j] += alpha * p[j];
-          r[j] -= alpha * q[j];
+      double quad[3] = {0, 0, 0};
+      if (i == 0) par.run([&](int part) { quad[part] = product<true, false>(part, sys, p, q); });
+      else par.run([&](int part) { quad[part] = product<true, true>(part, sys, p, q, z, beta); });
+      quad[2] = product<true, false>(2, sys, p, q);
+      const double alpha = abs_new / ((quad[0] + quad[1]) + quad[2]);
+      double r2s[2][4] = {}, rzs[2][4] = {};
+      par.run([&](int part) {
+        double r2p[4] = {0, 0, 0, 0}, rzp[4] = {0, 0, 0, 0};
+        for (size_t k = sys.begin(part), e = sys.end(part); k < e; ++k) {
+          for (int c = 0; c < 3; ++c) {
+            const size_t j = 3 * k + c;
+            x[j] += alpha * p[j];
+            r[j] -= alpha * q[j];
+          }
+          rzp[k & 3] += precondition(P[k], k, r, z, &r2p[k & 3]);
         }
-        rzs[k & 3] += precondition(P[k], k, r, z, &r2s[k & 3]);
-      }
-      r2 = total(r2s);
+        for (int c = 0; c < 4; ++c) {
+          r2s[part][c] = r2p[c];
+          rzs[part][c] = rzp[c];
+        }
+      });
+      r2 = total(r2s[0]) + total(r2s[1]);
       if (r2 < threshold) break;
       const double abs_old = abs_new;
-      abs_new = total(rzs);
+      abs_new = total(rzs[0]) + total(rzs[1]);
       beta = abs_new / abs_old;
       ++i;
     }

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "sim/force_terms.hpp"
+#include "sim/parallel.hpp"
 #include "sim/scene.hpp"
 #include "sim/state.hpp"
 
@@ -64,19 +65,44 @@ struct alignas(64) HingeRow {
   double w;
 };
 
+// Rows of one part of the system: part 0 and part 1 (every particle of the row in that part's
+// particle range, sim/parallel.hpp) or the cross part 2 (particles of both). Parts 0 and 1 are
+// processed concurrently (or one after the other, the same bits), then part 2 on the caller.
+struct Part {
+  std::vector<CoupledLink> coupled;   // links between two free particles (first nc)
+  size_t nc = 0;
+  std::vector<HingeRow> hinge;        // hinge stencils that act this step (first nh)
+  size_t nh = 0;
+  std::vector<StencilRow> general;    // other force-term stencils that act this step (first ng)
+  size_t ng = 0;
+};
+
+// What one scanner (the first or the second half of the links and of the stencils, in order)
+// found for one part: the links that act with their |d|^2 (then |d|) and 1 / |d|, and the stencils
+// (indices). A part's links are scanner 0's then scanner 1's: link order.
+struct Scan {
+  std::vector<uint32_t> sel;
+  std::vector<double> len, inv_len;
+  size_t n = 0;
+  std::vector<uint32_t> stencils;
+  size_t ns = 0;
+};
+
 struct System {
   std::vector<Sym3> diag;             // D_i: mass (or 1 when pinned), anchors, links to pinned, table
   std::vector<DiagBlock> dblock;      // diag in the product's layout
-  std::vector<CoupledLink> coupled;   // links between two free particles (first nc)
-  size_t nc = 0;
-  std::vector<HingeRow> hinge;        // hinge stencils that act this step
-  std::vector<StencilRow> general;    // other force-term stencils that act this step
   std::vector<uint32_t> pinned;       // pinned particles (identity rows)
   std::vector<Sym3> pre;              // block-Jacobi preconditioner: inverse diagonal blocks
   std::vector<double> b;              // right-hand side (3 per particle)
-  // Assembly scratch.
-  std::vector<uint32_t> sel;          // links that act this step
-  std::vector<double> len, inv_len;   // their |d| (first |d|^2) and 1 / |d|
+  Part part[3];
+  Scan scan[2][3];  // [scanner][part]
+  // Particles [0, split) are part 0, [split, n) part 1: the first particle of the second limb
+  // (sim/integrator_implicit.cpp), n when there is one limb.
+  uint32_t split = 0;
+  size_t n = 0;
+  size_t begin(int p) const { return p == 0 ? 0 : split; }
+  size_t end(int p) const { return p == 0 ? split : n; }
+  int part_of(uint32_t i, uint32_t j) const { return (i < split) == (j < split) ? (i >= split) : 2; }
 };
 
 struct AssemblyParams {
@@ -93,11 +119,21 @@ struct AssemblyParams {
 };
 
 // Builds A and b of the step from (x0, v0) (implicit_assembly.cpp); zeroes the velocity of pinned
-// particles.
-void assemble(const Scene& sc, State& s, const ForceTerms* terms, const AssemblyParams& ap, System& sys);
+// particles. assemble_prepare (caller): sizes; assemble_scan (scanners 0 and 1, concurrently): the
+// links and stencils of each part in its half; assemble_part (parts 0 and 1, concurrently):
+// particles of the part, its links and stencils; assemble_cross (caller): the cross links,
+// anchors, table and cross stencils, pinned list.
+void assemble_prepare(const State& s, uint32_t split, System& sys);
+void assemble_scan(int scanner, const State& s, const ForceTerms* terms, System& sys);
+void assemble_part(int p, const Scene& sc, State& s, const ForceTerms* terms, const AssemblyParams& ap, System& sys);
+void assemble_cross(const Scene& sc, State& s, const ForceTerms* terms, const AssemblyParams& ap, System& sys);
 
-// The inverse 3 x 3 diagonal blocks of A into sys.pre; returns max |b| (implicit_preconditioner.cpp).
-double build_preconditioner(const State& s, System& sys);
+// The preconditioner (implicit_preconditioner.cpp): precondition_part (parts 0 and 1) sums the
+// diagonal blocks of the part's particles and rows and returns the part's max |b|;
+// precondition_cross (caller) adds the cross rows; invert_part (parts 0 and 1) inverts the blocks.
+double precondition_part(int p, const State& s, System& sys);
+void precondition_cross(const State& s, System& sys);
+void invert_part(int p, System& sys);
 
 struct CgResult {
   int iterations = 0;
@@ -109,11 +145,13 @@ struct CgResult {
 // floor of the stop rule.
 class Cg {
  public:
-  CgResult solve(const System& sys, size_t n, double tol, int max_it, double floor2, std::vector<double>& x);
+  CgResult solve(Parallel& par, const System& sys, double tol, int max_it, double floor2, std::vector<double>& x);
 
  private:
+  // y = A p over the rows of part `part` (0, 1: also the diagonal blocks of its particles; 2: the
+  // cross rows, then the pinned identity rows); returns the part's share of p.Ap when Quad.
   template <bool Quad, bool Update>
-  double product(const System& sys, size_t n, double* p, double* y, const double* z = nullptr, double beta = 0) const;
+  double product(int part, const System& sys, double* p, double* y, const double* z = nullptr, double beta = 0) const;
   std::vector<double> r_, z_, p_, q_;
 };
 

@@ -13,6 +13,8 @@
 
 namespace sim {
 
+class Parallel;
+
 struct IntegratorStats {
   int iterations = 0;     // CG iterations (implicit) or constraint sweeps (XPBD)
   double residual = 0;    // CG residual reached relative to max(|b|, |dt M g|), the stop rule's scale (implicit)
@@ -25,6 +27,11 @@ class Integrator {
   // `terms`: bending and contact forces of this step (sim/force_terms.hpp), computed at the state
   // the step starts from; nullptr: links, gravity and anchors only.
   virtual void advance(const Scene& sc, State& s, IntegratorStats* stats, const ForceTerms* terms = nullptr) = 0;
+  // Threads the step runs on (implicit Euler, sim/parallel.hpp: 1 or 2; the bits do not depend on
+  // it); 0 before the first step or for a single-threaded integrator.
+  virtual int threads() const { return 0; }
+  // The integrator's fork/join (for the per-limb force terms, sim/bending.hpp), nullptr if none.
+  virtual Parallel* parallel() { return nullptr; }
 };
 
 std::unique_ptr<Integrator> make_integrator(const IntegratorParams& p);

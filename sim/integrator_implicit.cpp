@@ -49,28 +49,63 @@
 
 #include "sim/implicit_system.hpp"
 #include "sim/integrator.hpp"
+#include "sim/parallel.hpp"
 
 namespace sim {
 
 namespace STAPLESIM_IMPLICIT_NS {
 namespace {
 
+// The first particle of the second limb: the lowest particle of the quads a limb >= 1 built (not
+// the join's seam quads, which span both limbs); n with one limb. A function of the state only.
+uint32_t limb_split(const State& s) {
+  uint32_t split = static_cast<uint32_t>(s.x.size());
+  constexpr uint8_t seam = kQuadSeamTop | kQuadSeamBottom;
+  for (const Quad& q : s.quads) {
+    if (q.limb == 0 || (q.flags & seam)) continue;
+    for (uint32_t p : q.p) split = std::min(split, p);
+  }
+  return split;
+}
+
 class ImplicitEuler final : public Integrator {
  public:
-  explicit ImplicitEuler(const IntegratorParams& p) : tol_(p.cg_tolerance), max_it_(p.cg_max_iterations) {}
+  explicit ImplicitEuler(const IntegratorParams& p)
+      : tol_(p.cg_tolerance), max_it_(p.cg_max_iterations), requested_threads_(p.threads) {}
+
+  int threads() const override { return par_ ? par_->threads() : 0; }
 
   void advance(const Scene& sc, State& s, IntegratorStats* stats, const ForceTerms* terms) override {
     const size_t n = s.x.size();
-    const size_t dim = 3 * n;
     const double dt = sc.dt;
     const double dt2 = dt * dt;
     if (s.warm_dv.size() != n) s.warm_dv.assign(n, Vec3{});
+    const uint32_t split = limb_split(s);
+    // The thread count never changes the bits (sim/parallel.hpp), so it is chosen once.
+    if (!par_) par_ = std::make_unique<Parallel>(resolve_threads(requested_threads_, split < n, n));
+    Parallel& par = *par_;
     AssemblyParams ap;
     ap.dt = dt;
     ap.compensate = sc.damping_model == DampingModel::CompensateNumerical;
-    assemble(sc, s, terms, ap, sys_);
-    const double bmax = build_preconditioner(s, sys_);
+    assemble_prepare(s, split, sys_);
+    par.run([&](int p) { assemble_scan(p, s, terms, sys_); });
+    par.run([&](int p) { assemble_part(p, sc, s, terms, ap, sys_); });
+    assemble_cross(sc, s, terms, ap, sys_);
     const double* im = s.inv_mass.data();
+    // Accuracy floor: the residual need not be smaller than tol times the gravity impulse of the
+    // step, |dt m g| over the free particles (near equilibrium |b| is tiny and a purely relative
+    // test would resolve numerical noise at many iterations). Per part, part 0 + part 1.
+    const double gdt2 = norm2(sc.gravity) * dt2;
+    double bmax_p[2] = {0, 0}, g2_p[2] = {0, 0};
+    par.run([&](int p) {
+      bmax_p[p] = precondition_part(p, s, sys_);
+      double g2 = 0;
+      for (size_t i = sys_.begin(p), e = sys_.end(p); i < e; ++i)
+        if (im[i] > 0) g2 += (s.mass[i] * s.mass[i]) * gdt2;
+      g2_p[p] = g2;
+    });
+    precondition_cross(s, sys_);
+    const double bmax = std::max(bmax_p[0], bmax_p[1]);
 
     // Solve for dv / 2^e with b / 2^e, 2^e ~ max |b|: scaling by a power of two is exact, so in the
     // normal range CG takes bit-identical steps, but a system at rest (|b| ~ 1e-150 and below) cannot
@@ -79,35 +114,29 @@ class ImplicitEuler final : public Integrator {
     if (bmax > 0 && std::isfinite(bmax)) std::frexp(bmax, &e);
     e = std::clamp(e, -1000, 1000);  // 2^-e must stay finite (subnormal bmax has e down to -1073)
     const double down = std::ldexp(1.0, -e), up = std::ldexp(1.0, e);
-    x_.resize(dim);
-    for (size_t i = 0; i < n; ++i) {
-      const bool freep = im[i] > 0;
-      x_[3 * i] = freep ? s.warm_dv[i].x * down : 0.0;
-      x_[3 * i + 1] = freep ? s.warm_dv[i].y * down : 0.0;
-      x_[3 * i + 2] = freep ? s.warm_dv[i].z * down : 0.0;
-    }
-    for (size_t k = 0; k < dim; ++k) sys_.b[k] *= down;
+    const double floor2 = (g2_p[0] + g2_p[1]) * (down * down);
+    x_.resize(3 * n);
+    par.run([&](int p) {
+      invert_part(p, sys_);
+      for (size_t i = sys_.begin(p), end = sys_.end(p); i < end; ++i) {
+        const bool freep = im[i] > 0;
+        x_[3 * i] = freep ? s.warm_dv[i].x * down : 0.0;
+        x_[3 * i + 1] = freep ? s.warm_dv[i].y * down : 0.0;
+        x_[3 * i + 2] = freep ? s.warm_dv[i].z * down : 0.0;
+        for (size_t c = 3 * i; c < 3 * i + 3; ++c) sys_.b[c] *= down;
+      }
+    });
+    const CgResult res = cg_.solve(par, sys_, tol_, max_it_, floor2, x_);
 
-    // Accuracy floor: the residual need not be smaller than tol times the gravity impulse of the
-    // step, |dt m g| over the free particles (near equilibrium |b| is tiny and a purely relative
-    // test would resolve numerical noise at many iterations).
-    double floor2 = 0;
-    {
-      double g2 = 0;
-      const double gdt2 = norm2(sc.gravity) * dt2;
-      for (size_t i = 0; i < n; ++i)
-        if (im[i] > 0) g2 += (s.mass[i] * s.mass[i]) * gdt2;
-      floor2 = g2 * (down * down);
-    }
-    const CgResult res = cg_.solve(sys_, n, tol_, max_it_, floor2, x_);
-
-    for (size_t i = 0; i < n; ++i) {
-      const Vec3 dv{x_[3 * i] * up, x_[3 * i + 1] * up, x_[3 * i + 2] * up};
-      s.warm_dv[i] = dv;
-      if (im[i] == 0) { s.v[i] = {}; continue; }
-      s.v[i] += dv;
-      s.x[i] += s.v[i] * dt;
-    }
+    par.run([&](int p) {
+      for (size_t i = sys_.begin(p), end = sys_.end(p); i < end; ++i) {
+        const Vec3 dv{x_[3 * i] * up, x_[3 * i + 1] * up, x_[3 * i + 2] * up};
+        s.warm_dv[i] = dv;
+        if (im[i] == 0) { s.v[i] = {}; continue; }
+        s.v[i] += dv;
+        s.x[i] += s.v[i] * dt;
+      }
+    });
     if (stats) {
       stats->iterations = res.iterations;
       stats->residual = res.residual;
@@ -115,9 +144,13 @@ class ImplicitEuler final : public Integrator {
     }
   }
 
+  Parallel* parallel() override { return par_.get(); }
+
  private:
   double tol_;
   int max_it_;
+  int requested_threads_;
+  std::unique_ptr<Parallel> par_;  // worker thread (not state: the bits do not depend on it)
   // Scratch, rewritten every step (not state).
   System sys_;
   Cg cg_;

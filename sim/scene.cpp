@@ -37,7 +37,7 @@ std::string dir_of(const std::string& path) {
 
 IntegratorParams parse_integrator(const jr::Node& n) {
   IntegratorParams p;
-  n.only({"type", "cg_tolerance", "cg_max_iterations", "substeps", "iterations"});
+  n.only({"type", "cg_tolerance", "cg_max_iterations", "threads", "substeps", "iterations"});
   const std::string t = n.at("type").string();
   if (t == "symplectic_euler") p.kind = IntegratorKind::SymplecticEuler;
   else if (t == "implicit_euler") p.kind = IntegratorKind::ImplicitEuler;
@@ -45,6 +45,7 @@ IntegratorParams parse_integrator(const jr::Node& n) {
   else n.at("type").fail("expected \"symplectic_euler\", \"implicit_euler\" or \"xpbd\", found \"" + t + "\"");
   p.cg_tolerance = jr::opt_number(n, "cg_tolerance", p.cg_tolerance, 1e-16, 1.0);
   p.cg_max_iterations = static_cast<int>(jr::opt_integer(n, "cg_max_iterations", p.cg_max_iterations, 1, 100000));
+  p.threads = static_cast<int>(jr::opt_integer(n, "threads", p.threads, 0, 2));
   p.substeps = static_cast<int>(jr::opt_integer(n, "substeps", p.substeps, 1, 10000));
   p.iterations = static_cast<int>(jr::opt_integer(n, "iterations", p.iterations, 1, 10000));
   return p;

@@ -20,6 +20,9 @@ struct IntegratorParams {
   // implicit Euler (one Newton step, Eigen conjugate gradient)
   double cg_tolerance = 1e-4;   // relative residual (bench accuracy: no change of the error below 1e-3)
   int cg_max_iterations = 100;
+  // Threads of the step: 1, 2, or 0 = auto (sim/parallel.hpp; env STAPLESIM_THREADS overrides).
+  // Not state: 1 and 2 give the same bits.
+  int threads = 0;
   // XPBD
   int substeps = 5;             // bench accuracy/step: 1.6 mm RMS on the pull scenario (implicit Euler at
                                 // 1 ms: 5.2 mm), ~half the cost of 10 (0.9 mm); keeps XPBD 4x real time
