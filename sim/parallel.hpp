@@ -2,12 +2,14 @@
 // sim/bending.cpp). Work is split into two fixed parts (part 0 and part 1, a function of the state
 // only, never of the thread count); run(f) calls f(0) and f(1) and returns when both are done:
 //  - 1 thread: f(0) then f(1) on the caller;
-//  - 2 threads: f(0) on the caller and f(1) on one persistent worker thread, concurrently.
+//  - 2 threads: f(0) on the caller and f(1) on one persistent worker thread, concurrently (or on
+//    the caller after f(0) when the worker has not claimed it by then: a loaded machine).
 // Each part writes only its own data (disjoint particle ranges, its own rows and partial sums), so
 // both give the same bits; whatever touches both parts runs on the caller between two run()s.
 //
 // The hand-off is a generation counter per direction. The waiting side spins briefly (a run() is a
-// few microseconds apart from the next within a step) and then blocks in std::atomic::wait (a futex),
+// few microseconds apart from the next within a step), yields a few times and then blocks in
+// std::atomic::wait (a futex),
 // so an oversubscribed machine (CI: two test processes on two cores) does not lose a core to
 // spinning. The notifier only makes the wake-up call when the other side announced that it sleeps.
 // No std::async, no per-step thread creation; the worker lives as long as its Parallel.
@@ -34,7 +36,7 @@ class Parallel {
   ~Parallel() {
     if (threads_ == 2) {
       stop_ = true;
-      signal(go_, go_sleeping_);
+      signal(go_, go_sleeping_, go_.load(std::memory_order_relaxed) + 1);
       worker_.join();
     }
   }
@@ -60,6 +62,14 @@ class Parallel {
     const uint32_t gen = go_.load(std::memory_order_relaxed) + 1;
     signal(go_, go_sleeping_, gen);
     f(0);
+    // Part 1 goes to whoever claims it first: the worker, or the caller when the worker has not
+    // started it yet (descheduled on a loaded machine). Either thread runs the same code on the
+    // same data: the same bits.
+    uint32_t expected = gen - 1;
+    if (claimed_.compare_exchange_strong(expected, gen, std::memory_order_acq_rel)) {
+      f(1);
+      return;
+    }
     await(done_, done_sleeping_, gen);
   }
 
@@ -69,33 +79,50 @@ class Parallel {
     _mm_pause();
 #endif
   }
-  // Publishes `value` (default: current + 1) and wakes the other side if it sleeps.
-  static void signal(std::atomic<uint32_t>& a, std::atomic<uint32_t>& sleeping, uint32_t value = 0) {
-    a.store(value ? value : a.load(std::memory_order_relaxed) + 1, std::memory_order_seq_cst);
+  static void signal(std::atomic<uint32_t>& a, std::atomic<uint32_t>& sleeping, uint32_t value) {
+    a.store(value, std::memory_order_seq_cst);
     if (sleeping.load(std::memory_order_seq_cst)) a.notify_one();
   }
-  // Returns once a == value (spinning kSpin rounds, then blocking).
-  static void await(std::atomic<uint32_t>& a, std::atomic<uint32_t>& sleeping, uint32_t value) {
+  // Returns the value of `a` once it differs from `old` (spinning kSpin rounds, yielding kYield
+  // times, then blocking in std::atomic::wait).
+  static uint32_t await_change(std::atomic<uint32_t>& a, std::atomic<uint32_t>& sleeping, uint32_t old) {
     for (int i = 0; i < kSpin; ++i) {
-      if (a.load(std::memory_order_acquire) == value) return;
+      const uint32_t v = a.load(std::memory_order_acquire);
+      if (v != old) return v;
       pause();
     }
+    // Then give the core away a few times (an oversubscribed machine: the other side may be
+    // waiting for this very core), then sleep.
+    for (int i = 0; i < kYield; ++i) {
+      const uint32_t v = a.load(std::memory_order_acquire);
+      if (v != old) return v;
+      std::this_thread::yield();
+    }
     for (;;) {
-      const uint32_t seen = a.load(std::memory_order_acquire);
-      if (seen == value) return;
       sleeping.store(1, std::memory_order_seq_cst);
-      if (a.load(std::memory_order_seq_cst) == seen) a.wait(seen, std::memory_order_acquire);
+      const uint32_t v = a.load(std::memory_order_seq_cst);
+      if (v != old) {
+        sleeping.store(0, std::memory_order_relaxed);
+        return v;
+      }
+      a.wait(old, std::memory_order_acquire);
       sleeping.store(0, std::memory_order_relaxed);
     }
   }
+  // Returns once a == value (the caller waits for the worker's part 1 of generation `value`).
+  static void await(std::atomic<uint32_t>& a, std::atomic<uint32_t>& sleeping, uint32_t value) {
+    uint32_t v = a.load(std::memory_order_acquire);
+    while (v != value) v = await_change(a, sleeping, v);
+  }
   void loop() {
-    uint32_t gen = 0;
+    uint32_t seen = 0;
     for (;;) {
-      ++gen;
-      await(go_, go_sleeping_, gen);
+      seen = await_change(go_, go_sleeping_, seen);
       if (stop_) return;
+      uint32_t expected = seen - 1;
+      if (!claimed_.compare_exchange_strong(expected, seen, std::memory_order_acq_rel)) continue;  // the caller took it
       call_(ctx_, 1);
-      signal(done_, done_sleeping_, gen);
+      signal(done_, done_sleeping_, seen);
     }
   }
 
@@ -103,6 +130,7 @@ class Parallel {
   // cycles by CPU), longer than a serial gap inside a step, about the gap between two steps'
   // integrator calls; a worker idle for longer sleeps instead of holding a core.
   static constexpr int kSpin = 1000;
+  static constexpr int kYield = 20;
   const int threads_;
   std::vector<Stencil> stencil_scratch_;
   std::thread worker_;
@@ -113,6 +141,7 @@ class Parallel {
   bool stop_ = false;
   alignas(64) std::atomic<uint32_t> go_{0};
   std::atomic<uint32_t> go_sleeping_{0};
+  alignas(64) std::atomic<uint32_t> claimed_{0};  // the last generation whose part 1 was claimed
   alignas(64) std::atomic<uint32_t> done_{0};
   std::atomic<uint32_t> done_sleeping_{0};
 };

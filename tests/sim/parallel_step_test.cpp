@@ -13,6 +13,7 @@
 // the join cross the limbs after it: the comparison runs through both.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <memory>
@@ -105,8 +106,9 @@ TEST_F(ParallelStep, IntegratorSameBitsWithOneAndTwoThreads) {
 
 // The expert trajectory through the default scene, one world with 1 thread and one with 2 in
 // lock step, World::hash() compared after every step: the first second from the start, then from
-// a state checkpointed before the fire through the fire and join to 2 s after the join (the seam's
-// links, hinges and cubes cross the limbs). The first 25 s run once (one thread) to reach it.
+// the state 0.5 s before the fire (the fire button at 48 s, sessions/make_expert.py) through the
+// fire and join to 1.5 s after the join (the seam's links, hinges and cubes cross the limbs). The
+// first 47.5 s run once (one thread) to reach it: ~30 s of CPU in all.
 TEST_F(ParallelStep, ExpertTrajectorySameHashEveryStepThroughTheJoin) {
   auto sc1 = scene_with_threads(1), sc2 = scene_with_threads(2);
   auto model1 = sim::Model::compile(sc1);
@@ -122,8 +124,8 @@ TEST_F(ParallelStep, ExpertTrajectorySameHashEveryStepThroughTheJoin) {
       ASSERT_EQ(w1.hash(), w2.hash()) << "step " << k;
     }
   }
-  // To 25 s with one thread, then both from that state through the join.
-  const int64_t t0 = 25000;
+  // To 47.5 s with one thread, then both from that state through the join.
+  const int64_t t0 = 47500;
   sim::World pre(model1);
   {
     auto src = sim::open_trajectory(traj, *sc1);
@@ -143,15 +145,17 @@ TEST_F(ParallelStep, ExpertTrajectorySameHashEveryStepThroughTheJoin) {
     src2->next(k, f);
   }
   int64_t joined_at = -1;
-  for (int64_t k = t0; k < 50000; ++k) {
+  for (int64_t k = t0; k < 55000; ++k) {
     step_one(w1, *src1);
     step_one(w2, *src2);
     ASSERT_EQ(w1.hash(), w2.hash()) << "step " << k;
     ASSERT_FALSE(w1.stopped()) << "step " << k;
     if (joined_at < 0 && w1.state().topology_version != topo0) joined_at = k;
-    if (joined_at >= 0 && k >= joined_at + 2000) break;
+    if (joined_at >= 0 && k >= joined_at + 1500) break;
   }
-  ASSERT_GE(joined_at, 0) << "the expert trajectory fired no staple before 50 s";
+  ASSERT_GE(joined_at, 0) << "the expert trajectory fired no staple before 55 s";
+  std::printf("joined at step %lld, compared to step %lld\n", static_cast<long long>(joined_at),
+              static_cast<long long>(w1.step_count()));
   EXPECT_FALSE(w1.state().cubes.empty());  // the join's particle-cubes are in the compared states
 }
 
