@@ -25,6 +25,7 @@ struct Row {
 
 struct Timing {
   double us = -1, contact_us = 0, cg = 0;
+  int threads = 0;  // threads the step ran on (implicit Euler; STAPLESIM_THREADS overrides the scene)
 };
 
 // Steady state: `warm` steps first (the limbs settle on the table in ~2 s), then the best of three
@@ -38,14 +39,16 @@ Timing time_steps(const std::shared_ptr<const sim::Scene>& sc, int warm, int ste
   for (int rep = 0; rep < 3; ++rep) {
     double contact = 0;
     long cg = 0;
+    int threads = 0;
     const auto t0 = std::chrono::steady_clock::now();
     bench::step_n(w, steps, [&](const sim::World&, const sim::InputFrame&, const sim::StepResult& r) {
       contact += r.timings.contact_us;
       cg += r.integrator.iterations;
+      threads = r.integrator.threads;
     });
     if (w.stopped()) return Timing{};  // an unstable world does no work: report it, do not time it
     const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count() / steps;
-    if (best.us < 0 || us < best.us) best = Timing{us, contact / steps, static_cast<double>(cg) / steps};
+    if (best.us < 0 || us < best.us) best = Timing{us, contact / steps, static_cast<double>(cg) / steps, threads};
   }
   return best;
 }
@@ -78,10 +81,15 @@ int run(const bench::Options& opt, nlohmann::json& j) {
       auto p = std::make_shared<const sim::Scene>(std::move(sc));
       const Timing t = time_steps(p, warm, steps);
       rows.push_back({L, C, sim::integrator_name(k), t.us, 2 * L * C, t.contact_us, t.cg});
-      if (implicit) rows.back().us_2t = time_steps(std::make_shared<const sim::Scene>(std::move(sc2)), warm, steps).us;
+      int ran2 = 0;
+      if (implicit) {
+        const Timing t2 = time_steps(std::make_shared<const sim::Scene>(std::move(sc2)), warm, steps);
+        rows.back().us_2t = t2.us;
+        ran2 = t2.threads;
+      }
       std::fprintf(stderr, "  %2d x %2d  %-16s %8.1f us/step (contact %.1f us, CG %.1f)", L, C,
                    rows.back().integrator.c_str(), rows.back().us_per_step, t.contact_us, t.cg);
-      if (implicit) std::fprintf(stderr, "; 2 threads %.1f us/step", rows.back().us_2t);
+      if (implicit) std::fprintf(stderr, "; 2 threads %.1f us/step (ran on %d, 1 thread on %d)", rows.back().us_2t, ran2, t.threads);
       std::fprintf(stderr, "\n");
     }
   }
@@ -121,12 +129,16 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   for (const Row& r : rows)
     md << "| " << r.L << " x " << r.C << " | " << r.integrator << " | " << bench::fmt("%.1f", r.us_per_step) << " | "
        << bench::fmt("%.1f", r.contact_us) << " | " << (r.integrator == "implicit_euler" ? bench::fmt("%.1f", r.cg) : std::string("-")) << " |\n";
-  for (const Row& r : rows)
+  for (const Row& r : rows) {
     arr.push_back({{"layers", r.L}, {"per_layer", r.C}, {"particles", r.particles}, {"integrator", r.integrator},
                    {"stable", r.us_per_step >= 0}, {"us_per_step", r.us_per_step}, {"contact_us", r.contact_us},
                    {"cg_iterations", r.cg},
-                   {"us_per_step_2_threads", r.us_2t},
                    {"realtime_factor", r.us_per_step > 0 ? dt_us / r.us_per_step : 0.0}});
+    if (r.integrator == "implicit_euler") {  // us_per_step is the one-thread step
+      arr.back()["us_per_step_2_threads"] = r.us_2t;
+      arr.back()["realtime_factor_2_threads"] = r.us_2t > 0 ? dt_us / r.us_2t : 0.0;
+    }
+  }
   j["rows"] = arr;
   if (!opt.results_md.empty()) bench::write_results_section(opt.results_md, "step: time per step", md.str());
   return 0;

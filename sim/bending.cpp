@@ -199,15 +199,29 @@ void bending_terms(const State& s, ForceTerms& out, Parallel* par) {
   out.bending = out.stencils.size();
 }
 
-double bending_energy(const State& s) {
-  double e = 0;
-  for (const Hinge& h : s.hinges) {
-    if (!h.alive) continue;
-    double psi = 0;
-    if (!hinge_psi(s.x, h, &psi, nullptr)) continue;
-    e += 0.5 * h.stiffness * (psi - h.rest) * (psi - h.rest);
+double bending_energy(const State& s, Parallel* par) {
+  // Two halves of the hinges, each summed in order, then half 0 + half 1: the same bits with and
+  // without `par` and for any thread count.
+  const Hinge* hs = s.hinges.data();
+  const size_t nh = s.hinges.size();
+  double e[2] = {0, 0};
+  auto half = [&](int p) {
+    double sum = 0;
+    for (size_t i = p == 0 ? 0 : nh / 2, end = p == 0 ? nh / 2 : nh; i < end; ++i) {
+      const Hinge& h = hs[i];
+      if (!h.alive) continue;
+      double psi = 0;
+      if (!hinge_psi(s.x, h, &psi, nullptr)) continue;
+      sum += 0.5 * h.stiffness * (psi - h.rest) * (psi - h.rest);
+    }
+    e[p] = sum;
+  };
+  if (par) par->run(half);
+  else {
+    half(0);
+    half(1);
   }
-  return e;
+  return e[0] + e[1];
 }
 
 }  // namespace sim

@@ -38,6 +38,8 @@ std::array<size_t, 2> sync_hinges(State& s);
 // sim/parallel.hpp) the two halves of the hinges side by side (the same bits).
 void bending_terms(const State& s, ForceTerms& out, Parallel* par = nullptr);
 
-double bending_energy(const State& s);
+// Sum of k/2 (psi - rest)^2 over the alive hinges: two halves of the hinges each in order, then
+// half 0 + half 1 (with `par` side by side; the same bits).
+double bending_energy(const State& s, Parallel* par = nullptr);
 
 }  // namespace sim

@@ -19,6 +19,7 @@ struct IntegratorStats {
   int iterations = 0;     // CG iterations (implicit) or constraint sweeps (XPBD)
   double residual = 0;    // CG residual reached relative to max(|b|, |dt M g|), the stop rule's scale (implicit)
   bool capped = false;    // CG stopped at its iteration cap without reaching the tolerance
+  int threads = 0;        // threads the step ran on (implicit Euler: 1 or 2, the same bits; not state)
 };
 
 class Integrator {

@@ -141,6 +141,7 @@ class ImplicitEuler final : public Integrator {
       stats->iterations = res.iterations;
       stats->residual = res.residual;
       stats->capped = res.capped;
+      stats->threads = par.threads();
     }
   }
 

@@ -44,6 +44,8 @@ class Parallel {
   Parallel& operator=(const Parallel&) = delete;
 
   int threads() const { return threads_; }
+  // Parts the worker ran so far (the others ran on the caller); tests check that it works.
+  uint64_t worker_runs() const { return worker_runs_.load(std::memory_order_relaxed); }
 
   // Scratch for the second half of bending_terms' stencils (sim/bending.cpp), rewritten every step.
   std::vector<Stencil>& stencil_scratch() { return stencil_scratch_; }
@@ -122,6 +124,7 @@ class Parallel {
       uint32_t expected = seen - 1;
       if (!claimed_.compare_exchange_strong(expected, seen, std::memory_order_acq_rel)) continue;  // the caller took it
       call_(ctx_, 1);
+      worker_runs_.store(worker_runs_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
       signal(done_, done_sleeping_, seen);
     }
   }
@@ -139,6 +142,7 @@ class Parallel {
   void* ctx_ = nullptr;
   void (*call_)(void*, int) = nullptr;
   bool stop_ = false;
+  std::atomic<uint64_t> worker_runs_{0};
   alignas(64) std::atomic<uint32_t> go_{0};
   std::atomic<uint32_t> go_sleeping_{0};
   alignas(64) std::atomic<uint32_t> claimed_{0};  // the last generation whose part 1 was claimed

@@ -64,7 +64,9 @@ TEST_F(ParallelStep, ThreadCountResolution) {
   EXPECT_EQ(sim::resolve_threads(2, false, 1), 2);
   EXPECT_EQ(sim::resolve_threads(0, false, 100000), 1);  // one limb: nothing to run side by side
   EXPECT_EQ(sim::resolve_threads(0, true, 10), 1);       // too small to pay
-  if (std::thread::hardware_concurrency() >= 2) EXPECT_EQ(sim::resolve_threads(0, true, 800), 2);
+  if (std::thread::hardware_concurrency() >= 2) {
+    EXPECT_EQ(sim::resolve_threads(0, true, 800), 2);
+  }
   setenv("STAPLESIM_THREADS", "1", 1);
   EXPECT_EQ(sim::resolve_threads(2, true, 800), 1);
   setenv("STAPLESIM_THREADS", "2", 1);
@@ -95,6 +97,8 @@ TEST_F(ParallelStep, IntegratorSameBitsWithOneAndTwoThreads) {
     one->advance(*sc, s1, &a, &t1);
     two->advance(*sc, s2, &b, &t2);
     ASSERT_EQ(a.iterations, b.iterations) << "step " << k;
+    ASSERT_EQ(a.threads, 1);
+    ASSERT_EQ(b.threads, 2);
     ASSERT_EQ(std::memcmp(&a.residual, &b.residual, sizeof(double)), 0) << "step " << k;
     ASSERT_EQ(std::memcmp(s1.x.data(), s2.x.data(), s1.x.size() * sizeof(sim::Vec3)), 0) << "step " << k;
     ASSERT_EQ(std::memcmp(s1.v.data(), s2.v.data(), s1.v.size() * sizeof(sim::Vec3)), 0) << "step " << k;
@@ -102,6 +106,9 @@ TEST_F(ParallelStep, IntegratorSameBitsWithOneAndTwoThreads) {
   }
   EXPECT_EQ(one->threads(), 1);
   EXPECT_EQ(two->threads(), 2);
+  // The worker really ran parts (~15 fork/joins a step; a part it did not claim in time runs on
+  // the caller, the same bits).
+  EXPECT_GT(two->parallel()->worker_runs(), 0u);
 }
 
 // The expert trajectory through the default scene, one world with 1 thread and one with 2 in
