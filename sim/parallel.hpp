@@ -153,6 +153,10 @@ class Parallel {
 // The thread count of a step: STAPLESIM_THREADS=1|2 in the environment wins; else `requested`
 // (1 or 2); else (0, auto) 2 when the machine has >= 2 hardware threads and the work has two parts
 // big enough to pay (particles >= kParallelMinParticles), otherwise 1.
+// Measured (default scene resized, steady state, best of 5 x 200 steps, 2-vCPU AMD EPYC, nearly
+// idle, bending wired through World): 2 x 8 x 8 = 128 particles 58 us both; 2 x 11 x 10 = 220
+// particles 105 vs 98-116 us (even); 2 x 15 x 15 = 450 particles 230-238 vs 169-228 us; 2 x 20 x 20
+// = 800 particles 451-460 vs 269-277 us (1 vs 2 threads).
 constexpr size_t kParallelMinParticles = 400;
 int resolve_threads(int requested, bool two_parts, size_t particles);
 
