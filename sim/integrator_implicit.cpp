@@ -34,6 +34,13 @@
 // same bits).
 // Pipeline of advance(): assemble (implicit_assembly.cpp) -> preconditioner -> scale b by a power
 // of two -> CG -> v += dv, x += dt v.
+// Two parts (sim/parallel.hpp): particles [0, split) and [split, n), split the second limb's first
+// particle. Each stage runs its per-part work through Parallel::run (parts 0 and 1 side by side on
+// two threads, or one after the other on one: the same phases in the same order), then the rows
+// that cross the parts on the caller; every reduction is part 0's partial + part 1's. So the bits
+// do not depend on the thread count (tests/sim/parallel_step_test.cpp). Fork/joins per step:
+// scan, assemble, preconditioner, invert + scale, CG's first product and residual, two per CG
+// iteration, the update (~15 at 3 iterations).
 // Measured on the 60 s expert session (sessions/expert.trajectory.json, thread CPU time per whole
 // World::step, 2 shared cores under load, alternating runs, minimum of the runs): Eigen's CG on the
 // matrix-free operator with a separate force pass 332-374 us per step; this CG and assembly (with the
