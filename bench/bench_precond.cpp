@@ -5,8 +5,8 @@
 // preconditioners:
 //   block Jacobi        the integrator's own (inverse 3 x 3 diagonal blocks, sys.pre);
 //   additive two-level  z = D^-1 r + P A_c^-1 P^T r;
-//   two-level V(1,1)    damped block-Jacobi smoothing (omega = 1 / rho(D^-1 A)), coarse correction,
-//                       smoothing again (symmetric, so CG may use it),
+//   two-level V(nu,nu)  nu damped block-Jacobi sweeps (omega = 1 / rho(D^-1 A)), coarse correction,
+//                       nu sweeps again (symmetric, so CG may use it), nu = 1 and 2,
 // with P the piecewise-constant prolongation onto 2 x 2 aggregates of each limb's (layer, ring
 // position) grid and A_c = P^T A P solved exactly (Eigen's SimplicialLDLT). Counts are taken from a
 // zero start and from the integrator's warm start (the previous step's dv); the block-Jacobi warm
@@ -40,7 +40,7 @@ struct Row {
   size_t dofs = 0, coarse = 0;
   double rho = 0;
   int solver = 0;          // the integrator's own CG iterations for this step
-  int it[2][2][3] = {};    // [warm][tol 1e-4, 1e-6][block Jacobi, additive, V(1,1)]
+  int it[2][2][4] = {};    // [warm][tol 1e-4, 1e-6][block Jacobi, additive, V(1,1), V(2,2)]
 };
 
 void block(std::vector<Trip>& t, const std::vector<char>& pin, uint32_t a, uint32_t b, const double B[9], double s) {
@@ -70,9 +70,16 @@ Row measure(const sim::Scene& base, int N, int settle) {
   I::AssemblyParams ap;
   ap.dt = sc->dt;
   ap.compensate = sc->damping_model == sim::DampingModel::CompensateNumerical;
+  // The integrator's one-thread sequence (sim/integrator_implicit.cpp): part 0 = the first limb.
   I::System sys;
-  I::assemble(*sc, s, &terms, ap, sys);
-  I::build_preconditioner(s, sys);
+  const uint32_t split = w.limbs().size() > 1 ? w.limbs()[1].first_particle : static_cast<uint32_t>(s.x.size());
+  I::assemble_prepare(s, split, sys);
+  for (int p = 0; p < 2; ++p) I::assemble_scan(p, s, &terms, sys);
+  for (int p = 0; p < 2; ++p) I::assemble_part(p, *sc, s, &terms, ap, sys);
+  I::assemble_cross(*sc, s, &terms, ap, sys);
+  for (int p = 0; p < 2; ++p) I::precondition_part(p, s, sys);
+  I::precondition_cross(s, sys);
+  for (int p = 0; p < 2; ++p) I::invert_part(p, sys);
   const bool stopped = w.stopped();
   const sim::StepResult sr = w.step(sim::InputFrame{});
   row.solver = sr.integrator.iterations;
@@ -92,14 +99,15 @@ Row measure(const sim::Scene& base, int N, int settle) {
     const double B[9] = {d.xx, d.xy, d.xz, d.xy, d.yy, d.yz, d.xz, d.yz, d.zz};
     block(t, pin, i, i, B, 1);
   }
-  for (size_t k = 0; k < sys.nc; ++k) {
-    const I::CoupledLink& c = sys.coupled[k];
-    const double B[9] = {c.xx, c.xy, c.xz, c.xy, c.yy, c.yz, c.xz, c.yz, c.zz};
-    block(t, pin, c.a, c.a, B, 1);
-    block(t, pin, c.b, c.b, B, 1);
-    block(t, pin, c.a, c.b, B, -1);
-    block(t, pin, c.b, c.a, B, -1);
-  }
+  for (const I::Part& part : sys.part)
+    for (size_t k = 0; k < part.nc; ++k) {
+      const I::CoupledLink& c = part.coupled[k];
+      const double B[9] = {c.xx, c.xy, c.xz, c.xy, c.yy, c.yz, c.xz, c.yz, c.zz};
+      block(t, pin, c.a, c.a, B, 1);
+      block(t, pin, c.b, c.b, B, 1);
+      block(t, pin, c.a, c.b, B, -1);
+      block(t, pin, c.b, c.a, B, -1);
+    }
   auto rank1 = [&](int m, const uint32_t* p, const double* const* g, double wgt) {
     for (int i = 0; i < m; ++i)
       for (int j = 0; j < m; ++j) {
@@ -109,14 +117,18 @@ Row measure(const sim::Scene& base, int N, int settle) {
         block(t, pin, p[i], p[j], B, 1);
       }
   };
-  for (const I::HingeRow& h : sys.hinge) {
-    const double* g[6] = {h.g, h.g + 3, h.g + 6, h.g + 6, h.g + 9, h.g + 9};
-    rank1(6, h.p, g, h.w);
-  }
-  for (const I::StencilRow& st : sys.general) {
-    const double* g[6] = {};
-    for (int i = 0; i < st.n; ++i) g[i] = st.g + 3 * i;
-    rank1(st.n, st.p, g, st.w);
+  for (const I::Part& part : sys.part) {
+    for (size_t k = 0; k < part.nh; ++k) {
+      const I::HingeRow& h = part.hinge[k];
+      const double* g[6] = {h.g, h.g + 3, h.g + 6, h.g + 6, h.g + 9, h.g + 9};
+      rank1(6, h.p, g, h.w);
+    }
+    for (size_t k = 0; k < part.ng; ++k) {
+      const I::StencilRow& st = part.general[k];
+      const double* g[6] = {};
+      for (int i = 0; i < st.n; ++i) g[i] = st.g + 3 * i;
+      rank1(st.n, st.p, g, st.w);
+    }
   }
   SpMat A(dim, dim);
   A.setFromTriplets(t.begin(), t.end());
@@ -172,10 +184,13 @@ Row measure(const sim::Scene& base, int N, int settle) {
   auto bj = [&](const Vec& r) { return Vec(Dinv * r); };
   auto cc = [&](const Vec& r) { return Vec(P * coarse.solve(Vec(P.transpose() * r))); };
   auto additive = [&](const Vec& r) { return Vec(bj(r) + cc(r)); };
-  auto vcycle = [&](const Vec& r) {
-    const Vec x1 = om * bj(r);
-    const Vec x2 = x1 + cc(Vec(r - A * x1));
-    return Vec(x2 + om * bj(Vec(r - A * x2)));
+  // nu block-Jacobi sweeps, the coarse correction, nu sweeps again (symmetric).
+  auto vcycle = [&](const Vec& r, int nu) {
+    Vec x = Vec::Zero(dim);
+    for (int k = 0; k < nu; ++k) x += om * bj(Vec(r - A * x));
+    x += cc(Vec(r - A * x));
+    for (int k = 0; k < nu; ++k) x += om * bj(Vec(r - A * x));
+    return x;
   };
 
   double floor2 = 0;
@@ -215,7 +230,8 @@ Row measure(const sim::Scene& base, int N, int settle) {
     for (int ti = 0; ti < 2; ++ti) {
       row.it[wm][ti][0] = pcg(bj, wm, tols[ti]);
       row.it[wm][ti][1] = pcg(additive, wm, tols[ti]);
-      row.it[wm][ti][2] = pcg(vcycle, wm, tols[ti]);
+      row.it[wm][ti][2] = pcg([&](const Vec& r) { return vcycle(r, 1); }, wm, tols[ti]);
+      row.it[wm][ti][3] = pcg([&](const Vec& r) { return vcycle(r, 2); }, wm, tols[ti]);
     }
   return row;
 }
@@ -232,10 +248,8 @@ int run(const bench::Options& opt, nlohmann::json& j) {
     std::fprintf(stderr, "  %2dx%-2d  zero start 1e-4: block Jacobi %d, additive %d, V(1,1) %d; solver %d\n", n, n,
                  r.it[0][0][0], r.it[0][0][1], r.it[0][0][2], r.solver);
     arr.push_back({{"n", n}, {"dofs", r.dofs}, {"coarse_dofs", r.coarse}, {"rho", r.rho}, {"solver_iterations", r.solver},
-                   {"zero_1e-4", {r.it[0][0][0], r.it[0][0][1], r.it[0][0][2]}},
-                   {"zero_1e-6", {r.it[0][1][0], r.it[0][1][1], r.it[0][1][2]}},
-                   {"warm_1e-4", {r.it[1][0][0], r.it[1][0][1], r.it[1][0][2]}},
-                   {"warm_1e-6", {r.it[1][1][0], r.it[1][1][1], r.it[1][1][2]}}});
+                   {"zero_1e-4", r.it[0][0]}, {"zero_1e-6", r.it[0][1]}, {"warm_1e-4", r.it[1][0]},
+                   {"warm_1e-6", r.it[1][1]}});
   }
   j["precond"] = arr;
   std::ostringstream md;
@@ -243,18 +257,19 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   md << "The implicit Euler system of one step of two N x N limbs (K = 2, the default scene otherwise, after " << settle
      << " settling steps), assembled as the integrator does and solved by PCG with its stop rule under three "
         "preconditioners: the integrator's block Jacobi, an additive two-level one (2 x 2 aggregates per limb grid, "
-        "exact coarse solve) and a symmetric two-level V(1,1) (block-Jacobi smoothing with omega = 1 / rho(D^-1 A)). "
+        "exact coarse solve) and a symmetric two-level V(nu,nu) (nu block-Jacobi sweeps with omega = 1 / rho(D^-1 A), nu = 1, 2). "
         "Iterations to the stop rule; `solver` is the integrator's own count for the same step (warm start, 1e-4), "
         "which the block-Jacobi warm 1e-4 column reproduces (the same algorithm on the same matrix in other bits). A feasibility measurement: the simulator does not use "
         "the two-level preconditioners.\n\n";
   md << "| grid | dofs | coarse dofs | rho(D^-1 A) | solver | start | tol | block Jacobi | additive two-level | "
-        "two-level V(1,1) |\n|---|---|---|---|---|---|---|---|---|---|\n";
+        "two-level V(1,1) | two-level V(2,2) |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const Row& r : rows)
     for (int wm = 0; wm < 2; ++wm)
       for (int ti = 0; ti < 2; ++ti)
         md << "| " << r.n << " x " << r.n << " | " << r.dofs << " | " << r.coarse << " | " << bench::fmt("%.2f", r.rho)
            << " | " << r.solver << " | " << (wm ? "warm" : "zero") << " | " << (ti ? "1e-6" : "1e-4") << " | "
-           << r.it[wm][ti][0] << " | " << r.it[wm][ti][1] << " | " << r.it[wm][ti][2] << " |\n";
+           << r.it[wm][ti][0] << " | " << r.it[wm][ti][1] << " | " << r.it[wm][ti][2] << " | " << r.it[wm][ti][3]
+           << " |\n";
   std::printf("%s", md.str().c_str());
   if (!opt.results_md.empty()) bench::write_results_section(opt.results_md, "precond: two-level preconditioner feasibility", md.str());
   return 0;

@@ -1,5 +1,7 @@
 #include "sim/stability.hpp"
 
+#include "sim/parallel.hpp"
+
 #include <cmath>
 
 namespace sim {
@@ -54,28 +56,42 @@ StabilityReport report(const Scene& sc, const State& s) {
 // Every step: one pass over the particles and one over the links that only asks whether anything
 // is wrong, with squared compares that can only err towards "look closer"; report() then decides,
 // so the outcome is that of report() alone.
-StabilityReport check_stability(const Scene& sc, const State& s) {
+StabilityReport check_stability(const Scene& sc, const State& s, Parallel* par) {
   const double vmax2 = sc.stability.max_speed * sc.stability.max_speed;
-  bool suspect = false;
-  for (size_t i = 0; i < s.x.size(); ++i) {
-    const Vec3& x = s.x[i];
-    const Vec3& v = s.v[i];
-    // Non-finite x or v makes the sum NaN (or it overflows to inf: a false alarm, report() decides).
-    const double sum = ((x.x + x.y) + (x.z + v.x)) + (v.y + v.z);
-    suspect |= !(sum - sum == 0) || norm2(v) > vmax2;
-  }
   // ratio = |d| / rest > max_stretch is checked by report(); here |d|^2 against (max_stretch rest)^2
   // shrunk by 1e-9 relative, far more than the rounding of either form; a rest length so small that
   // its square underflows only gives false alarms.
   const double ms2 = sc.stability.max_stretch * sc.stability.max_stretch * (1 - 1e-9);
   const double fs = 1.0 + sc.stability.max_strain;
   const double fs2 = sc.stability.max_strain > 0 ? fs * fs * (1 - 1e-9) : ms2;
-  for (const Link& l : s.links) {
-    if (!l.alive || l.rest <= 0) continue;
-    const double d2 = norm2(s.x[l.b] - s.x[l.a]);
-    const double lim = l.ring == 1 && fs2 < ms2 ? fs2 : ms2;
-    suspect |= d2 > lim * (l.rest * l.rest) || d2 > 1e300;  // (the threshold itself may overflow)
+  // Halves of the particles and of the links (a yes/no per half: the outcome does not depend on
+  // how the work is cut), on two threads when the integrator has them.
+  auto half = [&](int part) {
+    bool sus = false;
+    const size_t n = s.x.size(), nl = s.links.size();
+    for (size_t i = part ? n / 2 : 0, e = part ? n : n / 2; i < e; ++i) {
+      const Vec3& x = s.x[i];
+      const Vec3& v = s.v[i];
+      // Non-finite x or v makes the sum NaN (or it overflows to inf: a false alarm, report() decides).
+      const double sum = ((x.x + x.y) + (x.z + v.x)) + (v.y + v.z);
+      sus |= !(sum - sum == 0) || norm2(v) > vmax2;
+    }
+    for (size_t k = part ? nl / 2 : 0, e = part ? nl : nl / 2; k < e; ++k) {
+      const Link& l = s.links[k];
+      if (!l.alive || l.rest <= 0) continue;
+      const double d2 = norm2(s.x[l.b] - s.x[l.a]);
+      const double lim = l.ring == 1 && fs2 < ms2 ? fs2 : ms2;
+      sus |= d2 > lim * (l.rest * l.rest) || d2 > 1e300;  // (the threshold itself may overflow)
+    }
+    return sus;
+  };
+  bool sus[2] = {false, false};
+  if (par && par->threads() == 2) par->run([&](int part) { sus[part] = half(part); });
+  else {
+    sus[0] = half(0);
+    sus[1] = half(1);
   }
+  const bool suspect = sus[0] || sus[1];
   if (!suspect) return {};
   return report(sc, s);
 }

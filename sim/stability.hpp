@@ -11,6 +11,8 @@
 
 namespace sim {
 
+class Parallel;
+
 struct StabilityReport {
   bool stable = true;
   std::string reason;              // "non-finite position", "speed", "stretch"
@@ -20,6 +22,7 @@ struct StabilityReport {
   bool cg_capped = false;          // the implicit solver stopped at its iteration cap this step
 };
 
-StabilityReport check_stability(const Scene& sc, const State& s);
+// `par`: the implicit integrator's worker (sim/parallel.hpp); the fast path's two halves run on it.
+StabilityReport check_stability(const Scene& sc, const State& s, Parallel* par = nullptr);
 
 }  // namespace sim

@@ -1,5 +1,7 @@
 #include "sim/tissue_contact.hpp"
 
+#include "sim/parallel.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -171,7 +173,7 @@ void TissueContact::build_pairs(const State& s, const std::vector<uint16_t>& lim
 
 void TissueContact::terms(const Scene& sc, const State& s, const std::vector<double>& radius,
                           const std::vector<uint16_t>& limb, ForceTerms& out, ContactStats* stats,
-                          const std::vector<Vec3>* rest) {
+                          const std::vector<Vec3>* rest, Parallel* par) {
   ContactStats st;
   const ContactSpec& cs = sc.contact;
   const size_t n = s.x.size();
@@ -235,56 +237,78 @@ void TissueContact::terms(const Scene& sc, const State& s, const std::vector<dou
     list_self_ = cs.self;
   }
 
-  double min_phi = 0;
-  for (const auto& [p, qi] : pairs_) {
-    const Vec3& xp = s.x[p];
-    const Quad& q = s.quads[qi];
-    {
-      const Vec3 &c0 = s.x[q.p[0]], &c1 = s.x[q.p[1]], &c2 = s.x[q.p[2]], &c3 = s.x[q.p[3]];
-      ++st.candidates;
-      const double rc = (cs.thickness >= 0 ? cs.thickness : radius[p]) + cs.margin;
-      // Most listed pairs lie beyond r_c (the list holds r_c + skin): the distance to the corners'
-      // bounding box is a lower bound of the distance to both triangles, so a box farther than r_c
-      // (by 1e-6 relative, far above the rounding of either distance) cannot give a contact; a NaN
-      // position fails the test and goes the full way. Skipping them changes no contact.
+  // Narrow phase over the list. Each pair's stencil depends on that pair alone, so with two threads
+  // (the implicit integrator's worker, sim/parallel.hpp) the first half of the list is appended on
+  // the caller and the second into tail_, appended after it: the same stencils in the same order.
+  struct Half {
+    int candidates = 0, tissue = 0;
+    double min_phi = 0;
+  };
+  auto narrow = [&](size_t lo_k, size_t hi_k, std::vector<Stencil>& o, Half& hs) {
+    for (size_t k = lo_k; k < hi_k; ++k) {
+      const uint32_t p = pairs_[k].first, qi = pairs_[k].second;
+      const Vec3& xp = s.x[p];
+      const Quad& q = s.quads[qi];
       {
-        auto outside = [](double p, double a, double b, double c, double d) {
-          const double lo = std::min(std::min(a, b), std::min(c, d));
-          const double hi = std::max(std::max(a, b), std::max(c, d));
-          return std::max(std::max(lo - p, p - hi), 0.0);
-        };
-        const double ox = outside(xp.x, c0.x, c1.x, c2.x, c3.x);
-        const double oy = outside(xp.y, c0.y, c1.y, c2.y, c3.y);
-        const double oz = outside(xp.z, c0.z, c1.z, c2.z, c3.z);
-        if ((ox * ox + oy * oy) + oz * oz > (rc * rc) * (1 + 1e-6)) continue;
+        const Vec3 &c0 = s.x[q.p[0]], &c1 = s.x[q.p[1]], &c2 = s.x[q.p[2]], &c3 = s.x[q.p[3]];
+        ++hs.candidates;
+        const double rc = (cs.thickness >= 0 ? cs.thickness : radius[p]) + cs.margin;
+        // Most listed pairs lie beyond r_c (the list holds r_c + skin): the distance to the corners'
+        // bounding box is a lower bound of the distance to both triangles, so a box farther than r_c
+        // (by 1e-6 relative, far above the rounding of either distance) cannot give a contact; a NaN
+        // position fails the test and goes the full way. Skipping them changes no contact.
+        {
+          auto outside = [](double p, double a, double b, double c, double d) {
+            const double lo = std::min(std::min(a, b), std::min(c, d));
+            const double hi = std::max(std::max(a, b), std::max(c, d));
+            return std::max(std::max(lo - p, p - hi), 0.0);
+          };
+          const double ox = outside(xp.x, c0.x, c1.x, c2.x, c3.x);
+          const double oy = outside(xp.y, c0.y, c1.y, c2.y, c3.y);
+          const double oz = outside(xp.z, c0.z, c1.z, c2.z, c3.z);
+          if ((ox * ox + oy * oy) + oz * oz > (rc * rc) * (1 + 1e-6)) continue;
+        }
+        double wa[3], wb[3];
+        const double da = closest_on_triangle(xp, c0, c1, c2, wa);
+        const double db = closest_on_triangle(xp, c0, c2, c3, wb);
+        const bool first = da <= db;
+        const double d2 = first ? da : db;
+        if (!(d2 < rc * rc) || !(d2 > 0)) continue;
+        const double* w = first ? wa : wb;
+        const uint32_t t1 = first ? q.p[1] : q.p[2], t2 = first ? q.p[2] : q.p[3];
+        const Vec3 cp = first ? (c0 * w[0] + c1 * w[1]) + c2 * w[2] : (c0 * w[0] + c2 * w[1]) + c3 * w[2];
+        const double dist = std::sqrt(d2);
+        const Vec3 nrm = (xp - cp) / dist;
+        if (!(im[p] > 0) && !(im[q.p[0]] > 0) && !(im[t1] > 0) && !(im[t2] > 0)) continue;
+        Stencil sten;
+        sten.n = 4;
+        sten.p = {p, q.p[0], t1, t2, 0, 0};
+        sten.g[0] = nrm;
+        sten.g[1] = nrm * -w[0];
+        sten.g[2] = nrm * -w[1];
+        sten.g[3] = nrm * -w[2];
+        sten.phi = dist - rc;
+        sten.k = cs.stiffness;
+        sten.c = cs.damping;
+        o.push_back(sten);
+        ++hs.tissue;
+        hs.min_phi = std::min(hs.min_phi, sten.phi);
       }
-      double wa[3], wb[3];
-      const double da = closest_on_triangle(xp, c0, c1, c2, wa);
-      const double db = closest_on_triangle(xp, c0, c2, c3, wb);
-      const bool first = da <= db;
-      const double d2 = first ? da : db;
-      if (!(d2 < rc * rc) || !(d2 > 0)) continue;
-      const double* w = first ? wa : wb;
-      const uint32_t t1 = first ? q.p[1] : q.p[2], t2 = first ? q.p[2] : q.p[3];
-      const Vec3 cp = first ? (c0 * w[0] + c1 * w[1]) + c2 * w[2] : (c0 * w[0] + c2 * w[1]) + c3 * w[2];
-      const double dist = std::sqrt(d2);
-      const Vec3 nrm = (xp - cp) / dist;
-      if (!(im[p] > 0) && !(im[q.p[0]] > 0) && !(im[t1] > 0) && !(im[t2] > 0)) continue;
-      Stencil sten;
-      sten.n = 4;
-      sten.p = {p, q.p[0], t1, t2, 0, 0};
-      sten.g[0] = nrm;
-      sten.g[1] = nrm * -w[0];
-      sten.g[2] = nrm * -w[1];
-      sten.g[3] = nrm * -w[2];
-      sten.phi = dist - rc;
-      sten.k = cs.stiffness;
-      sten.c = cs.damping;
-      out.stencils.push_back(sten);
-      ++st.tissue;
-      min_phi = std::min(min_phi, sten.phi);
     }
+  };
+  const size_t np = pairs_.size(), half = np / 2;
+  Half h0, h1;
+  if (par && par->threads() == 2 && np >= 256) {
+    tail_.clear();
+    par->run([&](int part) { part == 0 ? narrow(0, half, out.stencils, h0) : narrow(half, np, tail_, h1); });
+    out.stencils.insert(out.stencils.end(), tail_.begin(), tail_.end());
+  } else {
+    narrow(0, half, out.stencils, h0);
+    narrow(half, np, out.stencils, h1);
   }
+  st.candidates += h0.candidates + h1.candidates;
+  st.tissue += h0.tissue + h1.tissue;
+  const double min_phi = std::min(h0.min_phi, h1.min_phi);
   st.min_phi = min_phi;
   if (stats) *stats = st;
 }

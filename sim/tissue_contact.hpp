@@ -30,6 +30,8 @@
 
 namespace sim {
 
+class Parallel;
+
 struct ContactStats {
   int tissue = 0;       // sphere-quad contacts this step
   int table = 0;        // particles on the table
@@ -46,7 +48,7 @@ class TissueContact {
   // would otherwise be in self-contact at rest). Without them only a particle's own quads and its
   // ring-1 neighbours' are left out.
   void terms(const Scene& sc, const State& s, const std::vector<double>& radius, const std::vector<uint16_t>& limb,
-             ForceTerms& out, ContactStats* stats, const std::vector<Vec3>* rest = nullptr);
+             ForceTerms& out, ContactStats* stats, const std::vector<Vec3>* rest = nullptr, Parallel* par = nullptr);
 
  private:
   void neighbours(const State& s);
@@ -76,6 +78,7 @@ class TissueContact {
   bool list_self_ = false;
   bool list_rest_ = false;
   std::vector<double> rc_;  // per particle: contact distance (thickness or radius, + margin)
+  std::vector<Stencil> tail_;  // the second half's contacts with two threads (appended after the first's)
 };
 
 // Closest point of triangle (a, b, c) to p (Ericson, Real-Time Collision Detection 5.1.5):

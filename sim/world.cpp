@@ -54,7 +54,7 @@ double World::mechanical_energy() const {
       if (depth > 0) table += 0.5 * sc.contact.table_stiffness * depth * depth;
     }
   return (((kinetic_energy(state_) + gravity_energy(sc, state_)) + elastic_energy(state_)) +
-          bending_energy(state_)) + table;
+          bending_energy(state_, integrator_->parallel())) + table;
 }
 
 StepResult World::step(const InputFrame& frame) {
@@ -85,11 +85,12 @@ StepResult World::step(const InputFrame& frame) {
   // Force terms at the state the step starts from: hinges, then contact (table included when the
   // scene declares contact; otherwise the table is the old post-step projection).
   terms_.clear();
-  bending_terms(state_, terms_);
+  Parallel* par = integrator_->parallel();  // the implicit integrator's worker (sim/parallel.hpp), or none
+  bending_terms(state_, terms_, par);
   if (sc.contact.present) {
     const auto c0 = std::chrono::steady_clock::now();
     contact_.terms(sc, state_, model_->particle_radius(), model_->particle_limb(), terms_, &r.contact,
-                   &model_->initial_state().x);
+                   &model_->initial_state().x, par);
     r.timings.contact_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - c0).count();
   }
   integrator_->advance(sc, state_, &r.integrator, &terms_);
@@ -98,7 +99,7 @@ StepResult World::step(const InputFrame& frame) {
   // tool force) is zero: a forceps jaw that opens or closes sweeps particles out of its capsule by
   // position, and the tool's rotation within the step is not in the relative velocity.
   const bool tool_pushed = resolve_tool_contacts(ctx, state_) > 0;
-  r.stability = check_stability(sc, state_);
+  r.stability = check_stability(sc, state_, par);
   r.stability.cg_capped = r.integrator.capped;
   if (check_energy && r.stability.stable) {
     // Without tool work (no grasp, no tool moved a particle, no firing) the energy may not grow.
