@@ -28,7 +28,10 @@ if [ ! -e build/Testing/Temporary/CTestCostData.txt ] && [ -e tests/ctest_cost_d
   cp tests/ctest_cost_data.txt build/Testing/Temporary/CTestCostData.txt
 fi
 ctest_start=$(date +%s)
-ctest --test-dir build --output-on-failure -j"$jobs" --timeout 900
+# ctest runs $jobs tests at a time on the machine's cores, so each test's worlds step on one thread
+# (the bits never depend on the thread count; tests/sim/parallel_step_test.cpp lifts this and
+# compares one and two threads step by step, through the join).
+STAPLESIM_THREADS=1 ctest --test-dir build --output-on-failure -j"$jobs" --timeout 900
 echo "scripts/test.sh: ctest finished in $(( $(date +%s) - ctest_start )) s" >&2
 # Further CI stages (sanitizer build, fuzzers, ...), one script each, run in name order; each
 # installs what it needs and exits non-zero on failure.
