@@ -41,6 +41,9 @@ Cell measure(const sim::Scene& base, int n, int K, sim::IntegratorKind kind, boo
   // capped solve lets the energy grow, and the energy check stops the world); the scaling is
   // measured with a cap of 1000 and the capped steps counted.
   sc.integrator.cg_max_iterations = 1000;
+  // Thread CPU time of one thread is the measure: the step runs on one (the two-thread step is timed
+  // by bench step).
+  sc.integrator.threads = 1;
   Cell c;
   c.n = n;
   c.K = K;
@@ -116,7 +119,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   md << "Two limbs of N x N particles with K link rings, the default scene otherwise (table, tools idle, dt = "
      << dt_us << " us); thread CPU time per `World::step` after " << (opt.quick ? 100 : 300)
      << " settling steps, best of three blocks of ~0.2 s; CG = mean implicit-Euler CG iterations per step (capped "
-        "steps counted apart; CG capped at 1000 iterations instead of the scene's 100, which stops the 80 x 80 grid in its first step). Exponent b: least-squares fit of time = a links^b over the N of the row.\n\n";
+        "steps counted apart; one thread; CG capped at 1000 iterations instead of the scene's 100, which stops the 80 x 80 grid in its first step). Exponent b: least-squares fit of time = a links^b over the N of the row.\n\n";
   md << "| integrator | K |";
   for (int n : ns) md << " " << n << "x" << n << " us (links) |";
   md << " exponent b | largest real-time N |\n|---|---|";
