@@ -80,10 +80,14 @@ Row measure(const sim::Scene& base, int N, int settle) {
   for (int p = 0; p < 2; ++p) I::precondition_part(p, s, sys);
   I::precondition_cross(s, sys);
   for (int p = 0; p < 2; ++p) I::invert_part(p, sys);
-  const bool stopped = w.stopped();
-  const sim::StepResult sr = w.step(sim::InputFrame{});
-  row.solver = sr.integrator.iterations;
-  if (stopped || !sr.stable) std::fprintf(stderr, "  %dx%d: world unstable (%s)\n", N, N, sr.stability.reason.c_str());
+  bool stable = !w.stopped();
+  std::string reason = "stopped in the settling steps";
+  bench::step_n(w, 1, [&](const sim::World&, const sim::InputFrame&, const sim::StepResult& r) {
+    row.solver = r.integrator.iterations;
+    stable = stable && r.stable;
+    if (!r.stable) reason = r.stability.reason;
+  });
+  if (!stable) std::fprintf(stderr, "  %dx%d: world unstable (%s)\n", N, N, reason.c_str());
 
   const size_t n = s.x.size(), dim = 3 * n;
   row.dofs = dim;

@@ -125,6 +125,8 @@ TEST(StepLoop, NoOtherLoopOverWorldStep) {
       "tests/sim/tissue_shape_test.cpp",  // World::step: shape, contact and energy of the tissue model per step
       "tests/sim/contact_cache_test.cpp", // World::step: its contact list against a fresh broadphase per step
       "tests/sim/energy_check_test.cpp",  // World::step: the energy check of one step
+      "tests/sim/parallel_step_test.cpp", // World::step: the same bits with 1 and 2 threads, step by step
+      "tests/sim/contact_rest_test.cpp",  // World::step: contact terms with and without the rest shape per step
   };
   const std::regex& call = world_step_call();
   std::vector<std::string> found;
