@@ -1,5 +1,7 @@
 #include "sim/parallel.hpp"
 
+#include <atomic>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 
@@ -9,6 +11,11 @@ int resolve_threads(int requested, bool two_parts, size_t particles) {
   if (const char* e = std::getenv("STAPLESIM_THREADS")) {
     if (std::strcmp(e, "1") == 0) return 1;
     if (std::strcmp(e, "2") == 0) return 2;
+    // Not a setting this build knows: said once per process (the thread count never changes the
+    // result, so the run goes on with the scene's choice).
+    static std::atomic<bool> said{false};
+    if (*e && !said.exchange(true))
+      std::fprintf(stderr, "staplesim: environment variable STAPLESIM_THREADS=%s is not 1 or 2: ignored\n", e);
   }
   if (requested == 1 || requested == 2) return requested;
   return std::thread::hardware_concurrency() >= 2 && two_parts && particles >= kParallelMinParticles ? 2 : 1;
