@@ -106,6 +106,7 @@ Settled settle_hanging(const sim::Scene& scene, double tol, int max_steps) {
     integ->advance(sc, s, nullptr, &terms);  // terms: the hinges at this state (residual() built them)
     for (sim::Vec3& v : s.v) v = {};
     for (sim::Vec3& v : s.warm_dv) v = {};
+    for (sim::Vec3& v : s.warm_dv_prev) v = {};
     ++r.steps;
     r.residual_mg = residual();
   }

@@ -49,7 +49,10 @@ std::vector<std::string> differing_parts(const sim::State& a, const sim::State& 
     if (which == 0) { t.links = s.links; t.quads = s.quads; t.cubes = s.cubes; t.hinges = s.hinges; }
     if (which == 1) t.meshes = s.meshes;
     if (which == 2) { t.tools = s.tools; t.anchors = s.anchors; }
-    if (which == 3) t.warm_dv = s.warm_dv;
+    if (which == 3) {
+      t.warm_dv = s.warm_dv;
+      t.warm_dv_prev = s.warm_dv_prev;
+    }
     return sim::serialize_state(t);
   };
   if (part(a, 0) != part(b, 0)) d.push_back("topology (links, quads, cubes, hinges)");

@@ -204,6 +204,7 @@ LimbLayout build_limb(const LimbSpec& spec, const TriMesh& local_mesh, uint16_t 
       s.quads.push_back(q);
     }
   s.warm_dv.resize(s.x.size());
+  s.warm_dv_prev.resize(s.x.size());
   return lay;
 }
 

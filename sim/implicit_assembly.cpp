@@ -157,27 +157,57 @@ void assemble_stencils(const State& s, double dt, const AssemblyParams& ap, cons
   HingeRow* hinge = part.hinge.data();
   StencilRow* general = part.general.data();
   size_t nh = 0, ng = 0;
+  const size_t n0 = sys.scan[0][q].ns;
   for (size_t j = 0; j < ns; ++j) {
-    const size_t n0 = sys.scan[0][q].ns;
     const size_t k = j < n0 ? sys.scan[0][q].stencils[j] : sys.scan[1][q].stencils[j - n0];
     const Stencil& st = terms.stencils[k];
     const bool tissue = k < terms.bending;  // hinges are tissue dashpots; contacts are not
     const double c = tissue ? ap.damping_of(st.k, st.c) : st.c;
     const double w = dt2 * st.k + dt * c;
+    // rate = g.v0 summed particle by particle from 0, coef = -(dt k phi + w rate), then b_i += g_i coef
+    // for the free particles in order: written out for the hinge (6) and contact (4) stencils, the
+    // same operations in the same order as the general loop.
+    bool freep[6];
     double rate = 0;
     bool any = false;
-    for (int i = 0; i < st.n; ++i) {
-      any = any || im[st.p[i]] > 0;
-      rate += dot(st.g[i], V[st.p[i]]);
+    if (st.n == 6) {
+      for (int i = 0; i < 6; ++i) freep[i] = im[st.p[i]] > 0;
+      any = ((freep[0] || freep[1]) || (freep[2] || freep[3])) || (freep[4] || freep[5]);
+      rate += dot(st.g[0], V[st.p[0]]);
+      rate += dot(st.g[1], V[st.p[1]]);
+      rate += dot(st.g[2], V[st.p[2]]);
+      rate += dot(st.g[3], V[st.p[3]]);
+      rate += dot(st.g[4], V[st.p[4]]);
+      rate += dot(st.g[5], V[st.p[5]]);
+    } else if (st.n == 4) {
+      for (int i = 0; i < 4; ++i) freep[i] = im[st.p[i]] > 0;
+      any = (freep[0] || freep[1]) || (freep[2] || freep[3]);
+      rate += dot(st.g[0], V[st.p[0]]);
+      rate += dot(st.g[1], V[st.p[1]]);
+      rate += dot(st.g[2], V[st.p[2]]);
+      rate += dot(st.g[3], V[st.p[3]]);
+    } else {
+      for (int i = 0; i < st.n; ++i) {
+        freep[i] = im[st.p[i]] > 0;
+        any = any || freep[i];
+        rate += dot(st.g[i], V[st.p[i]]);
+      }
     }
     if (!any) continue;
     const double coef = -(dt * st.k * st.phi + w * rate);
-    for (int i = 0; i < st.n; ++i) {
-      const uint32_t p = st.p[i];
-      if (!(im[p] > 0)) continue;
-      b[3 * p] += st.g[i].x * coef;
-      b[3 * p + 1] += st.g[i].y * coef;
-      b[3 * p + 2] += st.g[i].z * coef;
+    const F2 coef2 = simd::splat(coef);
+    auto add_rhs = [&](int i) {  // (x, y) as one F2: lane by lane the same operations
+      if (!freep[i]) return;
+      double* bp = b + 3 * st.p[i];
+      simd::store(bp, simd::load(bp) + simd::load(&st.g[i].x) * coef2);
+      bp[2] += st.g[i].z * coef;
+    };
+    if (st.n == 6) {
+      add_rhs(0); add_rhs(1); add_rhs(2); add_rhs(3); add_rhs(4); add_rhs(5);
+    } else if (st.n == 4) {
+      add_rhs(0); add_rhs(1); add_rhs(2); add_rhs(3);
+    } else {
+      for (int i = 0; i < st.n; ++i) add_rhs(i);
     }
     auto same = [](const Vec3& u, const Vec3& v) { return u.x == v.x && u.y == v.y && u.z == v.z; };
     if (st.n == 6 && same(st.g[2], st.g[3]) && same(st.g[4], st.g[5])) {

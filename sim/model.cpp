@@ -26,6 +26,7 @@ Model::Model(std::shared_ptr<const Scene> scene) : scene_(std::move(scene)) {
   for (size_t l = 0; l < sc.limbs.size(); ++l) s.meshes.push_back(bind_mesh(sc.rest_meshes[l], s, limbs_[l]));
   init_tools(sc, s);
   s.warm_dv.assign(s.x.size(), Vec3{});
+  s.warm_dv_prev.assign(s.x.size(), Vec3{});
 
   radius_.assign(s.x.size(), 0);
   particle_limb_.assign(s.x.size(), 0);

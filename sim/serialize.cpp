@@ -13,7 +13,9 @@ namespace sim {
 namespace {
 
 constexpr uint32_t kMagic = 0x53545354;  // "TSTS"
-constexpr uint32_t kFormat = 3;  // 2: particle arrays one after another (x, v, inv_mass, mass); 3: hinges, shear links
+// 2: particle arrays one after another (x, v, inv_mass, mass); 3: hinges, shear links; 4: the
+// solver's second warm-start vector (warm_dv_prev; format 3 is still read, without it).
+constexpr uint32_t kFormat = 4;
 
 static_assert(sizeof(Vec3) == 3 * sizeof(double) && std::is_trivially_copyable_v<Vec3>,
               "particle arrays are written and hashed as contiguous doubles");
@@ -132,6 +134,7 @@ void walk_dynamic(W& w, const State& s) {
     for (double d : t.extra) w.pod(d);
   }
   w.array(s.warm_dv);
+  w.array(s.warm_dv_prev);
   w.pod(s.topology_version);
 }
 
@@ -164,7 +167,7 @@ class HashW {
 
 std::string serialize_state(const State& s) {
   Out o;
-  size_t bytes = 128 + s.x.size() * 88 + s.links.size() * 36 + s.quads.size() * 19 + s.cubes.size() * 32 + s.hinges.size() * 57 +
+  size_t bytes = 128 + s.x.size() * 112 + s.links.size() * 36 + s.quads.size() * 19 + s.cubes.size() * 32 + s.hinges.size() * 57 +
                  s.tools.size() * 200 + s.anchors.size() * 46;  // a bound, so the string grows once
   for (const SkinnedMesh& m : s.meshes) bytes += 16 + m.bindings.size() * 29 + m.triangles.size() * 12;
   o.s.reserve(bytes);
@@ -178,7 +181,7 @@ State deserialize_state(const std::string& bytes, const std::string& what) {
   In in(bytes, what);
   if (in.pod<uint32_t>() != kMagic) throw InputError(what, "state", "not a staplesim state (bad magic)");
   const uint32_t fmt = in.pod<uint32_t>();
-  if (fmt != kFormat) throw InputError(what, "state", "state format " + std::to_string(fmt) + " is not supported");
+  if (fmt != kFormat && fmt != 3) throw InputError(what, "state", "state format " + std::to_string(fmt) + " is not supported");
   State s;
   // dynamic part
   s.step = in.pod<int64_t>();
@@ -209,6 +212,7 @@ State deserialize_state(const std::string& bytes, const std::string& what) {
   for (const AnchorSpring& a : s.anchors)
     if (a.tool >= s.tools.size()) throw InputError(what, "anchors", "tool index out of range");
   in.array(s.warm_dv);
+  if (fmt >= 4) in.array(s.warm_dv_prev);  // format 3 has none: the first step starts from warm_dv
   s.topology_version = in.pod<uint64_t>();
   // topology
   s.links.resize(in.count(36));

@@ -116,8 +116,11 @@ struct State {
   std::vector<AnchorSpring> anchors;
   std::vector<ToolState> tools;
 
-  // Warm start of the implicit solver (previous velocity change), part of the state by rule 6.
+  // Warm start of the implicit solver, part of the state by rule 6: the velocity change of the last
+  // step (warm_dv) and of the step before it (warm_dv_prev); the solver starts from the linear
+  // extrapolation 2 warm_dv - warm_dv_prev (sim/integrator_implicit.cpp).
   std::vector<Vec3> warm_dv;
+  std::vector<Vec3> warm_dv_prev;
 
   uint64_t topology_version = 0;  // bumped by every change to links, quads, cubes, hinges or bindings
 

@@ -56,6 +56,7 @@ TEST(ImplicitScalar, SameBitsAsTheSse2Code) {
     ASSERT_TRUE(same_bits(s1.x, s2.x)) << "step " << k;
     ASSERT_TRUE(same_bits(s1.v, s2.v)) << "step " << k;
     ASSERT_TRUE(same_bits(s1.warm_dv, s2.warm_dv)) << "step " << k;
+    ASSERT_TRUE(same_bits(s1.warm_dv_prev, s2.warm_dv_prev)) << "step " << k;
     iterations += a.iterations;
   }
   EXPECT_GT(iterations, 300);  // the solver did work

@@ -486,6 +486,7 @@ TEST(Integrator, BitForBitDeterministic) {
     EXPECT_TRUE(same_bits(a.x, b.x)) << kind_name(kind);
     EXPECT_TRUE(same_bits(a.v, b.v)) << kind_name(kind);
     EXPECT_TRUE(same_bits(a.warm_dv, b.warm_dv)) << kind_name(kind);
+    EXPECT_TRUE(same_bits(a.warm_dv_prev, b.warm_dv_prev)) << kind_name(kind);
     sim::State c = a;
     auto ic = sim::make_integrator(sc.integrator);
     run(a, *ia, 100);
@@ -493,12 +494,59 @@ TEST(Integrator, BitForBitDeterministic) {
     EXPECT_TRUE(same_bits(a.x, c.x)) << kind_name(kind) << " (fresh integrator mid-run)";
     EXPECT_TRUE(same_bits(a.v, c.v)) << kind_name(kind) << " (fresh integrator mid-run)";
     EXPECT_TRUE(same_bits(a.warm_dv, c.warm_dv)) << kind_name(kind) << " (fresh integrator mid-run)";
+    EXPECT_TRUE(same_bits(a.warm_dv_prev, c.warm_dv_prev)) << kind_name(kind) << " (fresh integrator mid-run)";
     // The run did something: particles moved far beyond rounding.
     const sim::State s0 = busy_state();
     double moved = 0;
     for (size_t i = 0; i < a.x.size(); ++i) moved = std::max(moved, norm(a.x[i] - s0.x[i]));
     EXPECT_GT(moved, 1e-3) << kind_name(kind);
   }
+}
+
+// The implicit solver's warm start is the extrapolation 2 warm_dv - warm_dv_prev of the last two
+// solutions: after a step warm_dv_prev holds the previous warm_dv bit for bit; a state without
+// warm_dv_prev (a format-3 checkpoint) steps exactly as one whose warm_dv_prev equals warm_dv; and
+// on a moving sheet the extrapolation takes fewer CG iterations than the plain last solution.
+TEST(Integrator, ImplicitWarmStartExtrapolatesTheLastTwoSolutions) {
+  sim::Scene sc = scene_for(IntegratorKind::ImplicitEuler, 1e-3, {0, 0, -9.81}, 5);
+  sc.integrator.cg_tolerance = 1e-6;
+  sc.integrator.cg_max_iterations = 200;
+  auto step = [&](sim::State& s, sim::Integrator& integ) {
+    s.tools[0].position += s.tools[0].velocity * sc.dt;
+    sim::IntegratorStats st;
+    integ.advance(sc, s, &st);
+    return st.iterations;
+  };
+  sim::State s = busy_state();
+  auto integ = sim::make_integrator(sc.integrator);
+  for (int i = 0; i < 40; ++i) step(s, *integ);
+  const std::vector<sim::Vec3> last = s.warm_dv;
+  step(s, *integ);
+  EXPECT_TRUE(same_bits(s.warm_dv_prev, last));
+  EXPECT_FALSE(same_bits(s.warm_dv, last));
+
+  sim::State a = s, b = s;
+  a.warm_dv_prev.clear();
+  b.warm_dv_prev = b.warm_dv;
+  auto ia = sim::make_integrator(sc.integrator), ib = sim::make_integrator(sc.integrator);
+  step(a, *ia);
+  step(b, *ib);
+  EXPECT_TRUE(same_bits(a.x, b.x));
+  EXPECT_TRUE(same_bits(a.warm_dv, b.warm_dv));
+  EXPECT_TRUE(same_bits(a.warm_dv_prev, b.warm_dv_prev));
+
+  // Iterations over 200 steps of the dragged sheet: extrapolated (as the solver does) against the
+  // last solution alone (warm_dv_prev reset to warm_dv before every step: 2 w - w = w exactly).
+  sim::State e = busy_state(), p = busy_state();
+  auto ie = sim::make_integrator(sc.integrator), ip = sim::make_integrator(sc.integrator);
+  long it_e = 0, it_p = 0;
+  for (int i = 0; i < 200; ++i) {
+    it_e += step(e, *ie);
+    p.warm_dv_prev = p.warm_dv;
+    it_p += step(p, *ip);
+  }
+  std::printf("[warm start] CG iterations over 200 steps: extrapolated %ld, last solution %ld\n", it_e, it_p);
+  EXPECT_LT(it_e, it_p);
 }
 
 // XPBD anchor: a single free particle on a stiff damped anchor to a tool held still ends at the tool

@@ -103,6 +103,7 @@ TEST_F(ParallelStep, IntegratorSameBitsWithOneAndTwoThreads) {
     ASSERT_EQ(std::memcmp(s1.x.data(), s2.x.data(), s1.x.size() * sizeof(sim::Vec3)), 0) << "step " << k;
     ASSERT_EQ(std::memcmp(s1.v.data(), s2.v.data(), s1.v.size() * sizeof(sim::Vec3)), 0) << "step " << k;
     ASSERT_EQ(std::memcmp(s1.warm_dv.data(), s2.warm_dv.data(), s1.x.size() * sizeof(sim::Vec3)), 0) << "step " << k;
+    ASSERT_EQ(std::memcmp(s1.warm_dv_prev.data(), s2.warm_dv_prev.data(), s1.x.size() * sizeof(sim::Vec3)), 0) << "step " << k;
   }
   EXPECT_EQ(one->threads(), 1);
   EXPECT_EQ(two->threads(), 2);

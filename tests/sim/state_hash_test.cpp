@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <vector>
 
 #include "sim/error.hpp"
@@ -75,6 +76,12 @@ TEST(StateHash, OneUlpAnywhereChangesTheHash) {
     s.warm_dv[5].x = std::nextafter(0.0, 1.0);
     EXPECT_NE(sim::state_hash(s), h0);
   }
+  {  // the second warm-start vector (the solver extrapolates from both)
+    sim::State s = base;
+    ASSERT_EQ(s.warm_dv_prev.size(), s.x.size());
+    s.warm_dv_prev[7].z = std::nextafter(0.0, -1.0);
+    EXPECT_NE(sim::state_hash(s), h0);
+  }
   {  // topology: a link's rest length, bumped version as the rule says
     sim::State s = base;
     s.links[11].rest = std::nextafter(s.links[11].rest, 1.0);
@@ -116,6 +123,37 @@ TEST(StateHash, CorruptBlobsAreRefusedWithAReason) {
   } catch (const sim::InputError& e) {
     EXPECT_EQ(e.file(), "ckpt@1000");
     EXPECT_NE(std::string(e.what()).find("magic"), std::string::npos);
+  }
+}
+
+// Format 3 (before the second warm-start vector) is still read: everything else the same, no
+// warm_dv_prev; format 2 is refused with the format named.
+TEST(StateHash, Format3StatesAreReadWithoutTheSecondWarmStart) {
+  sim::State s = grid_state();
+  for (size_t i = 0; i < s.warm_dv.size(); ++i) s.warm_dv[i] = {1e-3 * static_cast<double>(i), -2e-4, 0.5};
+  s.warm_dv_prev.clear();
+  s.topology_version = 0x1234567890abcdefULL;  // a marker: the (empty) warm_dv_prev count precedes it
+  const std::string v4 = sim::serialize_state(s);
+  const std::string marker(reinterpret_cast<const char*>(&s.topology_version), 8);
+  const size_t at = v4.find(marker);
+  ASSERT_NE(at, std::string::npos);
+  ASSERT_GE(at, 16u);
+  ASSERT_EQ(v4.substr(at - 8, 8), std::string(8, '\0'));  // the count 0 of warm_dv_prev
+  std::string v3 = v4.substr(0, at - 8) + v4.substr(at);
+  const uint32_t three = 3;
+  std::memcpy(&v3[4], &three, 4);
+  const sim::State r = sim::deserialize_state(v3, "old.ckpt");
+  EXPECT_TRUE(r.warm_dv_prev.empty());
+  EXPECT_EQ(sim::serialize_state(r), v4);
+  std::string v2 = v3;
+  const uint32_t two = 2;
+  std::memcpy(&v2[4], &two, 4);
+  try {
+    sim::deserialize_state(v2, "older.ckpt");
+    FAIL();
+  } catch (const sim::InputError& e) {
+    EXPECT_EQ(e.file(), "older.ckpt");
+    EXPECT_NE(std::string(e.what()).find("state format 2"), std::string::npos);
   }
 }
 
