@@ -3,13 +3,14 @@
 #include <algorithm>
 #include <tuple>
 
+#include "sim/bending_pair.hpp"
 #include "sim/parallel.hpp"
 
 namespace sim {
 
 namespace {
 
-constexpr double kFoldLimit = 1e-2;  // 1 + cos(theta) below this: theta beyond ~172 degrees
+using namespace STAPLESIM_BENDING_PAIR_NS;  // sim/bending_pair.hpp: hinge_psi2, emit_range, kFoldLimit
 
 bool usable(const Quad& q) { return q.alive() && !(q.flags & kQuadPartiallySplit); }
 
@@ -161,61 +162,47 @@ std::array<size_t, 2> sync_hinges(State& s) {
   return {died, added};
 }
 
-void bending_terms(const State& s, ForceTerms& out, Parallel* par) {
-  // Each stencil depends on its hinge only, so the bits do not depend on how the hinges are cut:
-  // with two threads hinges [0, H/2) are appended on the caller and [H/2, H) into the worker's
-  // scratch, appended after them.
-  const Hinge* hs = s.hinges.data();
+namespace {
+
+// bending_terms' work, with or without the energy: two halves of the hinges, [0, nh/2) and
+// [nh/2, nh), each in hinge order (sim/bending_pair.hpp, two hinges at a time); with `par` side by
+// side, the second half into the worker's scratch and appended after the first.
+template <bool Energy>
+void terms(const State& s, ForceTerms& out, Parallel* par, double* energy) {
   const size_t nh = s.hinges.size();
-  auto emit = [&](size_t lo, size_t hi, std::vector<Stencil>& o) {
-    for (size_t i = lo; i < hi; ++i) {
-      const Hinge& h = hs[i];
-      if (!h.alive || !(h.stiffness > 0 || h.damping > 0)) continue;
-      o.emplace_back();
-      Stencil& st = o.back();
-      double psi = 0;
-      if (!hinge_psi(s.x, h, &psi, &st.g)) {
-        o.pop_back();
-        continue;
-      }
-      st.p = h.p;
-      st.n = 6;
-      st.phi = psi - h.rest;
-      st.k = h.stiffness;
-      st.c = h.damping;
-    }
-  };
+  double e[2] = {0, 0};
+  out.stencils.reserve(out.stencils.size() + nh);
   if (par && par->threads() == 2) {
     std::vector<Stencil>& tail = par->stencil_scratch();
     tail.clear();
-    out.stencils.reserve(out.stencils.size() + nh);
     tail.reserve(nh - nh / 2);
-    par->run([&](int p) { p == 0 ? emit(0, nh / 2, out.stencils) : emit(nh / 2, nh, tail); });
+    par->run([&](int p) {
+      p == 0 ? emit_range<Energy>(s, 0, nh / 2, out.stencils, &e[0]) : emit_range<Energy>(s, nh / 2, nh, tail, &e[1]);
+    });
     out.stencils.insert(out.stencils.end(), tail.begin(), tail.end());
   } else {
-    out.stencils.reserve(out.stencils.size() + nh);
-    emit(0, nh, out.stencils);
+    emit_range<Energy>(s, 0, nh / 2, out.stencils, &e[0]);
+    emit_range<Energy>(s, nh / 2, nh, out.stencils, &e[1]);
   }
   out.bending = out.stencils.size();
+  if (Energy) *energy = e[0] + e[1];
+}
+
+}  // namespace
+
+void bending_terms(const State& s, ForceTerms& out, Parallel* par) { terms<false>(s, out, par, nullptr); }
+
+void bending_terms(const State& s, ForceTerms& out, Parallel* par, double* energy) {
+  if (energy) terms<true>(s, out, par, energy);
+  else terms<false>(s, out, par, nullptr);
 }
 
 double bending_energy(const State& s, Parallel* par) {
   // Two halves of the hinges, each summed in order, then half 0 + half 1: the same bits with and
   // without `par` and for any thread count.
-  const Hinge* hs = s.hinges.data();
   const size_t nh = s.hinges.size();
   double e[2] = {0, 0};
-  auto half = [&](int p) {
-    double sum = 0;
-    for (size_t i = p == 0 ? 0 : nh / 2, end = p == 0 ? nh / 2 : nh; i < end; ++i) {
-      const Hinge& h = hs[i];
-      if (!h.alive) continue;
-      double psi = 0;
-      if (!hinge_psi(s.x, h, &psi, nullptr)) continue;
-      sum += 0.5 * h.stiffness * (psi - h.rest) * (psi - h.rest);
-    }
-    e[p] = sum;
-  };
+  auto half = [&](int p) { e[p] = p == 0 ? energy_range(s, 0, nh / 2) : energy_range(s, nh / 2, nh); };
   if (par) par->run(half);
   else {
     half(0);

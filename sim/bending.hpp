@@ -37,6 +37,9 @@ std::array<size_t, 2> sync_hinges(State& s);
 // Hinge stencils of the alive hinges at s.x, in hinge order; with `par` (the integrator's,
 // sim/parallel.hpp) the two halves of the hinges side by side (the same bits).
 void bending_terms(const State& s, ForceTerms& out, Parallel* par = nullptr);
+// The same, and with `energy` (not null) *energy = bending_energy(s, par) of the same state, bit for
+// bit, from the same hinge angles (World::step's energy check at the step start).
+void bending_terms(const State& s, ForceTerms& out, Parallel* par, double* energy);
 
 // Sum of k/2 (psi - rest)^2 over the alive hinges: two halves of the hinges each in order, then
 // half 0 + half 1 (with `par` side by side; the same bits).

@@ -46,6 +46,8 @@ inline F2 operator-(F2 a) { return {_mm_xor_pd(a.v, _mm_set1_pd(-0.0))}; }  // s
 inline F2 sqrt(F2 a) { return {_mm_sqrt_pd(a.v)}; }
 inline F2 add_lo(F2 a, double x) { return {_mm_add_sd(a.v, _mm_set_sd(x))}; }  // (lo + x, hi)
 inline bool both_positive(F2 a) { return _mm_movemask_pd(_mm_cmpgt_pd(a.v, _mm_setzero_pd())) == 3; }
+// Bit 0: lo(a) > lo(b), bit 1: hi(a) > hi(b) (false with a NaN, as the scalar comparison).
+inline int greater_mask(F2 a, F2 b) { return _mm_movemask_pd(_mm_cmpgt_pd(a.v, b.v)); }
 
 }  // namespace sse2
 #else
@@ -81,6 +83,7 @@ inline F2 operator-(F2 a) { return {-a.l, -a.h}; }
 inline F2 sqrt(F2 a) { return {std::sqrt(a.l), std::sqrt(a.h)}; }
 inline F2 add_lo(F2 a, double x) { return {a.l + x, a.h}; }
 inline bool both_positive(F2 a) { return a.l > 0 && a.h > 0; }
+inline int greater_mask(F2 a, F2 b) { return (a.l > b.l ? 1 : 0) | (a.h > b.h ? 2 : 0); }
 
 }  // namespace scalar
 #endif
