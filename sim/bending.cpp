@@ -165,24 +165,55 @@ std::array<size_t, 2> sync_hinges(State& s) {
 namespace {
 
 // bending_terms' work, with or without the energy: two halves of the hinges, [0, nh/2) and
-// [nh/2, nh), each in hinge order (sim/bending_pair.hpp, two hinges at a time); with `par` side by
-// side, the second half into the worker's scratch and appended after the first.
+// [nh/2, nh), each in hinge order (sim/bending_pair.hpp, two hinges at a time), side by side with
+// `par`. Replace: out.stencils' old elements are reused (bending_terms_replace), each half writes
+// in place. Append: the first half into out.stencils, the second into the worker's scratch (kept
+// at its size across steps: no clearing), appended after the first.
 template <bool Energy>
-void terms(const State& s, ForceTerms& out, Parallel* par, double* energy) {
-  const size_t nh = s.hinges.size();
+void terms(const State& s, ForceTerms& out, Parallel* par, double* energy, bool replace) {
+  const size_t nh = s.hinges.size(), h0 = nh / 2;
   double e[2] = {0, 0};
-  out.stencils.reserve(out.stencils.size() + nh);
-  if (par && par->threads() == 2) {
-    std::vector<Stencil>& tail = par->stencil_scratch();
-    tail.clear();
-    tail.reserve(nh - nh / 2);
-    par->run([&](int p) {
-      p == 0 ? emit_range<Energy>(s, 0, nh / 2, out.stencils, &e[0]) : emit_range<Energy>(s, nh / 2, nh, tail, &e[1]);
-    });
-    out.stencils.insert(out.stencils.end(), tail.begin(), tail.end());
+  size_t n[2] = {0, 0};
+  if (replace) {
+    // Every field of a written stencil is set: the old elements need no clearing, and a resize
+    // only value-initialises elements beyond the old size.
+    out.stencils.resize(nh);
+    Stencil* o = out.stencils.data();
+    auto part = [&](int p) {
+      n[p] = p == 0 ? emit_range<Energy>(s, 0, h0, o, &e[0]) : emit_range<Energy>(s, h0, nh, o + h0, &e[1]);
+    };
+    if (par) par->run(part);
+    else {
+      part(0);
+      part(1);
+    }
+    // The second half starts at h0; closed up when the first skipped a hinge (dead, without
+    // stiffness or damping, or degenerate).
+    if (n[0] < h0) std::copy(o + h0, o + h0 + n[1], o + n[0]);
+    out.stencils.resize(n[0] + n[1]);
   } else {
-    emit_range<Energy>(s, 0, nh / 2, out.stencils, &e[0]);
-    emit_range<Energy>(s, nh / 2, nh, out.stencils, &e[1]);
+    const size_t base = out.stencils.size();
+    out.stencils.reserve(base + nh);
+    if (par && par->threads() == 2) {
+      std::vector<Stencil>& tail = par->stencil_scratch();
+      if (tail.size() < nh - h0) tail.resize(nh - h0);
+      par->run([&](int p) {
+        if (p == 0) {
+          out.stencils.resize(base + h0);
+          n[0] = emit_range<Energy>(s, 0, h0, out.stencils.data() + base, &e[0]);
+        } else {
+          n[1] = emit_range<Energy>(s, h0, nh, tail.data(), &e[1]);
+        }
+      });
+      out.stencils.resize(base + n[0]);
+      out.stencils.insert(out.stencils.end(), tail.begin(), tail.begin() + static_cast<std::ptrdiff_t>(n[1]));
+    } else {
+      out.stencils.resize(base + nh);
+      Stencil* o = out.stencils.data() + base;
+      n[0] = emit_range<Energy>(s, 0, h0, o, &e[0]);
+      n[1] = emit_range<Energy>(s, h0, nh, o + n[0], &e[1]);
+      out.stencils.resize(base + n[0] + n[1]);
+    }
   }
   out.bending = out.stencils.size();
   if (Energy) *energy = e[0] + e[1];
@@ -190,11 +221,16 @@ void terms(const State& s, ForceTerms& out, Parallel* par, double* energy) {
 
 }  // namespace
 
-void bending_terms(const State& s, ForceTerms& out, Parallel* par) { terms<false>(s, out, par, nullptr); }
+void bending_terms(const State& s, ForceTerms& out, Parallel* par) { terms<false>(s, out, par, nullptr, false); }
 
 void bending_terms(const State& s, ForceTerms& out, Parallel* par, double* energy) {
-  if (energy) terms<true>(s, out, par, energy);
-  else terms<false>(s, out, par, nullptr);
+  if (energy) terms<true>(s, out, par, energy, false);
+  else terms<false>(s, out, par, nullptr, false);
+}
+
+void bending_terms_replace(const State& s, ForceTerms& out, Parallel* par, double* energy) {
+  if (energy) terms<true>(s, out, par, energy, true);
+  else terms<false>(s, out, par, nullptr, true);
 }
 
 double bending_energy(const State& s, Parallel* par) {

@@ -40,6 +40,13 @@ void bending_terms(const State& s, ForceTerms& out, Parallel* par = nullptr);
 // The same, and with `energy` (not null) *energy = bending_energy(s, par) of the same state, bit for
 // bit, from the same hinge angles (World::step's energy check at the step start).
 void bending_terms(const State& s, ForceTerms& out, Parallel* par, double* energy);
+// As bending_terms (with the energy when not null), but out.stencils is replaced, not appended to:
+// afterwards it holds exactly the hinge stencils (out.bending of them). Its old elements (the last
+// step's stencils) are reused without clearing (every field is written), so it costs no clearing
+// when it held at least as many, and with two threads each half writes in place (no serial copy of
+// the second half; a move only when the first half skipped a hinge: dead, without stiffness or
+// damping, or degenerate). For a ForceTerms whose stencils are rebuilt every step (World::step).
+void bending_terms_replace(const State& s, ForceTerms& out, Parallel* par = nullptr, double* energy = nullptr);
 
 // Sum of k/2 (psi - rest)^2 over the alive hinges: two halves of the hinges each in order, then
 // half 0 + half 1 (with `par` side by side; the same bits).

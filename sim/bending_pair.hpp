@@ -104,16 +104,18 @@ inline void fill(Stencil& st, const Hinge& h, double phi) {
   st.c = h.damping;
 }
 
-// The stencils of hinges [lo, hi) appended to o in hinge order, as bending_terms' scalar loop: a
-// stencil for every alive hinge with stiffness or damping and a valid psi. With energy (not null),
-// *energy = the sum in hinge order over the alive hinges with a valid psi (stiff or not, as
-// bending_energy) of 0.5 k (psi - rest)^2, from +0.
+// The stencils of hinges [lo, hi) written to o[0 ..) in hinge order (o has room for hi - lo; every
+// field of a written stencil is set, so o's old contents do not matter), as bending_terms' scalar
+// loop: a stencil for every alive hinge with stiffness or damping and a valid psi. Returns their
+// number. With Energy, *energy = the sum in hinge order over the alive hinges with a valid psi
+// (stiff or not, as bending_energy) of 0.5 k (psi - rest)^2, from +0.
 template <bool Energy>
-inline void emit_range(const State& s, size_t lo, size_t hi, std::vector<Stencil>& o, double* energy) {
+inline size_t emit_range(const State& s, size_t lo, size_t hi, Stencil* o, double* energy) {
   const Hinge* hs = s.hinges.data();
   const Vec3* x = s.x.data();
   double sum = 0;
   auto take = [](const Hinge& h) { return h.alive && (Energy || stiff(h)); };
+  size_t m = 0;  // written; m + 2 <= hi - lo before every pair (two hinges not yet consumed)
   size_t i = lo;
   for (;;) {
     while (i < hi && !take(hs[i])) ++i;
@@ -122,24 +124,16 @@ inline void emit_range(const State& s, size_t lo, size_t hi, std::vector<Stencil
     while (j < hi && !take(hs[j])) ++j;
     const Hinge& a = hs[i];
     if (j >= hi) {  // the last one alone: the scalar code itself
-      o.emplace_back();
       double psi = 0;
-      if (!hinge_psi(s.x, a, &psi, &o.back().g)) {
-        o.pop_back();
-        break;
-      }
+      if (!hinge_psi(s.x, a, &psi, &o[m].g)) break;
       const double phi = psi - a.rest;
       if (Energy) sum += 0.5 * a.stiffness * phi * phi;
-      if (stiff(a)) fill(o.back(), a, phi);
-      else o.pop_back();
+      if (!Energy || stiff(a)) fill(o[m++], a, phi);
       break;
     }
     const Hinge& b = hs[j];
-    const size_t n = o.size();
-    o.emplace_back();
-    o.emplace_back();
     F2 psi = simd::zero();
-    const int valid = hinge_psi2<true>(x, a, b, &psi, &o[n].g, &o[n + 1].g);
+    const int valid = hinge_psi2<true>(x, a, b, &psi, &o[m].g, &o[m + 1].g);
     const F2 phi = psi - simd::make(a.rest, b.rest);
     const double phi_a = simd::lo(phi), phi_b = simd::hi(phi);
     if (Energy) {
@@ -147,16 +141,23 @@ inline void emit_range(const State& s, size_t lo, size_t hi, std::vector<Stencil
       if (valid & 2) sum += 0.5 * b.stiffness * phi_b * phi_b;
     }
     const bool ea = (valid & 1) && (!Energy || stiff(a)), eb = (valid & 2) && (!Energy || stiff(b));
-    size_t m = n;
     if (ea) fill(o[m++], a, phi_a);
     if (eb) {
-      if (m != n + 1) o[m].g = o[n + 1].g;
+      if (!ea) o[m].g = o[m + 1].g;
       fill(o[m++], b, phi_b);
     }
-    while (o.size() > m) o.pop_back();
     i = j + 1;
   }
   if (Energy) *energy = sum;
+  return m;
+}
+
+// The same appended to a vector.
+template <bool Energy>
+inline void emit_range(const State& s, size_t lo, size_t hi, std::vector<Stencil>& o, double* energy) {
+  const size_t n = o.size();
+  o.resize(n + (hi - lo));
+  o.resize(n + emit_range<Energy>(s, lo, hi, o.data() + n, energy));
 }
 
 // bending_energy's sum over hinges [lo, hi): alive hinges with a valid psi, in hinge order, from +0.

@@ -167,7 +167,7 @@ TEST(BENDING_PAIR_SUITE, NearFoldLimitAsHingePsi) {
 
 // The default scene's state, bent and jittered, with a few hinges dead, without stiffness and
 // damping, folded or collapsed, so that every branch of the loops runs.
-sim::State test_state() {
+sim::State test_state(bool defects = true) {
   auto sc = std::make_shared<sim::Scene>(sim::load_scene(std::string(STAPLESIM_SOURCE_DIR) + "/sessions/side_to_side.json"));
   sim::World w(sc);
   sim::State s = w.state();
@@ -175,6 +175,7 @@ sim::State test_state() {
   std::uniform_real_distribution<double> u(-1, 1);
   for (auto& p : s.x) p += Vec3{u(rng), u(rng), u(rng)} * 3e-4;
   const size_t nh = s.hinges.size();
+  if (!defects) return s;
   for (size_t i = 0; i < nh; i += 37) s.hinges[i].alive = false;
   for (size_t i = 5; i < nh; i += 53) s.hinges[i].stiffness = 0, s.hinges[i].damping = 0;
   for (size_t i = 11; i < nh; i += 71) s.hinges[i].damping = 0;

@@ -55,19 +55,57 @@ TEST(BendingPair, BendingTermsAndEnergySameAsTheScalarLoopWithOneAndTwoThreads) 
   EXPECT_GT(e_ref, 0.0);
 }
 
-// At rest, the default scene: no stencil is skipped, and the energy with the terms is the
-// energy of the state (+0 here up to rounding of psi - rest).
+// bending_terms_replace: out.stencils becomes exactly the hinge stencils whatever it held (fewer,
+// more, garbage), the same bits as bending_terms into an empty ForceTerms; with the energy too.
+TEST(BendingPair, ReplaceSameAsBendingTermsWhateverTheOldStencils) {
+  sim::Parallel one(1), two(2);
+  sim::Stencil junk;
+  junk.p = {9, 9, 9, 9, 9, 9};
+  junk.g[5] = {1, 2, 3};
+  junk.n = 3;
+  junk.phi = junk.k = junk.c = std::numeric_limits<double>::quiet_NaN();
+  for (bool defects : {true, false}) {  // without defects the first half skips no hinge: no gap
+    const sim::State s = test_state(defects);
+    const size_t nh = s.hinges.size();
+    std::vector<sim::Stencil> ref;
+    reference_terms(s, 0, nh / 2, ref);
+    reference_terms(s, nh / 2, nh, ref);
+    if (!defects) ASSERT_EQ(ref.size(), nh);
+    const double e_ref = reference_energy(s, 0, nh / 2) + reference_energy(s, nh / 2, nh);
+    for (sim::Parallel* par : {static_cast<sim::Parallel*>(nullptr), &one, &two})
+      for (size_t old : {size_t{0}, size_t{1}, nh / 2, nh - 1, nh, nh + 100}) {
+        sim::ForceTerms t;
+        t.stencils.assign(old, junk);
+        t.bending = 12345;
+        double e = -1;
+        sim::bending_terms_replace(s, t, par, &e);
+        expect_same_stencils(t.stencils, ref);
+        EXPECT_EQ(t.bending, ref.size());
+        EXPECT_TRUE(same(e, e_ref));
+        // Again on its own output (the step-to-step reuse), without the energy.
+        sim::bending_terms_replace(s, t, par);
+        expect_same_stencils(t.stencils, ref);
+        EXPECT_EQ(t.bending, ref.size());
+      }
+  }
+}
+
+// At rest, the default scene: no stencil is skipped, and the energy with the terms is
+// bending_energy of the state.
 TEST(BendingPair, DefaultSceneEnergyWithTheTerms) {
   auto sc = std::make_shared<sim::Scene>(sim::load_scene(std::string(STAPLESIM_SOURCE_DIR) + "/sessions/side_to_side.json"));
   sim::World w(sc);
   for (int k = 0; k < 30; ++k) w.step(sim::InputFrame{});
   sim::Parallel two(2);
   for (sim::Parallel* par : {static_cast<sim::Parallel*>(nullptr), &two}) {
-    sim::ForceTerms t;
-    double e = -1;
+    sim::ForceTerms t, r;
+    double e = -1, er = -1;
     sim::bending_terms(w.state(), t, par, &e);
+    sim::bending_terms_replace(w.state(), r, par, &er);
     EXPECT_EQ(t.stencils.size(), w.state().hinges.size());
+    expect_same_stencils(r.stencils, t.stencils);
     EXPECT_TRUE(same(e, sim::bending_energy(w.state())));
+    EXPECT_TRUE(same(er, e));
   }
 }
 
