@@ -8,6 +8,7 @@
 #include "bending_pair_cases.hpp"
 
 #include "sim/parallel.hpp"
+#include "sim/step_loop.hpp"
 
 namespace {
 
@@ -95,7 +96,10 @@ TEST(BendingPair, ReplaceSameAsBendingTermsWhateverTheOldStencils) {
 TEST(BendingPair, DefaultSceneEnergyWithTheTerms) {
   auto sc = std::make_shared<sim::Scene>(sim::load_scene(std::string(STAPLESIM_SOURCE_DIR) + "/sessions/side_to_side.json"));
   sim::World w(sc);
-  for (int k = 0; k < 30; ++k) w.step(sim::InputFrame{});
+  sim::RunLimits lim;
+  lim.end_step = 30;
+  sim::run_steps(w, nullptr, {}, lim);
+  ASSERT_EQ(w.step_count(), 30);
   sim::Parallel two(2);
   for (sim::Parallel* par : {static_cast<sim::Parallel*>(nullptr), &two}) {
     sim::ForceTerms t, r;
