@@ -100,6 +100,20 @@ TEST(BENDING_PAIR_SUITE, RandomHingesSameBitsAsHingePsi) {
   EXPECT_LT(valid, checked);      // some are not
 }
 
+TEST(BENDING_PAIR_SUITE, ExtremeScalesSameBitsAsHingePsi) {
+  // Subnormal products, overflow to infinity in the squares (le2, a1, a2) and in between.
+  std::mt19937_64 rng(99);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int t = 0; t < 3000; ++t) {
+    std::vector<Vec3> x(12);
+    const double scale = std::pow(10.0, 320 * u(rng));
+    bent(x, 0, 3.2 * u(rng), scale);
+    bent(x, 6, 3.2 * u(rng), t % 2 ? scale : 1.0);
+    for (auto& p : x) p += Vec3{u(rng), u(rng), u(rng)} * (0.3 * scale);
+    check_both_orders(x, hinge(0), hinge(6), "extreme scale");
+  }
+}
+
 TEST(BENDING_PAIR_SUITE, DegenerateHingesAsHingePsi) {
   std::vector<Vec3> x(12);
   bent(x, 0, 0.4);
