@@ -3,13 +3,14 @@
 #include <algorithm>
 #include <tuple>
 
+#include "sim/bending_pair.hpp"
 #include "sim/parallel.hpp"
 
 namespace sim {
 
 namespace {
 
-constexpr double kFoldLimit = 1e-2;  // 1 + cos(theta) below this: theta beyond ~172 degrees
+using namespace STAPLESIM_BENDING_PAIR_NS;  // sim/bending_pair.hpp: hinge_psi2, emit_range, kFoldLimit
 
 bool usable(const Quad& q) { return q.alive() && !(q.flags & kQuadPartiallySplit); }
 
@@ -161,61 +162,83 @@ std::array<size_t, 2> sync_hinges(State& s) {
   return {died, added};
 }
 
-void bending_terms(const State& s, ForceTerms& out, Parallel* par) {
-  // Each stencil depends on its hinge only, so the bits do not depend on how the hinges are cut:
-  // with two threads hinges [0, H/2) are appended on the caller and [H/2, H) into the worker's
-  // scratch, appended after them.
-  const Hinge* hs = s.hinges.data();
-  const size_t nh = s.hinges.size();
-  auto emit = [&](size_t lo, size_t hi, std::vector<Stencil>& o) {
-    for (size_t i = lo; i < hi; ++i) {
-      const Hinge& h = hs[i];
-      if (!h.alive || !(h.stiffness > 0 || h.damping > 0)) continue;
-      o.emplace_back();
-      Stencil& st = o.back();
-      double psi = 0;
-      if (!hinge_psi(s.x, h, &psi, &st.g)) {
-        o.pop_back();
-        continue;
-      }
-      st.p = h.p;
-      st.n = 6;
-      st.phi = psi - h.rest;
-      st.k = h.stiffness;
-      st.c = h.damping;
+namespace {
+
+// bending_terms' work, with or without the energy: two halves of the hinges, [0, nh/2) and
+// [nh/2, nh), each in hinge order (sim/bending_pair.hpp, two hinges at a time), side by side with
+// `par`. Replace: out.stencils' old elements are reused (bending_terms_replace), each half writes
+// in place. Append: the first half into out.stencils, the second into the worker's scratch (kept
+// at its size across steps: no clearing), appended after the first.
+template <bool Energy>
+void terms(const State& s, ForceTerms& out, Parallel* par, double* energy, bool replace) {
+  const size_t nh = s.hinges.size(), h0 = nh / 2;
+  double e[2] = {0, 0};
+  size_t n[2] = {0, 0};
+  if (replace) {
+    // Every field of a written stencil is set: the old elements need no clearing, and a resize
+    // only value-initialises elements beyond the old size.
+    out.stencils.resize(nh);
+    Stencil* o = out.stencils.data();
+    auto part = [&](int p) {
+      n[p] = p == 0 ? emit_range<Energy>(s, 0, h0, o, &e[0]) : emit_range<Energy>(s, h0, nh, o + h0, &e[1]);
+    };
+    if (par) par->run(part);
+    else {
+      part(0);
+      part(1);
     }
-  };
-  if (par && par->threads() == 2) {
-    std::vector<Stencil>& tail = par->stencil_scratch();
-    tail.clear();
-    out.stencils.reserve(out.stencils.size() + nh);
-    tail.reserve(nh - nh / 2);
-    par->run([&](int p) { p == 0 ? emit(0, nh / 2, out.stencils) : emit(nh / 2, nh, tail); });
-    out.stencils.insert(out.stencils.end(), tail.begin(), tail.end());
+    // The second half starts at h0; closed up when the first skipped a hinge (dead, without
+    // stiffness or damping, or degenerate).
+    if (n[0] < h0) std::copy(o + h0, o + h0 + n[1], o + n[0]);
+    out.stencils.resize(n[0] + n[1]);
   } else {
-    out.stencils.reserve(out.stencils.size() + nh);
-    emit(0, nh, out.stencils);
+    const size_t base = out.stencils.size();
+    out.stencils.reserve(base + nh);
+    if (par && par->threads() == 2) {
+      std::vector<Stencil>& tail = par->stencil_scratch();
+      if (tail.size() < nh - h0) tail.resize(nh - h0);
+      par->run([&](int p) {
+        if (p == 0) {
+          out.stencils.resize(base + h0);
+          n[0] = emit_range<Energy>(s, 0, h0, out.stencils.data() + base, &e[0]);
+        } else {
+          n[1] = emit_range<Energy>(s, h0, nh, tail.data(), &e[1]);
+        }
+      });
+      out.stencils.resize(base + n[0]);
+      out.stencils.insert(out.stencils.end(), tail.begin(), tail.begin() + static_cast<std::ptrdiff_t>(n[1]));
+    } else {
+      out.stencils.resize(base + nh);
+      Stencil* o = out.stencils.data() + base;
+      n[0] = emit_range<Energy>(s, 0, h0, o, &e[0]);
+      n[1] = emit_range<Energy>(s, h0, nh, o + n[0], &e[1]);
+      out.stencils.resize(base + n[0] + n[1]);
+    }
   }
   out.bending = out.stencils.size();
+  if (Energy) *energy = e[0] + e[1];
+}
+
+}  // namespace
+
+void bending_terms(const State& s, ForceTerms& out, Parallel* par) { terms<false>(s, out, par, nullptr, false); }
+
+void bending_terms(const State& s, ForceTerms& out, Parallel* par, double* energy) {
+  if (energy) terms<true>(s, out, par, energy, false);
+  else terms<false>(s, out, par, nullptr, false);
+}
+
+void bending_terms_replace(const State& s, ForceTerms& out, Parallel* par, double* energy) {
+  if (energy) terms<true>(s, out, par, energy, true);
+  else terms<false>(s, out, par, nullptr, true);
 }
 
 double bending_energy(const State& s, Parallel* par) {
   // Two halves of the hinges, each summed in order, then half 0 + half 1: the same bits with and
   // without `par` and for any thread count.
-  const Hinge* hs = s.hinges.data();
   const size_t nh = s.hinges.size();
   double e[2] = {0, 0};
-  auto half = [&](int p) {
-    double sum = 0;
-    for (size_t i = p == 0 ? 0 : nh / 2, end = p == 0 ? nh / 2 : nh; i < end; ++i) {
-      const Hinge& h = hs[i];
-      if (!h.alive) continue;
-      double psi = 0;
-      if (!hinge_psi(s.x, h, &psi, nullptr)) continue;
-      sum += 0.5 * h.stiffness * (psi - h.rest) * (psi - h.rest);
-    }
-    e[p] = sum;
-  };
+  auto half = [&](int p) { e[p] = p == 0 ? energy_range(s, 0, nh / 2) : energy_range(s, nh / 2, nh); };
   if (par) par->run(half);
   else {
     half(0);
