@@ -44,6 +44,10 @@ World::World(std::shared_ptr<const Model> model, State restored)
 }
 
 double World::mechanical_energy() const {
+  return mechanical_energy(bending_energy(state_, integrator_->parallel()));
+}
+
+double World::mechanical_energy(double bending) const {
   const Scene& sc = scene();
   const std::vector<double>& radius = model_->particle_radius();
   double table = 0;  // the table penalty's energy (sim/tissue_contact.hpp)
@@ -53,8 +57,7 @@ double World::mechanical_energy() const {
       const double depth = (sc.table.height + radius[i] + sc.contact.margin) - state_.x[i].z;
       if (depth > 0) table += 0.5 * sc.contact.table_stiffness * depth * depth;
     }
-  return (((kinetic_energy(state_) + gravity_energy(sc, state_)) + elastic_energy(state_)) +
-          bending_energy(state_, integrator_->parallel())) + table;
+  return (((kinetic_energy(state_) + gravity_energy(sc, state_)) + elastic_energy(state_)) + bending) + table;
 }
 
 StepResult World::step(const InputFrame& frame) {
@@ -75,7 +78,6 @@ StepResult World::step(const InputFrame& frame) {
   // which is not energy-consistent at first contact (a false alarm, not a runaway).
   const bool check_energy = sc.stability.energy_check && state_.step % 10 == 0 &&
                             sc.integrator.kind != IntegratorKind::Xpbd;
-  const double e0 = check_energy ? mechanical_energy() : 0.0;
   bool driven = false;  // pinned particles moved from outside (kinematic work, as a tool's)
   if (check_energy)
     for (size_t i = 0; i < state_.x.size() && !driven; ++i) driven = state_.inv_mass[i] == 0 && norm2(state_.v[i]) > 0;
@@ -84,9 +86,14 @@ StepResult World::step(const InputFrame& frame) {
 
   // Force terms at the state the step starts from: hinges, then contact (table included when the
   // scene declares contact; otherwise the table is the old post-step projection).
-  terms_.clear();
+  // The hinge stencils replace last step's in place (no clear: sim/bending.hpp), and give the
+  // hinges' energy for the energy check from the same angles (bit-identical to bending_energy()).
+  terms_.table.clear();
+  terms_.table_z.clear();
   Parallel* par = integrator_->parallel();  // the implicit integrator's worker (sim/parallel.hpp), or none
-  bending_terms(state_, terms_, par);
+  double e_bending = 0;
+  bending_terms_replace(state_, terms_, par, check_energy ? &e_bending : nullptr);
+  const double e0 = check_energy ? mechanical_energy(e_bending) : 0.0;
   if (sc.contact.present) {
     const auto c0 = std::chrono::steady_clock::now();
     contact_.terms(sc, state_, model_->particle_radius(), model_->particle_limb(), terms_, &r.contact,

@@ -78,6 +78,8 @@ class World {
   double energy_scale() const { return model_->energy_scale(); }
 
  private:
+  // mechanical_energy() with the hinges' energy given (bending_terms computes it with the angles).
+  double mechanical_energy(double bending) const;
   friend class testing::StateEditor;
   void on_fire(const FireRequest& fire, StepResult& out);
   std::shared_ptr<const Model> model_;
