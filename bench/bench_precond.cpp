@@ -17,10 +17,13 @@
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
 #include <algorithm>
+#include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <sstream>
 
 #include "bench/bench.hpp"
+#include "bench/precond_multigrid.hpp"
 #include "bench/scenarios.hpp"
 #include "bench/stepping.hpp"
 #include "sim/bending.hpp"
@@ -34,13 +37,83 @@ using SpMat = Eigen::SparseMatrix<double>;
 using Vec = Eigen::VectorXd;
 using Trip = Eigen::Triplet<double>;
 namespace I = sim::implicit;
+namespace P = bench::precond;
+
+struct Config {
+  double tol = 1e-4;
+  int power_iterations = 10;
+  size_t coarsest_dofs = 200;
+};
+
+struct Variant {
+  enum Kind { BlockJacobi, Additive, Cycle } kind = Cycle;
+  const char* name = "";
+  int levels = 0;  // 2: two-level with an exact solve at N / 2; 0: the recursive hierarchy
+  P::Smoother smoother;
+  P::Cycle cycle = P::Cycle::V;
+};
+
+P::Smoother jac(int nu) {
+  P::Smoother s;
+  s.kind = P::Smoother::Jacobi;
+  s.degree = nu;
+  return s;
+}
+P::Smoother cheb(int k, double alpha = 10) {
+  P::Smoother s;
+  s.kind = P::Smoother::Chebyshev;
+  s.degree = k;
+  s.alpha = alpha;
+  return s;
+}
+
+const std::vector<Variant>& variants() {
+  static const std::vector<Variant> v = {
+      {Variant::BlockJacobi, "block Jacobi", 0, {}, P::Cycle::V},
+      {Variant::Additive, "2L additive", 2, {}, P::Cycle::V},
+      {Variant::Cycle, "2L V Jac(1)", 2, jac(1), P::Cycle::V},
+      {Variant::Cycle, "2L V Jac(2)", 2, jac(2), P::Cycle::V},
+      {Variant::Cycle, "2L V Cheb2", 2, cheb(2), P::Cycle::V},
+      {Variant::Cycle, "2L V Cheb3", 2, cheb(3), P::Cycle::V},
+      {Variant::Cycle, "2L V Cheb4", 2, cheb(4), P::Cycle::V},
+      {Variant::Cycle, "ML V Jac(1)", 0, jac(1), P::Cycle::V},
+      {Variant::Cycle, "ML V Cheb2", 0, cheb(2), P::Cycle::V},
+      {Variant::Cycle, "ML V Cheb3", 0, cheb(3), P::Cycle::V},
+      {Variant::Cycle, "ML V Cheb4", 0, cheb(4), P::Cycle::V},
+      {Variant::Cycle, "ML K Jac(1)", 0, jac(1), P::Cycle::K},
+      {Variant::Cycle, "ML K Jac(2)", 0, jac(2), P::Cycle::K},
+      {Variant::Cycle, "ML K Cheb2", 0, cheb(2), P::Cycle::K},
+      {Variant::Cycle, "ML K Cheb3", 0, cheb(3), P::Cycle::K},
+      {Variant::Cycle, "ML K Cheb4", 0, cheb(4), P::Cycle::K},
+  };
+  return v;
+}
+
+// Chebyshev interval sensitivity: warm counts of these variants for each alpha.
+struct Sweep {
+  size_t variant;
+};
+const double kAlphas[] = {4, 8, 15, 30};
+const std::vector<Sweep>& sweeps() {
+  static const std::vector<Sweep> s = {{5}, {9}, {14}};
+  return s;
+}
+
+struct Result {
+  int it[2] = {};        // [zero start, warm start] at cfg.tol
+  double work[2] = {};   // per solve, fine-product equivalents (cycle + outer CG)
+  double setup = 0;      // per step (hierarchy), fine-product equivalents
+  double factor = 0;     // of which the coarsest factorisation
+};
 
 struct Row {
   int n = 0;
-  size_t dofs = 0, coarse = 0;
-  double rho = 0;
-  int solver = 0;          // the integrator's own CG iterations for this step
-  int it[2][2][4] = {};    // [warm][tol 1e-4, 1e-6][block Jacobi, additive, V(1,1), V(2,2)]
+  size_t dofs = 0, coarse = 0, coarsest = 0;
+  int levels = 0;
+  double rho = 0, nnz = 0;
+  int solver = 0;  // the integrator's own CG iterations for this step
+  std::vector<Result> res;
+  std::vector<int> alpha;  // [sweep][alpha] warm counts
 };
 
 void block(std::vector<Trip>& t, const std::vector<char>& pin, uint32_t a, uint32_t b, const double B[9], double s) {
@@ -49,7 +122,7 @@ void block(std::vector<Trip>& t, const std::vector<char>& pin, uint32_t a, uint3
     for (int c = 0; c < 3; ++c) t.emplace_back(3 * a + r, 3 * b + c, s * B[3 * r + c]);
 }
 
-Row measure(const sim::Scene& base, int N, int settle) {
+Row measure(const sim::Scene& base, int N, int settle, const Config& cfg) {
   Row row;
   row.n = N;
   sim::Scene sc0 = bench::resized(base, N, N);
@@ -149,139 +222,208 @@ Row measure(const sim::Scene& base, int N, int settle) {
   SpMat Dinv(dim, dim);
   Dinv.setFromTriplets(dt.begin(), dt.end());
 
-  // 2 x 2 aggregates of free particles on each limb's grid.
-  std::vector<int> agg(n, -1);
-  int na = 0;
+  // Level-0 grids: particle index per (layer, ring position) cell, -1 where pinned.
+  std::vector<P::Grid> grids;
   for (const sim::LimbLayout& L : w.limbs()) {
-    const int aj = (L.per_layer + 1) / 2;
+    P::Grid g;
+    g.rows = L.layers;
+    g.cols = L.per_layer;
     for (int i = 0; i < L.layers; ++i)
       for (int j = 0; j < L.per_layer; ++j) {
         const uint32_t p = L.particle(i, j);
-        if (!pin[p]) agg[p] = na + (i / 2) * aj + j / 2;
+        g.node.push_back(pin[p] ? -1 : static_cast<int>(p));
       }
-    na += ((L.layers + 1) / 2) * aj;
+    grids.push_back(std::move(g));
   }
-  std::vector<Trip> pt;
-  for (size_t i = 0; i < n; ++i)
-    if (agg[i] >= 0)
-      for (int k = 0; k < 3; ++k) pt.emplace_back(3 * i + k, 3 * agg[i] + k, 1.0);
-  SpMat P(dim, 3 * na);
-  P.setFromTriplets(pt.begin(), pt.end());
-  row.coarse = 3 * static_cast<size_t>(na);
-  // Empty aggregates (all pinned) get an identity row so A_c stays definite.
-  SpMat Ac = SpMat(P.transpose()) * A * P;
-  for (int a = 0; a < 3 * na; ++a)
-    if (Ac.coeff(a, a) == 0) Ac.coeffRef(a, a) = 1;
-  Eigen::SimplicialLDLT<SpMat> coarse(Ac);
-
-  double rho = 0;  // power iteration on D^-1 A from a fixed start
   {
-    Vec v = Vec::Ones(dim);
+    Vec v = Vec::Ones(dim);  // reference rho(D^-1 A): 40 power iterations
     for (int it = 0; it < 40; ++it) {
       const Vec u = Dinv * (A * v);
-      rho = u.norm() / v.norm();
+      row.rho = u.norm() / v.norm();
       v = u / u.norm();
     }
   }
-  row.rho = rho;
-  const double om = std::min(1.0, 1.0 / rho);
-  auto bj = [&](const Vec& r) { return Vec(Dinv * r); };
-  auto cc = [&](const Vec& r) { return Vec(P * coarse.solve(Vec(P.transpose() * r))); };
-  auto additive = [&](const Vec& r) { return Vec(bj(r) + cc(r)); };
-  // nu block-Jacobi sweeps, the coarse correction, nu sweeps again (symmetric).
-  auto vcycle = [&](const Vec& r, int nu) {
-    Vec x = Vec::Zero(dim);
-    for (int k = 0; k < nu; ++k) x += om * bj(Vec(r - A * x));
-    x += cc(Vec(r - A * x));
-    for (int k = 0; k < nu; ++k) x += om * bj(Vec(r - A * x));
-    return x;
-  };
+  P::HierarchyOptions two;
+  two.max_levels = 2;
+  two.power_iterations = cfg.power_iterations;
+  P::HierarchyOptions multi;
+  multi.coarsest_dofs = cfg.coarsest_dofs;
+  multi.power_iterations = cfg.power_iterations;
+  P::Hierarchy h2(A, Dinv, grids, two), hm(A, Dinv, grids, multi);
+  row.coarse = h2.coarsest_dofs();
+  row.levels = static_cast<int>(hm.levels().size());
+  row.coarsest = hm.coarsest_dofs();
+  const double an = static_cast<double>(A.nonZeros());
+  row.nnz = an;
 
   double floor2 = 0;
   for (size_t i = 0; i < n; ++i)
     if (!pin[i]) floor2 += (s.mass[i] * s.mass[i]) * sim::norm2(sc->gravity) * (sc->dt * sc->dt);
+  const double lim = cfg.tol * cfg.tol * std::max(b.squaredNorm(), floor2);
   Vec xw(dim);
   for (size_t i = 0; i < n; ++i)
     for (int k = 0; k < 3; ++k) xw[3 * i + k] = pin[i] ? 0.0 : s.warm_dv[i][k];
-  auto pcg = [&](auto&& prec, bool warm, double tol) {
-    Vec x = warm ? xw : Vec::Zero(dim);
-    Vec r = b - A * x;
-    Vec z = prec(r);
-    Vec p = z;
-    double rz = r.dot(z);
-    const double lim = tol * tol * std::max(b.squaredNorm(), floor2);
-    // Counted as Eigen's conjugate_gradient and the integrator count: the iteration that reaches
-    // the stop rule is not counted.
-    int it = 0;
-    if (!(r.squaredNorm() < lim)) {
-      while (it < 1000) {
-        const Vec q = A * p;
-        const double al = rz / p.dot(q);
-        x += al * p;
-        r -= al * q;
-        if (r.squaredNorm() < lim) break;
-        z = prec(r);
-        const double rz1 = r.dot(z);
-        p = z + (rz1 / rz) * p;
-        rz = rz1;
-        ++it;
-      }
+  const Vec x0 = Vec::Zero(dim);
+
+  auto solve = [&](const Variant& v, P::Hierarchy* h, Result& out) {
+    P::Prec prec;
+    if (v.kind == Variant::BlockJacobi)
+      prec = [&](const Vec& r, P::Work& wk) {
+        wk.entries += static_cast<double>(Dinv.nonZeros());
+        return Vec(Dinv * r);
+      };
+    else if (v.kind == Variant::Additive)
+      prec = [h](const Vec& r, P::Work& wk) { return h->additive(r, wk); };
+    else {
+      h->set(v.smoother, v.cycle);
+      prec = [h](const Vec& r, P::Work& wk) { return h->apply(r, wk); };
     }
-    return it;
+    const bool flex = v.cycle == P::Cycle::K && v.kind == Variant::Cycle;
+    for (int wm = 0; wm < 2; ++wm) {
+      P::Work wk;
+      out.it[wm] = P::pcg(A, b, wm ? xw : x0, prec, lim, flex, wk);
+      out.work[wm] = wk.entries / an;
+    }
+    out.setup = v.kind == Variant::BlockJacobi ? 0 : h->setup_entries() / an;
+    out.factor = v.kind == Variant::BlockJacobi ? 0 : h->factor_entries() / an;
   };
-  const double tols[2] = {1e-4, 1e-6};
-  for (int wm = 0; wm < 2; ++wm)
-    for (int ti = 0; ti < 2; ++ti) {
-      row.it[wm][ti][0] = pcg(bj, wm, tols[ti]);
-      row.it[wm][ti][1] = pcg(additive, wm, tols[ti]);
-      row.it[wm][ti][2] = pcg([&](const Vec& r) { return vcycle(r, 1); }, wm, tols[ti]);
-      row.it[wm][ti][3] = pcg([&](const Vec& r) { return vcycle(r, 2); }, wm, tols[ti]);
+  for (const Variant& v : variants()) {
+    Result res;
+    solve(v, v.levels == 2 ? &h2 : &hm, res);
+    row.res.push_back(res);
+  }
+  for (const Sweep& sw : sweeps())
+    for (double alpha : kAlphas) {
+      Variant v = variants()[sw.variant];
+      v.smoother.alpha = alpha;
+      Result res;
+      solve(v, v.levels == 2 ? &h2 : &hm, res);
+      row.alpha.push_back(res.it[1]);
     }
   return row;
 }
 
+std::vector<int> grid_sizes(bool quick) {
+  // STAPLESIM_PRECOND_GRIDS="10,20,40" picks the sizes (the bench options have no per-suite flags).
+  if (const char* e = std::getenv("STAPLESIM_PRECOND_GRIDS")) {
+    std::vector<int> v;
+    std::stringstream ss(e);
+    std::string tok;
+    while (std::getline(ss, tok, ','))
+      if (const int x = std::atoi(tok.c_str()); x >= 4) v.push_back(x);
+    if (!v.empty()) return v;
+    std::fprintf(stderr, "  STAPLESIM_PRECOND_GRIDS=\"%s\" ignored (want e.g. 20,40,80)\n", e);
+  }
+  return quick ? std::vector<int>{10, 20} : std::vector<int>{10, 20, 40, 60, 80};
+}
+
 int run(const bench::Options& opt, nlohmann::json& j) {
   const sim::Scene base = bench::default_scene();
-  const std::vector<int> ns = opt.quick ? std::vector<int>{10, 20} : std::vector<int>{20, 40, 80};
+  const std::vector<int> ns = grid_sizes(opt.quick);
   const int settle = opt.quick ? 100 : 300;
+  const Config cfg;
   std::vector<Row> rows;
   nlohmann::json arr = nlohmann::json::array();
+  const auto& vs = variants();
   for (int n : ns) {
-    rows.push_back(measure(base, n, settle));
+    rows.push_back(measure(base, n, settle, cfg));
     const Row& r = rows.back();
-    std::fprintf(stderr, "  %2dx%-2d  zero start 1e-4: block Jacobi %d, additive %d, V(1,1) %d; solver %d\n", n, n,
-                 r.it[0][0][0], r.it[0][0][1], r.it[0][0][2], r.solver);
-    arr.push_back({{"n", n}, {"dofs", r.dofs}, {"coarse_dofs", r.coarse}, {"rho", r.rho}, {"solver_iterations", r.solver},
-                   {"zero_1e-4", r.it[0][0]}, {"zero_1e-6", r.it[0][1]}, {"warm_1e-4", r.it[1][0]},
-                   {"warm_1e-6", r.it[1][1]}});
+    std::fprintf(stderr, "  %2dx%-2d  warm 1e-4: block Jacobi %d (solver %d)", n, n, r.res[0].it[1], r.solver);
+    for (size_t k = 1; k < vs.size(); ++k) std::fprintf(stderr, ", %s %d", vs[k].name, r.res[k].it[1]);
+    std::fprintf(stderr, "\n");
+    nlohmann::json jr = {{"n", n}, {"dofs", r.dofs}, {"nnz", r.nnz}, {"rho", r.rho}, {"solver_iterations", r.solver},
+                         {"levels", r.levels}, {"coarsest_dofs", r.coarsest}, {"two_level_coarse_dofs", r.coarse}};
+    for (size_t k = 0; k < vs.size(); ++k)
+      jr["variants"][vs[k].name] = {{"zero", r.res[k].it[0]}, {"warm", r.res[k].it[1]}, {"work_zero", r.res[k].work[0]},
+                                    {"work_warm", r.res[k].work[1]}, {"setup", r.res[k].setup},
+                                    {"factor", r.res[k].factor}};
+    jr["alpha_warm"] = r.alpha;
+    arr.push_back(jr);
   }
   j["precond"] = arr;
+  // Reference sizes for ratios and exponents: 20 and the largest grid (80 in the full run).
+  size_t i20 = 0, ibig = rows.size() - 1;
+  for (size_t i = 0; i < rows.size(); ++i)
+    if (rows[i].n == 20) i20 = i;
+  const Row& a = rows[i20];
+  const Row& z = rows[ibig];
+  const std::string pair = std::to_string(z.n) + "/" + std::to_string(a.n);
   std::ostringstream md;
-  md << "Command: `staplesim bench precond" << (opt.quick ? " --quick" : "") << "`  \n" << bench::machine_line(j) << "\n\n";
+  md << "Command: `staplesim bench precond" << (opt.quick ? " --quick" : "") << "`";
+  if (std::getenv("STAPLESIM_PRECOND_GRIDS")) md << " with STAPLESIM_PRECOND_GRIDS=" << std::getenv("STAPLESIM_PRECOND_GRIDS");
+  md << "  \n" << bench::machine_line(j) << "\n\n";
   md << "The implicit Euler system of one step of two N x N limbs (K = 2, the default scene otherwise, after " << settle
-     << " settling steps), assembled as the integrator does and solved by PCG with its stop rule under three "
-        "preconditioners: the integrator's block Jacobi, an additive two-level one (2 x 2 aggregates per limb grid, "
-        "exact coarse solve) and a symmetric two-level V(nu,nu) (nu block-Jacobi sweeps with omega = 1 / rho(D^-1 A), nu = 1, 2). "
-        "Iterations to the stop rule; `solver` is the integrator's own count for the same step (warm start, 1e-4), "
-        "which the block-Jacobi warm 1e-4 column reproduces (the same algorithm on the same matrix in other bits). A feasibility measurement: the simulator does not use "
-        "the two-level preconditioners.\n\n";
-  md << "| grid | dofs | coarse dofs | rho(D^-1 A) | solver | start | tol | block Jacobi | additive two-level | "
-        "two-level V(1,1) | two-level V(2,2) |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+     << " settling steps), assembled as the integrator does, written into a sparse matrix and solved with the "
+        "integrator's stop rule (tol " << bench::fmt("%.0e", cfg.tol) << ") from a zero start and from the "
+        "integrator's warm start. Preconditioners: the integrator's block Jacobi (PCG); `2L`: two-level, 2 x 2 "
+        "aggregates of each limb's (layer, ring position) grid, Galerkin coarse operator P^T A P (piecewise-constant "
+        "P: each coarse block a sum of fine blocks), exact coarse solve at N / 2; `ML`: the aggregates aggregated "
+        "2 x 2 per level down to at most " << cfg.coarsest_dofs << " coarse unknowns, solved exactly; `V`: symmetric "
+        "V-cycle with the same smoother before and after (PCG); `K`: Notay's K-cycle, two fixed inner flexible-CG "
+        "iterations on every coarse level but the coarsest (nonlinear, so the outer method is flexible CG, FCG(1)). "
+        "Smoothers on D^-1 A (D the 3 x 3 diagonal blocks): `Jac(nu)` nu damped block-Jacobi sweeps, omega = 1 / rho; "
+        "`Chebk` Chebyshev of degree k over [1.1 rho / alpha, 1.1 rho], alpha = 10 (k - 1 products); rho per level by "
+        << cfg.power_iterations << " power iterations from a fixed start. `solver` is the integrator's own count for "
+        "the same step (warm), which the block-Jacobi warm column reproduces. A measurement: the simulator uses "
+        "none of the multilevel preconditioners.\n\n";
+  md << "| grid | dofs | nnz(A) | rho(D^-1 A) | solver | 2L coarse dofs | ML levels | ML coarsest dofs |\n"
+        "|---|---|---|---|---|---|---|---|\n";
   for (const Row& r : rows)
-    for (int wm = 0; wm < 2; ++wm)
-      for (int ti = 0; ti < 2; ++ti)
-        md << "| " << r.n << " x " << r.n << " | " << r.dofs << " | " << r.coarse << " | " << bench::fmt("%.2f", r.rho)
-           << " | " << r.solver << " | " << (wm ? "warm" : "zero") << " | " << (ti ? "1e-6" : "1e-4") << " | "
-           << r.it[wm][ti][0] << " | " << r.it[wm][ti][1] << " | " << r.it[wm][ti][2] << " | " << r.it[wm][ti][3]
-           << " |\n";
+    md << "| " << r.n << " x " << r.n << " | " << r.dofs << " | " << static_cast<long>(r.nnz) << " | "
+       << bench::fmt("%.2f", r.rho) << " | " << r.solver << " | " << r.coarse << " | " << r.levels << " | "
+       << r.coarsest << " |\n";
+  md << "\nIterations per solve, zero start / warm start:\n\n| preconditioner |";
+  for (const Row& r : rows) md << " " << r.n << " x " << r.n << " |";
+  md << " warm " << pair << " | zero " << pair << " |\n|---|";
+  for (size_t i = 0; i < rows.size() + 2; ++i) md << "---|";
+  md << "\n";
+  for (size_t k = 0; k < vs.size(); ++k) {
+    md << "| " << vs[k].name << " |";
+    for (const Row& r : rows) md << " " << r.res[k].it[0] << " / " << r.res[k].it[1] << " |";
+    auto ratio = [](int hi, int lo) { return bench::fmt("%.2f", static_cast<double>(hi) / std::max(lo, 1)); };
+    md << " " << ratio(z.res[k].it[1], a.res[k].it[1]) << " | " << ratio(z.res[k].it[0], a.res[k].it[0]) << " |\n";
+  }
+  md << "\nWork per warm solve in fine-matrix-product equivalents (entries touched / nnz(A): outer CG products and "
+        "vector operations, smoother products, D^-1, P, P^T, coarse products and the coarsest triangular solves), "
+        "then `+ setup` per step (Galerkin products, coarse D^-1, the power iterations, the coarsest LDL^T "
+        "factorisation). Exponent: log(total entries " << z.n << " / " << a.n << ") / log(dofs " << z.n << " / "
+     << a.n << "), total = solve + setup; block Jacobi's equals its iteration growth plus one.\n\n| preconditioner |";
+  for (const Row& r : rows) md << " " << r.n << " x " << r.n << " |";
+  md << " exponent solve | exponent solve + setup |\n|---|";
+  for (size_t i = 0; i < rows.size() + 2; ++i) md << "---|";
+  md << "\n";
+  for (size_t k = 0; k < vs.size(); ++k) {
+    md << "| " << vs[k].name << " |";
+    for (const Row& r : rows) md << " " << bench::fmt("%.1f", r.res[k].work[1]) << " + " << bench::fmt("%.1f", r.res[k].setup) << " |";
+    const double ld = std::log(static_cast<double>(z.dofs) / static_cast<double>(a.dofs));
+    const double es = std::log(z.res[k].work[1] * z.nnz / (a.res[k].work[1] * a.nnz)) / ld;
+    const double et = std::log((z.res[k].work[1] + z.res[k].setup) * z.nnz / ((a.res[k].work[1] + a.res[k].setup) * a.nnz)) / ld;
+    md << " " << bench::fmt("%.2f", es) << " | " << bench::fmt("%.2f", et) << " |\n";
+  }
+  md << "\nChebyshev interval sensitivity: warm iterations for alpha =";
+  for (double al : kAlphas) md << " " << al;
+  md << " (interval [1.1 rho / alpha, 1.1 rho]):\n\n| preconditioner | grid |";
+  for (double al : kAlphas) md << " alpha " << al << " |";
+  md << "\n|---|---|";
+  for (double al : kAlphas) md << (al > 0 ? "---|" : "");
+  md << "\n";
+  const size_t na = std::size(kAlphas);
+  for (size_t sidx = 0; sidx < sweeps().size(); ++sidx)
+    for (const Row& r : rows) {
+      md << "| " << vs[sweeps()[sidx].variant].name << " | " << r.n << " x " << r.n << " |";
+      for (size_t q = 0; q < na; ++q) md << " " << r.alpha[sidx * na + q] << " |";
+      md << "\n";
+    }
   std::printf("%s", md.str().c_str());
   if (!opt.results_md.empty()) bench::write_results_section(opt.results_md, "precond: two-level preconditioner feasibility", md.str());
   return 0;
 }
 
 const bench::BenchRegistrar reg{{"precond",
-                                 "CG iterations of the implicit system under block Jacobi and two-level aggregation "
-                                 "preconditioners, 20x20 ... 80x80 (feasibility, issue 16)",
+                                 "CG iterations and work of the implicit system under block Jacobi and two-level / "
+                                 "multilevel aggregation preconditioners (V- and K-cycles, Jacobi and Chebyshev "
+                                 "smoothing), 10x10 ... 80x80 (feasibility, issue 16; grid sizes: "
+                                 "STAPLESIM_PRECOND_GRIDS=20,40,80)",
                                  run}};
 
 }  // namespace
