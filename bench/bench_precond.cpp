@@ -19,11 +19,14 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <map>
+#include <memory>
+#include <tuple>
 #include <cstdio>
 #include <sstream>
 
 #include "bench/bench.hpp"
-#include "bench/precond_multigrid.hpp"
+#include "bench/precond_bench.hpp"
 #include "bench/scenarios.hpp"
 #include "bench/stepping.hpp"
 #include "sim/bending.hpp"
@@ -38,83 +41,17 @@ using Vec = Eigen::VectorXd;
 using Trip = Eigen::Triplet<double>;
 namespace I = sim::implicit;
 namespace P = bench::precond;
+using P::Config;
+using P::Result;
+using P::Row;
+using P::Variant;
+using P::variants;
+using P::sweeps;
+using P::Sweep;
+using P::kAlphas;
+using P::kPowerIts;
+using P::kPowerVariants;
 
-struct Config {
-  double tol = 1e-4;
-  int power_iterations = 10;
-  size_t coarsest_dofs = 200;
-};
-
-struct Variant {
-  enum Kind { BlockJacobi, Additive, Cycle } kind = Cycle;
-  const char* name = "";
-  int levels = 0;  // 2: two-level with an exact solve at N / 2; 0: the recursive hierarchy
-  P::Smoother smoother;
-  P::Cycle cycle = P::Cycle::V;
-};
-
-P::Smoother jac(int nu) {
-  P::Smoother s;
-  s.kind = P::Smoother::Jacobi;
-  s.degree = nu;
-  return s;
-}
-P::Smoother cheb(int k, double alpha = 10) {
-  P::Smoother s;
-  s.kind = P::Smoother::Chebyshev;
-  s.degree = k;
-  s.alpha = alpha;
-  return s;
-}
-
-const std::vector<Variant>& variants() {
-  static const std::vector<Variant> v = {
-      {Variant::BlockJacobi, "block Jacobi", 0, {}, P::Cycle::V},
-      {Variant::Additive, "2L additive", 2, {}, P::Cycle::V},
-      {Variant::Cycle, "2L V Jac(1)", 2, jac(1), P::Cycle::V},
-      {Variant::Cycle, "2L V Jac(2)", 2, jac(2), P::Cycle::V},
-      {Variant::Cycle, "2L V Cheb2", 2, cheb(2), P::Cycle::V},
-      {Variant::Cycle, "2L V Cheb3", 2, cheb(3), P::Cycle::V},
-      {Variant::Cycle, "2L V Cheb4", 2, cheb(4), P::Cycle::V},
-      {Variant::Cycle, "ML V Jac(1)", 0, jac(1), P::Cycle::V},
-      {Variant::Cycle, "ML V Cheb2", 0, cheb(2), P::Cycle::V},
-      {Variant::Cycle, "ML V Cheb3", 0, cheb(3), P::Cycle::V},
-      {Variant::Cycle, "ML V Cheb4", 0, cheb(4), P::Cycle::V},
-      {Variant::Cycle, "ML K Jac(1)", 0, jac(1), P::Cycle::K},
-      {Variant::Cycle, "ML K Jac(2)", 0, jac(2), P::Cycle::K},
-      {Variant::Cycle, "ML K Cheb2", 0, cheb(2), P::Cycle::K},
-      {Variant::Cycle, "ML K Cheb3", 0, cheb(3), P::Cycle::K},
-      {Variant::Cycle, "ML K Cheb4", 0, cheb(4), P::Cycle::K},
-  };
-  return v;
-}
-
-// Chebyshev interval sensitivity: warm counts of these variants for each alpha.
-struct Sweep {
-  size_t variant;
-};
-const double kAlphas[] = {4, 8, 15, 30};
-const std::vector<Sweep>& sweeps() {
-  static const std::vector<Sweep> s = {{5}, {9}, {14}};
-  return s;
-}
-
-struct Result {
-  int it[2] = {};        // [zero start, warm start] at cfg.tol
-  double work[2] = {};   // per solve, fine-product equivalents (cycle + outer CG)
-  double setup = 0;      // per step (hierarchy), fine-product equivalents
-  double factor = 0;     // of which the coarsest factorisation
-};
-
-struct Row {
-  int n = 0;
-  size_t dofs = 0, coarse = 0, coarsest = 0;
-  int levels = 0;
-  double rho = 0, nnz = 0;
-  int solver = 0;  // the integrator's own CG iterations for this step
-  std::vector<Result> res;
-  std::vector<int> alpha;  // [sweep][alpha] warm counts
-};
 
 void block(std::vector<Trip>& t, const std::vector<char>& pin, uint32_t a, uint32_t b, const double B[9], double s) {
   if (pin[a] || pin[b]) return;
@@ -136,7 +73,9 @@ Row measure(const sim::Scene& base, int N, int settle, const Config& cfg) {
   sim::State s = w.state();
   sim::ForceTerms terms;
   sim::bending_terms(s, terms);
-  if (sc->contact.present) {
+  // STAPLESIM_PRECOND_NOCONTACT=1 (diagnostic): the measured system without the tissue-contact
+  // stencils (the world still steps with them).
+  if (sc->contact.present && !std::getenv("STAPLESIM_PRECOND_NOCONTACT")) {
     sim::TissueContact tc;
     tc.terms(*sc, s, w.particle_radius(), w.particle_limb(), terms, nullptr, &w.model().initial_state().x);
   }
@@ -243,16 +182,30 @@ Row measure(const sim::Scene& base, int N, int settle, const Config& cfg) {
       v = u / u.norm();
     }
   }
-  P::HierarchyOptions two;
-  two.max_levels = 2;
-  two.power_iterations = cfg.power_iterations;
-  P::HierarchyOptions multi;
-  multi.coarsest_dofs = cfg.coarsest_dofs;
-  multi.power_iterations = cfg.power_iterations;
-  P::Hierarchy h2(A, Dinv, grids, two), hm(A, Dinv, grids, multi);
-  row.coarse = h2.coarsest_dofs();
-  row.levels = static_cast<int>(hm.levels().size());
-  row.coarsest = hm.coarsest_dofs();
+  std::vector<double> pos(3 * n);
+  for (size_t i = 0; i < n; ++i)
+    for (int k = 0; k < 3; ++k) pos[3 * i + k] = s.x[i][k];
+  std::map<std::tuple<int, bool, int>, std::unique_ptr<P::Hierarchy>> hs;
+  auto pick = [&](const Variant& v) {
+    auto& h = hs[{v.levels, v.rot, v.sa}];
+    if (!h) {
+      P::HierarchyOptions o;
+      if (v.levels == 2) o.max_levels = 2;
+      o.coarsest_dofs = cfg.coarsest_dofs;
+      o.power_iterations = cfg.power_iterations;
+      o.rotations = v.rot;
+      o.smooth_p = v.sa;
+      h = std::make_unique<P::Hierarchy>(A, Dinv, grids, pos, o);
+    }
+    return h.get();
+  };
+  {
+    const P::Hierarchy* h2 = pick(variants()[2]);
+    const P::Hierarchy* hm = pick(variants()[7]);
+    row.coarse = h2->coarsest_dofs();
+    row.levels = static_cast<int>(hm->levels().size());
+    row.coarsest = hm->coarsest_dofs();
+  }
   const double an = static_cast<double>(A.nonZeros());
   row.nnz = an;
 
@@ -287,17 +240,55 @@ Row measure(const sim::Scene& base, int N, int settle, const Config& cfg) {
     out.setup = v.kind == Variant::BlockJacobi ? 0 : h->setup_entries() / an;
     out.factor = v.kind == Variant::BlockJacobi ? 0 : h->factor_entries() / an;
   };
-  for (const Variant& v : variants()) {
+  if (std::getenv("STAPLESIM_PRECOND_DEBUG")) {
+    size_t nh = 0, ng = 0;
+    for (const I::Part& part : sys.part) nh += part.nh, ng += part.ng;
+    std::fprintf(stderr, "    %dx%d: %zu hinge rows, %zu general (contact) rows\n", N, N, nh, ng);
+  }
+  // STAPLESIM_PRECOND_ONLY="0,5,9" (diagnostic): measure only these variants (others report 0).
+  std::vector<char> only(variants().size(), 1);
+  if (const char* e = std::getenv("STAPLESIM_PRECOND_ONLY")) {
+    std::fill(only.begin(), only.end(), 0);
+    std::stringstream ss(e);
+    std::string tok;
+    while (std::getline(ss, tok, ','))
+      if (const size_t k = static_cast<size_t>(std::atoi(tok.c_str())); k < only.size()) only[k] = 1;
+  }
+  for (size_t vi = 0; vi < variants().size(); ++vi) {
+    const Variant& v = variants()[vi];
     Result res;
-    solve(v, v.levels == 2 ? &h2 : &hm, res);
+    if (!only[vi]) {
+      row.res.push_back(res);
+      continue;
+    }
+    solve(v, pick(v), res);
     row.res.push_back(res);
   }
+  for (size_t pv : kPowerVariants)
+    for (int its : kPowerIts) {
+      Result res;
+      if (only[pv]) {
+        const Variant& v = variants()[pv];
+        P::HierarchyOptions o;
+        o.coarsest_dofs = cfg.coarsest_dofs;
+        o.power_iterations = its;
+        o.rotations = v.rot;
+        o.smooth_p = v.sa;
+        P::Hierarchy h(A, Dinv, grids, pos, o);
+        solve(v, &h, res);
+      }
+      row.power.push_back(res);
+    }
   for (const Sweep& sw : sweeps())
     for (double alpha : kAlphas) {
+      if (!only[sw.variant]) {
+        row.alpha.push_back(0);
+        continue;
+      }
       Variant v = variants()[sw.variant];
       v.smoother.alpha = alpha;
       Result res;
-      solve(v, v.levels == 2 ? &h2 : &hm, res);
+      solve(v, pick(v), res);
       row.alpha.push_back(res.it[1]);
     }
   return row;
@@ -341,81 +332,9 @@ int run(const bench::Options& opt, nlohmann::json& j) {
     arr.push_back(jr);
   }
   j["precond"] = arr;
-  // Reference sizes for ratios and exponents: 20 and the largest grid (80 in the full run).
-  size_t i20 = 0, ibig = rows.size() - 1;
-  for (size_t i = 0; i < rows.size(); ++i)
-    if (rows[i].n == 20) i20 = i;
-  const Row& a = rows[i20];
-  const Row& z = rows[ibig];
-  const std::string pair = std::to_string(z.n) + "/" + std::to_string(a.n);
-  std::ostringstream md;
-  md << "Command: `staplesim bench precond" << (opt.quick ? " --quick" : "") << "`";
-  if (std::getenv("STAPLESIM_PRECOND_GRIDS")) md << " with STAPLESIM_PRECOND_GRIDS=" << std::getenv("STAPLESIM_PRECOND_GRIDS");
-  md << "  \n" << bench::machine_line(j) << "\n\n";
-  md << "The implicit Euler system of one step of two N x N limbs (K = 2, the default scene otherwise, after " << settle
-     << " settling steps), assembled as the integrator does, written into a sparse matrix and solved with the "
-        "integrator's stop rule (tol " << bench::fmt("%.0e", cfg.tol) << ") from a zero start and from the "
-        "integrator's warm start. Preconditioners: the integrator's block Jacobi (PCG); `2L`: two-level, 2 x 2 "
-        "aggregates of each limb's (layer, ring position) grid, Galerkin coarse operator P^T A P (piecewise-constant "
-        "P: each coarse block a sum of fine blocks), exact coarse solve at N / 2; `ML`: the aggregates aggregated "
-        "2 x 2 per level down to at most " << cfg.coarsest_dofs << " coarse unknowns, solved exactly; `V`: symmetric "
-        "V-cycle with the same smoother before and after (PCG); `K`: Notay's K-cycle, two fixed inner flexible-CG "
-        "iterations on every coarse level but the coarsest (nonlinear, so the outer method is flexible CG, FCG(1)). "
-        "Smoothers on D^-1 A (D the 3 x 3 diagonal blocks): `Jac(nu)` nu damped block-Jacobi sweeps, omega = 1 / rho; "
-        "`Chebk` Chebyshev of degree k over [1.1 rho / alpha, 1.1 rho], alpha = 10 (k - 1 products); rho per level by "
-        << cfg.power_iterations << " power iterations from a fixed start. `solver` is the integrator's own count for "
-        "the same step (warm), which the block-Jacobi warm column reproduces. A measurement: the simulator uses "
-        "none of the multilevel preconditioners.\n\n";
-  md << "| grid | dofs | nnz(A) | rho(D^-1 A) | solver | 2L coarse dofs | ML levels | ML coarsest dofs |\n"
-        "|---|---|---|---|---|---|---|---|\n";
-  for (const Row& r : rows)
-    md << "| " << r.n << " x " << r.n << " | " << r.dofs << " | " << static_cast<long>(r.nnz) << " | "
-       << bench::fmt("%.2f", r.rho) << " | " << r.solver << " | " << r.coarse << " | " << r.levels << " | "
-       << r.coarsest << " |\n";
-  md << "\nIterations per solve, zero start / warm start:\n\n| preconditioner |";
-  for (const Row& r : rows) md << " " << r.n << " x " << r.n << " |";
-  md << " warm " << pair << " | zero " << pair << " |\n|---|";
-  for (size_t i = 0; i < rows.size() + 2; ++i) md << "---|";
-  md << "\n";
-  for (size_t k = 0; k < vs.size(); ++k) {
-    md << "| " << vs[k].name << " |";
-    for (const Row& r : rows) md << " " << r.res[k].it[0] << " / " << r.res[k].it[1] << " |";
-    auto ratio = [](int hi, int lo) { return bench::fmt("%.2f", static_cast<double>(hi) / std::max(lo, 1)); };
-    md << " " << ratio(z.res[k].it[1], a.res[k].it[1]) << " | " << ratio(z.res[k].it[0], a.res[k].it[0]) << " |\n";
-  }
-  md << "\nWork per warm solve in fine-matrix-product equivalents (entries touched / nnz(A): outer CG products and "
-        "vector operations, smoother products, D^-1, P, P^T, coarse products and the coarsest triangular solves), "
-        "then `+ setup` per step (Galerkin products, coarse D^-1, the power iterations, the coarsest LDL^T "
-        "factorisation). Exponent: log(total entries " << z.n << " / " << a.n << ") / log(dofs " << z.n << " / "
-     << a.n << "), total = solve + setup; block Jacobi's equals its iteration growth plus one.\n\n| preconditioner |";
-  for (const Row& r : rows) md << " " << r.n << " x " << r.n << " |";
-  md << " exponent solve | exponent solve + setup |\n|---|";
-  for (size_t i = 0; i < rows.size() + 2; ++i) md << "---|";
-  md << "\n";
-  for (size_t k = 0; k < vs.size(); ++k) {
-    md << "| " << vs[k].name << " |";
-    for (const Row& r : rows) md << " " << bench::fmt("%.1f", r.res[k].work[1]) << " + " << bench::fmt("%.1f", r.res[k].setup) << " |";
-    const double ld = std::log(static_cast<double>(z.dofs) / static_cast<double>(a.dofs));
-    const double es = std::log(z.res[k].work[1] * z.nnz / (a.res[k].work[1] * a.nnz)) / ld;
-    const double et = std::log((z.res[k].work[1] + z.res[k].setup) * z.nnz / ((a.res[k].work[1] + a.res[k].setup) * a.nnz)) / ld;
-    md << " " << bench::fmt("%.2f", es) << " | " << bench::fmt("%.2f", et) << " |\n";
-  }
-  md << "\nChebyshev interval sensitivity: warm iterations for alpha =";
-  for (double al : kAlphas) md << " " << al;
-  md << " (interval [1.1 rho / alpha, 1.1 rho]):\n\n| preconditioner | grid |";
-  for (double al : kAlphas) md << " alpha " << al << " |";
-  md << "\n|---|---|";
-  for (double al : kAlphas) md << (al > 0 ? "---|" : "");
-  md << "\n";
-  const size_t na = std::size(kAlphas);
-  for (size_t sidx = 0; sidx < sweeps().size(); ++sidx)
-    for (const Row& r : rows) {
-      md << "| " << vs[sweeps()[sidx].variant].name << " | " << r.n << " x " << r.n << " |";
-      for (size_t q = 0; q < na; ++q) md << " " << r.alpha[sidx * na + q] << " |";
-      md << "\n";
-    }
-  std::printf("%s", md.str().c_str());
-  if (!opt.results_md.empty()) bench::write_results_section(opt.results_md, "precond: two-level preconditioner feasibility", md.str());
+  const std::string md = report(rows, cfg, settle, opt, j);
+  std::printf("%s", md.c_str());
+  if (!opt.results_md.empty()) bench::write_results_section(opt.results_md, "precond: two-level preconditioner feasibility", md);
   return 0;
 }
 

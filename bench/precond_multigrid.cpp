@@ -17,35 +17,60 @@ using Trip = Eigen::Triplet<double>;
 double nnz(const SpMat& m) { return static_cast<double>(m.nonZeros()); }
 
 // Inverse 3 x 3 diagonal blocks of A (every node of a coarse level is free).
-SpMat block_diag_inverse(const SpMat& A) {
-  const Eigen::Index n = A.rows() / 3;
+SpMat block_diag_inverse(const SpMat& A, int bs) {
+  const Eigen::Index n = A.rows() / bs;
   std::vector<Trip> t;
-  t.reserve(9 * n);
+  t.reserve(bs * bs * n);
   for (Eigen::Index i = 0; i < n; ++i) {
-    Eigen::Matrix3d B;
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) B(r, c) = A.coeff(3 * i + r, 3 * i + c);
-    const Eigen::Matrix3d Bi = B.inverse();
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) t.emplace_back(3 * i + r, 3 * i + c, Bi(r, c));
+    Eigen::MatrixXd B(bs, bs);
+    for (int r = 0; r < bs; ++r)
+      for (int c = 0; c < bs; ++c) B(r, c) = A.coeff(bs * i + r, bs * i + c);
+    const Eigen::MatrixXd Bi = B.ldlt().solve(Eigen::MatrixXd::Identity(bs, bs));
+    for (int r = 0; r < bs; ++r)
+      for (int c = 0; c < bs; ++c) t.emplace_back(bs * i + r, bs * i + c, Bi(r, c));
   }
   SpMat D(A.rows(), A.cols());
   D.setFromTriplets(t.begin(), t.end());
   return D;
 }
 
+double power_rho(const SpMat& A, const SpMat& Dinv, int its) {
+  // Power iteration on D^-1 A from a fixed pseudo-random vector (an LCG; the constant vector is
+  // nearly a rigid mode, poor in the top eigenvectors).
+  Vec v(A.rows());
+  uint64_t st = 88172645463325252ull;
+  for (Eigen::Index i = 0; i < v.size(); ++i) {
+    st = st * 6364136223846793005ull + 1442695040888963407ull;
+    v[i] = static_cast<double>(st >> 11) * (1.0 / 9007199254740992.0) - 0.5;
+  }
+  double rho = 0;
+  for (int it = 0; it < its; ++it) {
+    const Vec u = Dinv * (A * v);
+    rho = u.norm() / v.norm();
+    v = u / u.norm();
+  }
+  return rho;
+}
+
 }  // namespace
 
-Hierarchy::Hierarchy(const SpMat& A0, const SpMat& D0inv, std::vector<Grid> grids0, const HierarchyOptions& o) {
+Hierarchy::Hierarchy(const SpMat& A0, const SpMat& D0inv, std::vector<Grid> grids0, std::vector<double> pos0,
+                     const HierarchyOptions& o) {
   lnnz_ = nnz(A0);
   lv_.emplace_back();
   lv_[0].A = A0;
   lv_[0].Dinv = D0inv;
   lv_[0].grids = std::move(grids0);
   lv_[0].dim = static_cast<size_t>(A0.rows());
+  lv_[0].bs = 3;
+  lv_[0].pos = std::move(pos0);
+  lv_[0].rot_live.assign(lv_[0].dim / 3, 0);
+  const int cbs = o.rotations ? 6 : 3;
   while (static_cast<int>(lv_.size()) < o.max_levels && lv_.back().dim > o.coarsest_dofs) {
     Level& f = lv_.back();
+    const int fbs = f.bs;
     Level c;
+    c.bs = cbs;
     int nc = 0;
     std::vector<Trip> pt;
     for (const Grid& g : f.grids) {
@@ -55,48 +80,93 @@ Hierarchy::Hierarchy(const SpMat& A0, const SpMat& D0inv, std::vector<Grid> grid
       cg.node.assign(static_cast<size_t>(cg.rows) * cg.cols, -1);
       for (int i = 0; i < cg.rows; ++i)
         for (int j = 0; j < cg.cols; ++j) {
-          int id = -1;
+          int ch[4], m = 0;
           for (int di = 0; di < 2; ++di)
             for (int dj = 0; dj < 2; ++dj) {
               const int fi = 2 * i + di, fj = 2 * j + dj;
               if (fi >= g.rows || fj >= g.cols) continue;
               const int fn = g.node[static_cast<size_t>(fi) * g.cols + fj];
-              if (fn < 0) continue;
-              if (id < 0) id = nc++;
-              for (int k = 0; k < 3; ++k) pt.emplace_back(3 * fn + k, 3 * id + k, 1.0);
+              if (fn >= 0) ch[m++] = fn;
             }
+          if (m == 0) continue;
+          const int id = nc++;
           cg.node[static_cast<size_t>(i) * cg.cols + j] = id;
+          double cen[3] = {0, 0, 0};
+          for (int q = 0; q < m; ++q)
+            for (int k = 0; k < 3; ++k) cen[k] += f.pos[3 * ch[q] + k] / m;
+          for (int k = 0; k < 3; ++k) c.pos.push_back(cen[k]);
+          // Rotations are live with three children (not collinear on a grid) or a live child rotation.
+          bool live = false;
+          if (cbs == 6) {
+            live = m >= 3;
+            for (int q = 0; q < m; ++q) live = live || (fbs == 6 && f.rot_live[ch[q]]);
+          }
+          c.rot_live.push_back(live ? 1 : 0);
+          for (int q = 0; q < m; ++q) {
+            const int fn = ch[q];
+            for (int k = 0; k < 3; ++k) pt.emplace_back(fbs * fn + k, cbs * id + k, 1.0);
+            if (!live) continue;
+            const double d[3] = {f.pos[3 * fn] - cen[0], f.pos[3 * fn + 1] - cen[1], f.pos[3 * fn + 2] - cen[2]};
+            // displacement w x d: rows (x, y, z), columns (wx, wy, wz) at cbs * id + 3.
+            const int r0 = fbs * fn, c0 = cbs * id + 3;
+            pt.emplace_back(r0 + 0, c0 + 1, d[2]);
+            pt.emplace_back(r0 + 0, c0 + 2, -d[1]);
+            pt.emplace_back(r0 + 1, c0 + 2, d[0]);
+            pt.emplace_back(r0 + 1, c0 + 0, -d[2]);
+            pt.emplace_back(r0 + 2, c0 + 0, d[1]);
+            pt.emplace_back(r0 + 2, c0 + 1, -d[0]);
+            if (fbs == 6 && f.rot_live[fn])
+              for (int k = 0; k < 3; ++k) pt.emplace_back(r0 + 3 + k, c0 + k, 1.0);
+          }
         }
       c.grids.push_back(std::move(cg));
     }
-    f.P = SpMat(static_cast<Eigen::Index>(f.dim), 3 * nc);
+    f.P = SpMat(static_cast<Eigen::Index>(f.dim), cbs * nc);
     f.P.setFromTriplets(pt.begin(), pt.end());
+    double psmooth = 0;  // setup entries of the prolongator smoothing
+    if (o.smooth_p > 0) {
+      // Smoothed aggregation: P = (I - omega D^-1 A)^k P_tent, omega = 4 / (3 rho(D^-1 A)).
+      const double rho = power_rho(f.A, f.Dinv, o.power_iterations);
+      psmooth += o.power_iterations * (nnz(f.A) + nnz(f.Dinv) + 3.0 * f.dim);
+      const double om = 4.0 / (3.0 * rho);
+      for (int k = 0; k < o.smooth_p; ++k) {
+        const double prow = nnz(f.P) / static_cast<double>(f.dim);
+        SpMat DA = f.Dinv * f.A;
+        f.P = SpMat(f.P - om * SpMat(DA * f.P));
+        f.P.prune(0.0);
+        psmooth += prow * (nnz(f.A) + nnz(f.Dinv));
+      }
+    }
     f.Pt = f.P.transpose();
-    // Galerkin: with piecewise-constant P every coarse block is a sum of fine blocks (one add per
-    // fine entry).
     c.A = SpMat(f.Pt * f.A * f.P);
+    // Dead rotation dofs (no P column) get an identity row so A_c stays definite.
+    for (int q = 0; q < nc; ++q)
+      if (cbs == 6 && !c.rot_live[q])
+        for (int k = 3; k < 6; ++k) c.A.coeffRef(6 * q + k, 6 * q + k) = 1;
     c.A.makeCompressed();
-    setup_ += nnz(f.A);
-    c.Dinv = block_diag_inverse(c.A);
+    // Galerkin cost: with piecewise-constant P every coarse block is a sum of fine blocks (one add
+    // per fine entry); with rotation columns about (entries per P row) multiply-adds per fine entry,
+    // twice (A P, then P^T (A P)).
+    const double prow = nnz(f.P) / static_cast<double>(f.dim);
+    setup_ += (cbs == 3 && fbs == 3 && o.smooth_p == 0 ? nnz(f.A) : 2 * prow * nnz(f.A)) + psmooth;
+    c.Dinv = block_diag_inverse(c.A, cbs);
     setup_ += 4 * nnz(c.Dinv);
-    c.dim = static_cast<size_t>(3 * nc);
+    c.dim = static_cast<size_t>(cbs * nc);
     lv_.push_back(std::move(c));
   }
-  for (Level& L : lv_) {  // power iteration on D^-1 A from a fixed start
-    // Start: a fixed pseudo-random vector (an LCG; the constant vector is nearly a rigid mode,
-    // poor in the top eigenvectors).
-    Vec v(static_cast<Eigen::Index>(L.dim));
-    uint64_t st = 88172645463325252ull;
-    for (Eigen::Index i = 0; i < v.size(); ++i) {
-      st = st * 6364136223846793005ull + 1442695040888963407ull;
-      v[i] = static_cast<double>(st >> 11) * (1.0 / 9007199254740992.0) - 0.5;
+  for (Level& L : lv_) {
+    if (o.power_iterations > 0) {
+      L.rho = power_rho(L.A, L.Dinv, o.power_iterations);
+      rho_work_ += o.power_iterations * (nnz(L.A) + nnz(L.Dinv) + 3.0 * L.dim);
+    } else {
+      // Upper bound ||D^-1 A||_inf: one pass, each entry of A times a block row of D^-1.
+      const SpMat DA = L.Dinv * L.A;
+      Vec rs = Vec::Zero(DA.rows());
+      for (Eigen::Index j = 0; j < DA.outerSize(); ++j)
+        for (SpMat::InnerIterator it(DA, j); it; ++it) rs[it.row()] += std::abs(it.value());
+      L.rho = rs.maxCoeff();
+      rho_work_ += L.bs * nnz(L.A);
     }
-    for (int it = 0; it < o.power_iterations; ++it) {
-      const Vec u = L.Dinv * (L.A * v);
-      L.rho = u.norm() / v.norm();
-      v = u / u.norm();
-    }
-    rho_work_ += o.power_iterations * (nnz(L.A) + nnz(L.Dinv) + 3.0 * L.dim);
   }
   setup_ += rho_work_;
   if (std::getenv("STAPLESIM_PRECOND_DEBUG"))

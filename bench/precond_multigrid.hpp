@@ -36,6 +36,9 @@ struct Level {
   SpMat A, Dinv, P, Pt;  // P: this level -> next (empty on the coarsest)
   std::vector<Grid> grids;
   size_t dim = 0;
+  int bs = 3;                 // unknowns per node: 3 (translations) or 6 (and rotations)
+  std::vector<double> pos;    // node positions (3 per node): particles, then aggregate centroids
+  std::vector<char> rot_live; // per node: rotation unknowns coupled (bs = 6)
   double rho = 0;  // power-iteration estimate of rho(D^-1 A)
 };
 
@@ -51,14 +54,22 @@ enum class Cycle { V, K };
 struct HierarchyOptions {
   int max_levels = 20;        // 2 = the two-level method with an exact solve at N / 2
   size_t coarsest_dofs = 200;
-  int power_iterations = 10;  // per level, for rho(D^-1 A)
+  int power_iterations = 10;  // per level, for rho(D^-1 A); 0: the bound ||D^-1 A||_inf instead
+  // Coarse nodes carry the 3 translations and 3 infinitesimal rotations about the aggregate
+  // centroid (the rigid-body modes of smoothed-aggregation elasticity, unsmoothed): bending
+  // modes are locally rotations, which piecewise-constant aggregates cannot represent.
+  bool rotations = false;
+  // Smoothed aggregation: P = (I - 4 / (3 rho) D^-1 A)^smooth_p P_tent on every level (0: plain).
+  int smooth_p = 0;
 };
 
 class Hierarchy {
  public:
   // A0: the fine matrix (pinned rows identity); D0inv: the integrator's block-Jacobi inverse (zero
   // on pinned rows); grids0: particle index per limb grid cell (-1 = pinned).
-  Hierarchy(const SpMat& A0, const SpMat& D0inv, std::vector<Grid> grids0, const HierarchyOptions& o);
+  // pos0: particle positions (3 per particle), for the rotation columns.
+  Hierarchy(const SpMat& A0, const SpMat& D0inv, std::vector<Grid> grids0, std::vector<double> pos0,
+            const HierarchyOptions& o);
 
   const std::vector<Level>& levels() const { return lv_; }
   double setup_entries() const { return setup_; }       // Galerkin products, D^-1, rho, factorisation

@@ -1,0 +1,105 @@
+// The Markdown section of `staplesim bench precond` (see bench_precond.cpp).
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <iterator>
+#include <sstream>
+
+#include "bench/precond_bench.hpp"
+#include "bench/scenarios.hpp"
+
+namespace bench::precond {
+
+std::string report(const std::vector<Row>& rows, const Config& cfg, int settle, const Options& opt, const nlohmann::json& j) {
+  const auto& vs = variants();
+  // Reference sizes for ratios and exponents: 20 and the largest grid (80 in the full run).
+  size_t i20 = 0, ibig = rows.size() - 1;
+  for (size_t i = 0; i < rows.size(); ++i)
+    if (rows[i].n == 20) i20 = i;
+  const Row& a = rows[i20];
+  const Row& z = rows[ibig];
+  const std::string pair = std::to_string(z.n) + "/" + std::to_string(a.n);
+  std::ostringstream md;
+  md << "Command: `staplesim bench precond" << (opt.quick ? " --quick" : "") << "`";
+  if (std::getenv("STAPLESIM_PRECOND_GRIDS")) md << " with STAPLESIM_PRECOND_GRIDS=" << std::getenv("STAPLESIM_PRECOND_GRIDS");
+  md << "  \n" << bench::machine_line(j) << "\n\n";
+  md << "The implicit Euler system of one step of two N x N limbs (K = 2, the default scene otherwise, after " << settle
+     << " settling steps), assembled as the integrator does, written into a sparse matrix and solved with the "
+        "integrator's stop rule (tol " << bench::fmt("%.0e", cfg.tol) << ") from a zero start and from the "
+        "integrator's warm start. Preconditioners: the integrator's block Jacobi (PCG); `2L`: two-level, 2 x 2 "
+        "aggregates of each limb's (layer, ring position) grid, Galerkin coarse operator P^T A P (piecewise-constant "
+        "P: each coarse block a sum of fine blocks), exact coarse solve at N / 2; `ML`: the aggregates aggregated "
+        "2 x 2 per level down to at most " << cfg.coarsest_dofs << " coarse unknowns, solved exactly; `V`: symmetric "
+        "V-cycle with the same smoother before and after (PCG); `K`: Notay's K-cycle, two fixed inner flexible-CG "
+        "iterations on every coarse level but the coarsest (nonlinear, so the outer method is flexible CG, FCG(1)). "
+        "Smoothers on D^-1 A (D the 3 x 3 diagonal blocks): `Jac(nu)` nu damped block-Jacobi sweeps, omega = 1 / rho; "
+        "`Chebk` Chebyshev of degree k over [1.1 rho / alpha, 1.1 rho], alpha = 10 (k - 1 products); rho per level by "
+        << cfg.power_iterations << " power iterations from a fixed start. `solver` is the integrator's own count for "
+        "the same step (warm), which the block-Jacobi warm column reproduces. A measurement: the simulator uses "
+        "none of the multilevel preconditioners.\n\n";
+  md << "| grid | dofs | nnz(A) | rho(D^-1 A) | solver | 2L coarse dofs | ML levels | ML coarsest dofs |\n"
+        "|---|---|---|---|---|---|---|---|\n";
+  for (const Row& r : rows)
+    md << "| " << r.n << " x " << r.n << " | " << r.dofs << " | " << static_cast<long>(r.nnz) << " | "
+       << bench::fmt("%.2f", r.rho) << " | " << r.solver << " | " << r.coarse << " | " << r.levels << " | "
+       << r.coarsest << " |\n";
+  md << "\nIterations per solve, zero start / warm start:\n\n| preconditioner |";
+  for (const Row& r : rows) md << " " << r.n << " x " << r.n << " |";
+  md << " warm " << pair << " | zero " << pair << " |\n|---|";
+  for (size_t i = 0; i < rows.size() + 2; ++i) md << "---|";
+  md << "\n";
+  for (size_t k = 0; k < vs.size(); ++k) {
+    md << "| " << vs[k].name << " |";
+    for (const Row& r : rows) md << " " << r.res[k].it[0] << " / " << r.res[k].it[1] << " |";
+    auto ratio = [](int hi, int lo) { return bench::fmt("%.2f", static_cast<double>(hi) / std::max(lo, 1)); };
+    md << " " << ratio(z.res[k].it[1], a.res[k].it[1]) << " | " << ratio(z.res[k].it[0], a.res[k].it[0]) << " |\n";
+  }
+  md << "\nWork per warm solve in fine-matrix-product equivalents (entries touched / nnz(A): outer CG products and "
+        "vector operations, smoother products, D^-1, P, P^T, coarse products and the coarsest triangular solves), "
+        "then `+ setup` per step (Galerkin products, coarse D^-1, the power iterations, the coarsest LDL^T "
+        "factorisation). Exponent: log(total entries " << z.n << " / " << a.n << ") / log(dofs " << z.n << " / "
+     << a.n << "), total = solve + setup; block Jacobi's equals its iteration growth plus one.\n\n| preconditioner |";
+  for (const Row& r : rows) md << " " << r.n << " x " << r.n << " |";
+  md << " exponent solve | exponent solve + setup |\n|---|";
+  for (size_t i = 0; i < rows.size() + 2; ++i) md << "---|";
+  md << "\n";
+  for (size_t k = 0; k < vs.size(); ++k) {
+    md << "| " << vs[k].name << " |";
+    for (const Row& r : rows) md << " " << bench::fmt("%.1f", r.res[k].work[1]) << " + " << bench::fmt("%.1f", r.res[k].setup) << " |";
+    const double ld = std::log(static_cast<double>(z.dofs) / static_cast<double>(a.dofs));
+    const double es = std::log(z.res[k].work[1] * z.nnz / (a.res[k].work[1] * a.nnz)) / ld;
+    const double et = std::log((z.res[k].work[1] + z.res[k].setup) * z.nnz / ((a.res[k].work[1] + a.res[k].setup) * a.nnz)) / ld;
+    md << " " << bench::fmt("%.2f", es) << " | " << bench::fmt("%.2f", et) << " |\n";
+  }
+  md << "\nChebyshev interval sensitivity: warm iterations for alpha =";
+  for (double al : kAlphas) md << " " << al;
+  md << " (interval [1.1 rho / alpha, 1.1 rho]):\n\n| preconditioner | grid |";
+  for (double al : kAlphas) md << " alpha " << al << " |";
+  md << "\n|---|---|";
+  for (double al : kAlphas) md << (al > 0 ? "---|" : "");
+  md << "\n";
+  const size_t na = std::size(kAlphas);
+  for (size_t sidx = 0; sidx < sweeps().size(); ++sidx)
+    for (const Row& r : rows) {
+      md << "| " << vs[sweeps()[sidx].variant].name << " | " << r.n << " x " << r.n << " |";
+      for (size_t q = 0; q < na; ++q) md << " " << r.alpha[sidx * na + q] << " |";
+      md << "\n";
+    }
+  md << "\nPower iterations per level for rho (the Chebyshev interval and omega): warm iterations, and setup per "
+        "step in fine-product equivalents (of which the power iterations are most):\n\n| preconditioner | grid |";
+  for (int its : kPowerIts) md << " " << (its ? std::to_string(its) + " its" : std::string("inf-norm bound")) << " |";
+  md << "\n|---|---|";
+  for (size_t q = 0; q < std::size(kPowerIts); ++q) md << "---|";
+  md << "\n";
+  const size_t np = std::size(kPowerIts);
+  for (size_t pv = 0; pv < std::size(kPowerVariants); ++pv)
+    for (const Row& r : rows) {
+      md << "| " << vs[kPowerVariants[pv]].name << " | " << r.n << " x " << r.n << " |";
+      for (size_t q = 0; q < np; ++q)
+        md << " " << r.power[pv * np + q].it[1] << " (" << bench::fmt("%.1f", r.power[pv * np + q].setup) << ") |";
+      md << "\n";
+    }
+  return md.str();
+}
+
+}  // namespace bench::precond
