@@ -1,19 +1,17 @@
 // staplesim bench precond: a feasibility measurement for issue 16's preconditioner, not a solver
 // the simulator uses. The implicit Euler system of one step (sim/implicit_system.hpp, assembled
 // exactly as the integrator does) is written out as an Eigen sparse matrix and solved by
-// preconditioned CG with the integrator's stop rule (|r| < tol max(|b|, |dt M g|)) under three
-// preconditioners:
-//   block Jacobi        the integrator's own (inverse 3 x 3 diagonal blocks, sys.pre);
-//   additive two-level  z = D^-1 r + P A_c^-1 P^T r;
-//   two-level V(nu,nu)  nu damped block-Jacobi sweeps (omega = 1 / rho(D^-1 A)), coarse correction,
-//                       nu sweeps again (symmetric, so CG may use it), nu = 1 and 2,
-// with P the piecewise-constant prolongation onto 2 x 2 aggregates of each limb's (layer, ring
-// position) grid and A_c = P^T A P solved exactly (Eigen's SimplicialLDLT). Counts are taken from a
-// zero start and from the integrator's warm start (the previous step's dv); the block-Jacobi warm
-// count is shown beside the integrator's own count for the same step.
-// What it answers: whether an aggregation hierarchy keeps the iteration count flat as the grid grows
-// (block Jacobi grows like N); what it does not: the cost of a per-step coarse factorisation (an
-// exact coarse solve at N / 2 is far too dear, which is why a real implementation needs more levels).
+// preconditioned CG with the integrator's stop rule (|r| < tol max(|b|, |dt M g|)) under the
+// integrator's block Jacobi and a family of aggregation multigrid preconditioners
+// (bench/precond_multigrid.hpp): two-level (exact solve at N / 2) and recursive (2 x 2 aggregates
+// per level down to <= 200 unknowns), V- and K-cycles (the K-cycle with flexible CG), damped
+// block-Jacobi and Chebyshev smoothing, piecewise-constant, rotation-enriched and smoothed
+// prolongation, all with Galerkin coarse operators. Counts from a zero start and from the
+// integrator's warm start; work in fine-matrix-product equivalents (precond_report.cpp).
+// What it answers: whether a hierarchy keeps the CG count within 2x from 20 x 20 to 80 x 80 and at
+// what work per solve. Grid sizes: STAPLESIM_PRECOND_GRIDS=20,40,80 (default 10,20,40,60,80;
+// --quick 10,20). Diagnostics: STAPLESIM_PRECOND_ONLY=<variant indices>, STAPLESIM_PRECOND_NOCONTACT=1
+// (the system without the tissue-contact stencils), STAPLESIM_PRECOND_DEBUG=1 (levels, rho).
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
 #include <algorithm>
@@ -75,7 +73,8 @@ Row measure(const sim::Scene& base, int N, int settle, const Config& cfg) {
   sim::bending_terms(s, terms);
   // STAPLESIM_PRECOND_NOCONTACT=1 (diagnostic): the measured system without the tissue-contact
   // stencils (the world still steps with them).
-  if (sc->contact.present && !std::getenv("STAPLESIM_PRECOND_NOCONTACT")) {
+  const char* nocontact = std::getenv("STAPLESIM_PRECOND_NOCONTACT");
+  if (sc->contact.present && !(nocontact && *nocontact && *nocontact != '0')) {
     sim::TissueContact tc;
     tc.terms(*sc, s, w.particle_radius(), w.particle_limb(), terms, nullptr, &w.model().initial_state().x);
   }
