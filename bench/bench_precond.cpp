@@ -184,9 +184,9 @@ Row measure(const sim::Scene& base, int N, int settle, const Config& cfg) {
   std::vector<double> pos(3 * n);
   for (size_t i = 0; i < n; ++i)
     for (int k = 0; k < 3; ++k) pos[3 * i + k] = s.x[i][k];
-  std::map<std::tuple<int, bool, int>, std::unique_ptr<P::Hierarchy>> hs;
+  std::map<std::tuple<int, bool, int, bool, int, int>, std::unique_ptr<P::Hierarchy>> hs;
   auto pick = [&](const Variant& v) {
-    auto& h = hs[{v.levels, v.rot, v.sa}];
+    auto& h = hs[{v.levels, v.rot, v.sa, v.checker, v.ai, v.aj}];
     if (!h) {
       P::HierarchyOptions o;
       if (v.levels == 2) o.max_levels = 2;
@@ -194,6 +194,9 @@ Row measure(const sim::Scene& base, int N, int settle, const Config& cfg) {
       o.power_iterations = cfg.power_iterations;
       o.rotations = v.rot;
       o.smooth_p = v.sa;
+      o.checker = v.checker;
+      o.ai = v.ai;
+      o.aj = v.aj;
       h = std::make_unique<P::Hierarchy>(A, Dinv, grids, pos, o);
     }
     return h.get();
@@ -253,6 +256,60 @@ Row measure(const sim::Scene& base, int N, int settle, const Config& cfg) {
     while (std::getline(ss, tok, ','))
       if (const size_t k = static_cast<size_t>(std::atoi(tok.c_str())); k < only.size()) only[k] = 1;
   }
+  // STAPLESIM_PRECOND_MODES=<variant index> (diagnostic): where the error sits after 4 iterations of
+  // that variant from a zero start (exact solution by a sparse LDL^T of A): energy fractions of the
+  // error field per limb grid under the sign modulations 1, (-1)^i, (-1)^j, (-1)^(i+j), each after a
+  // 2 x 2 average (a large fraction = the error is smooth after that modulation), split into the
+  // component along the local surface normal and the tangential rest.
+  if (const char* e = std::getenv("STAPLESIM_PRECOND_MODES")) {
+    const Variant& v = variants()[static_cast<size_t>(std::atoi(e))];
+    P::Hierarchy* h = pick(v);
+    h->set(v.smoother, v.cycle);
+    Eigen::SimplicialLDLT<SpMat> full(A);
+    const Vec xs = full.solve(b);
+    for (int k : {2, 4, 8}) {
+      Vec xk;
+      P::Work wk;
+      P::pcg(A, b, x0, [h](const Vec& r, P::Work& w2) { return h->apply(r, w2); }, 0.0, v.cycle == P::Cycle::K, wk, k, &xk);
+      const Vec err = xs - xk;
+      double tot[2] = {0, 0}, sm[2][4] = {};
+      for (const sim::LimbLayout& L : w.limbs()) {
+        auto at = [&](int i, int j) { return L.particle(i, j); };
+        for (int i = 0; i + 1 < L.layers; i += 2)
+          for (int j = 0; j + 1 < L.per_layer; j += 2) {
+            // normal of the 2 x 2 cell
+            const sim::Vec3 a = s.x[at(i + 1, j)] - s.x[at(i, j)], c = s.x[at(i, j + 1)] - s.x[at(i, j)];
+            sim::Vec3 nrm{a[1] * c[2] - a[2] * c[1], a[2] * c[0] - a[0] * c[2], a[0] * c[1] - a[1] * c[0]};
+            const double nn = std::sqrt(sim::norm2(nrm));
+            for (int q = 0; q < 3; ++q) nrm[q] /= nn;
+            for (int mo = 0; mo < 4; ++mo) {
+              double avg[2][3] = {};
+              for (int di = 0; di < 2; ++di)
+                for (int dj = 0; dj < 2; ++dj) {
+                  const uint32_t p = at(i + di, j + dj);
+                  const double sg = ((mo & 1) && di ? -1 : 1) * ((mo & 2) && dj ? -1 : 1);
+                  double en = 0;
+                  for (int q = 0; q < 3; ++q) en += err[3 * p + q] * nrm[q];
+                  for (int q = 0; q < 3; ++q) {
+                    avg[0][q] += 0.25 * sg * en * nrm[q];
+                    avg[1][q] += 0.25 * sg * (err[3 * p + q] - en * nrm[q]);
+                  }
+                  if (mo == 0) {
+                    tot[0] += en * en;
+                    tot[1] += err.segment<3>(3 * p).squaredNorm() - en * en;
+                  }
+                }
+              for (int tt = 0; tt < 2; ++tt)
+                for (int q = 0; q < 3; ++q) sm[tt][mo] += 4 * avg[tt][q] * avg[tt][q];
+            }
+          }
+      }
+      std::fprintf(stderr, "    %dx%d %s after %d it: |e|^2 normal %.3e tangential %.3e; smooth fraction after "
+                   "modulation 1 / (-1)^i / (-1)^j / (-1)^(i+j): normal %.2f %.2f %.2f %.2f, tangential %.2f %.2f %.2f %.2f\n",
+                   N, N, v.name, k, tot[0], tot[1], sm[0][0] / tot[0], sm[0][1] / tot[0], sm[0][2] / tot[0], sm[0][3] / tot[0],
+                   sm[1][0] / tot[1], sm[1][1] / tot[1], sm[1][2] / tot[1], sm[1][3] / tot[1]);
+    }
+  }
   for (size_t vi = 0; vi < variants().size(); ++vi) {
     const Variant& v = variants()[vi];
     Result res;
@@ -273,6 +330,9 @@ Row measure(const sim::Scene& base, int N, int settle, const Config& cfg) {
         o.power_iterations = its;
         o.rotations = v.rot;
         o.smooth_p = v.sa;
+        o.checker = v.checker;
+        o.ai = v.ai;
+        o.aj = v.aj;
         P::Hierarchy h(A, Dinv, grids, pos, o);
         solve(v, &h, res);
       }

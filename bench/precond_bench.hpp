@@ -24,6 +24,8 @@ struct Variant {
   precond::Cycle cycle = precond::Cycle::V;
   bool rot = false;  // coarse nodes with rotation unknowns (HierarchyOptions::rotations)
   int sa = 0;        // prolongator smoothing steps (HierarchyOptions::smooth_p)
+  bool checker = false;  // checkerboard-normal coarse unknown (HierarchyOptions::checker)
+  int ai = 2, aj = 2;  // aggregate shape: layers x ring positions (HierarchyOptions::ai, aj)
 };
 
 inline Smoother jac(int nu) {
@@ -75,6 +77,22 @@ inline const std::vector<Variant>& variants() {
       // Is it the smoother or the coarse space? A degree-8 smoother with the exact coarse solve.
       {Variant::Cycle, "2L V Cheb8", 2, cheb(8), Cycle::V},
       {Variant::Cycle, "2L+rot V Cheb8", 2, cheb(8), Cycle::V, true},
+      // Anisotropy probe: aggregates of 2 layers x 1 ring position, 1 x 2, and 4 x 1 / 1 x 4.
+      {Variant::Cycle, "2L V Cheb3 agg 2x1", 2, cheb(3), Cycle::V, false, 0, false, 2, 1},
+      {Variant::Cycle, "2L V Cheb3 agg 1x2", 2, cheb(3), Cycle::V, false, 0, false, 1, 2},
+      {Variant::Cycle, "2L V Cheb3 agg 4x1", 2, cheb(3), Cycle::V, false, 0, false, 4, 1},
+      {Variant::Cycle, "2L V Cheb3 agg 1x4", 2, cheb(3), Cycle::V, false, 0, false, 1, 4},
+      {Variant::Cycle, "2L+cb V Cheb2", 2, cheb(2), Cycle::V, false, 0, true},
+      {Variant::Cycle, "2L+cb V Cheb3", 2, cheb(3), Cycle::V, false, 0, true},
+      {Variant::Cycle, "ML+cb V Jac(1)", 0, jac(1), Cycle::V, false, 0, true},
+      {Variant::Cycle, "ML+cb V Cheb2", 0, cheb(2), Cycle::V, false, 0, true},
+      {Variant::Cycle, "ML+cb V Cheb3", 0, cheb(3), Cycle::V, false, 0, true},
+      {Variant::Cycle, "ML+rot+cb V Jac(1)", 0, jac(1), Cycle::V, true, 0, true},
+      {Variant::Cycle, "ML+rot+cb V Cheb2", 0, cheb(2), Cycle::V, true, 0, true},
+      {Variant::Cycle, "ML+rot+cb V Cheb3", 0, cheb(3), Cycle::V, true, 0, true},
+      {Variant::Cycle, "ML+rot+cb V Cheb4", 0, cheb(4), Cycle::V, true, 0, true},
+      {Variant::Cycle, "ML+rot+cb K Cheb2", 0, cheb(2), Cycle::K, true, 0, true},
+      {Variant::Cycle, "2L+rot+cb V Cheb2", 2, cheb(2), Cycle::V, true, 0, true},
   };
   return v;
 }
@@ -85,13 +103,13 @@ struct Sweep {
 };
 inline constexpr double kAlphas[] = {4, 8, 15, 30};
 inline const std::vector<Sweep>& sweeps() {
-  static const std::vector<Sweep> s = {{5}, {9}, {14}};
+  static const std::vector<Sweep> s = {{5}, {9}, {14}, {42}};
   return s;
 }
 
 // rho(D^-1 A) by fewer or more power iterations per level: warm counts and setup of these variants.
 inline constexpr int kPowerIts[] = {3, 5, 10, 40, 0};  // 0: the bound ||D^-1 A||_inf
-inline constexpr size_t kPowerVariants[] = {9, 21};
+inline constexpr size_t kPowerVariants[] = {9, 21, 42};
 
 struct Result {
   int it[2] = {};        // [zero start, warm start] at cfg.tol

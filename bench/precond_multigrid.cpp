@@ -65,7 +65,31 @@ Hierarchy::Hierarchy(const SpMat& A0, const SpMat& D0inv, std::vector<Grid> grid
   lv_[0].bs = 3;
   lv_[0].pos = std::move(pos0);
   lv_[0].rot_live.assign(lv_[0].dim / 3, 0);
-  const int cbs = o.rotations ? 6 : 3;
+  const int cbs = (o.rotations ? 6 : 3) + (o.checker ? 1 : 0);  // cb unknown last
+  // Level-0 unit normals from the grid neighbours (for the checkerboard column).
+  std::vector<double> nrm0(lv_[0].dim, 0.0);
+  if (o.checker)
+    for (const Grid& g : lv_[0].grids) {
+      auto id = [&](int i, int j) {
+        i = std::clamp(i, 0, g.rows - 1);
+        j = ((j % g.cols) + g.cols) % g.cols;
+        return g.node[static_cast<size_t>(i) * g.cols + j];
+      };
+      for (int i = 0; i < g.rows; ++i)
+        for (int j = 0; j < g.cols; ++j) {
+          const int p = id(i, j);
+          if (p < 0) continue;
+          int a = id(i + 1, j), b = id(i - 1, j), c = id(i, j + 1), d = id(i, j - 1);
+          if (a < 0) a = p;
+          if (b < 0) b = p;
+          const double* x = lv_[0].pos.data();
+          double u[3], v[3];
+          for (int k = 0; k < 3; ++k) u[k] = x[3 * a + k] - x[3 * b + k], v[k] = x[3 * c + k] - x[3 * d + k];
+          double nn[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]};
+          const double l = std::sqrt(nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2]);
+          for (int k = 0; k < 3; ++k) nrm0[3 * p + k] = nn[k] / l;
+        }
+    }
   while (static_cast<int>(lv_.size()) < o.max_levels && lv_.back().dim > o.coarsest_dofs) {
     Level& f = lv_.back();
     const int fbs = f.bs;
@@ -75,18 +99,21 @@ Hierarchy::Hierarchy(const SpMat& A0, const SpMat& D0inv, std::vector<Grid> grid
     std::vector<Trip> pt;
     for (const Grid& g : f.grids) {
       Grid cg;
-      cg.rows = (g.rows + 1) / 2;
-      cg.cols = (g.cols + 1) / 2;
+      cg.rows = (g.rows + o.ai - 1) / o.ai;
+      cg.cols = (g.cols + o.aj - 1) / o.aj;
       cg.node.assign(static_cast<size_t>(cg.rows) * cg.cols, -1);
       for (int i = 0; i < cg.rows; ++i)
         for (int j = 0; j < cg.cols; ++j) {
-          int ch[4], m = 0;
-          for (int di = 0; di < 2; ++di)
-            for (int dj = 0; dj < 2; ++dj) {
-              const int fi = 2 * i + di, fj = 2 * j + dj;
+          int ch[16], chs[16], m = 0;
+          for (int di = 0; di < o.ai; ++di)
+            for (int dj = 0; dj < o.aj; ++dj) {
+              const int fi = o.ai * i + di, fj = o.aj * j + dj;
               if (fi >= g.rows || fj >= g.cols) continue;
               const int fn = g.node[static_cast<size_t>(fi) * g.cols + fj];
-              if (fn >= 0) ch[m++] = fn;
+              if (fn >= 0) {
+                chs[m] = ((fi + fj) & 1) ? -1 : 1;
+                ch[m++] = fn;
+              }
             }
           if (m == 0) continue;
           const int id = nc++;
@@ -97,14 +124,20 @@ Hierarchy::Hierarchy(const SpMat& A0, const SpMat& D0inv, std::vector<Grid> grid
           for (int k = 0; k < 3; ++k) c.pos.push_back(cen[k]);
           // Rotations are live with three children (not collinear on a grid) or a live child rotation.
           bool live = false;
-          if (cbs == 6) {
+          if (o.rotations) {
             live = m >= 3;
-            for (int q = 0; q < m; ++q) live = live || (fbs == 6 && f.rot_live[ch[q]]);
+            for (int q = 0; q < m; ++q) live = live || (fbs >= 6 && f.rot_live[ch[q]]);
           }
           c.rot_live.push_back(live ? 1 : 0);
           for (int q = 0; q < m; ++q) {
             const int fn = ch[q];
             for (int k = 0; k < 3; ++k) pt.emplace_back(fbs * fn + k, cbs * id + k, 1.0);
+            if (o.checker) {
+              if (fbs == 3)
+                for (int k = 0; k < 3; ++k) pt.emplace_back(3 * fn + k, cbs * id + cbs - 1, chs[q] * nrm0[3 * fn + k]);
+              else
+                pt.emplace_back(fbs * fn + fbs - 1, cbs * id + cbs - 1, 1.0);
+            }
             if (!live) continue;
             const double d[3] = {f.pos[3 * fn] - cen[0], f.pos[3 * fn + 1] - cen[1], f.pos[3 * fn + 2] - cen[2]};
             // displacement w x d: rows (x, y, z), columns (wx, wy, wz) at cbs * id + 3.
@@ -115,7 +148,7 @@ Hierarchy::Hierarchy(const SpMat& A0, const SpMat& D0inv, std::vector<Grid> grid
             pt.emplace_back(r0 + 1, c0 + 0, -d[2]);
             pt.emplace_back(r0 + 2, c0 + 0, d[1]);
             pt.emplace_back(r0 + 2, c0 + 1, -d[0]);
-            if (fbs == 6 && f.rot_live[fn])
+            if (fbs >= 6 && f.rot_live[fn])
               for (int k = 0; k < 3; ++k) pt.emplace_back(r0 + 3 + k, c0 + k, 1.0);
           }
         }
@@ -141,8 +174,8 @@ Hierarchy::Hierarchy(const SpMat& A0, const SpMat& D0inv, std::vector<Grid> grid
     c.A = SpMat(f.Pt * f.A * f.P);
     // Dead rotation dofs (no P column) get an identity row so A_c stays definite.
     for (int q = 0; q < nc; ++q)
-      if (cbs == 6 && !c.rot_live[q])
-        for (int k = 3; k < 6; ++k) c.A.coeffRef(6 * q + k, 6 * q + k) = 1;
+      if (o.rotations && !c.rot_live[q])
+        for (int k = 3; k < 6; ++k) c.A.coeffRef(cbs * q + k, cbs * q + k) = 1;
     c.A.makeCompressed();
     // Galerkin cost: with piecewise-constant P every coarse block is a sum of fine blocks (one add
     // per fine entry); with rotation columns about (entries per P row) multiply-adds per fine entry,
@@ -261,18 +294,22 @@ Vec Hierarchy::additive(const Vec& r, Work& w) const {
   return Vec(L.Dinv * r + L.P * coarse_solve(Vec(L.Pt * r), w));
 }
 
-int pcg(const SpMat& A, const Vec& b, const Vec& x0, const Prec& prec, double lim, bool flexible, Work& w) {
+int pcg(const SpMat& A, const Vec& b, const Vec& x0, const Prec& prec, double lim, bool flexible, Work& w, int max_it,
+        Vec* x_out) {
   const double n = static_cast<double>(b.size()), an = nnz(A);
   Vec x = x0;
   Vec r = b - A * x;
   w.entries += an + n;
   int it = 0;
-  if (r.squaredNorm() < lim) return 0;
+  if (r.squaredNorm() < lim) {
+    if (x_out) *x_out = x;
+    return 0;
+  }
   Vec z = prec(r, w);
   Vec p = z;
   double rz = r.dot(z);
   w.entries += 2 * n;
-  while (it < 1000) {
+  while (it < max_it) {
     const Vec q = A * p;
     const double pq = p.dot(q);
     const double al = (flexible ? p.dot(r) : rz) / pq;
@@ -293,6 +330,7 @@ int pcg(const SpMat& A, const Vec& b, const Vec& x0, const Prec& prec, double li
     w.entries += 3 * n;
     ++it;
   }
+  if (x_out) *x_out = x;
   return it;
 }
 

@@ -61,6 +61,13 @@ struct HierarchyOptions {
   bool rotations = false;
   // Smoothed aggregation: P = (I - 4 / (3 rho) D^-1 A)^smooth_p P_tent on every level (0: plain).
   int smooth_p = 0;
+  // Aggregate shape on every level: ai layers x aj ring positions (2 x 2 by default; 2 x 1 or 1 x 2
+  // coarsen one direction only: a probe for anisotropy).
+  int ai = 2, aj = 2;
+  // A fourth coarse unknown per aggregate: the checkerboard (-1)^(i+j) normal displacement of its
+  // particles (then piecewise constant on coarser levels); combines with rotations (7 unknowns, the checkerboard last). The slow error at
+  // 80 x 80 was found to be half such a checkerboard (STAPLESIM_PRECOND_MODES).
+  bool checker = false;
 };
 
 class Hierarchy {
@@ -100,6 +107,7 @@ class Hierarchy {
 // |r|^2 < lim, counted as the integrator counts (the iteration that meets the rule is not counted).
 // Work includes the outer products and vector operations.
 using Prec = std::function<Vec(const Vec&, Work&)>;
-int pcg(const SpMat& A, const Vec& b, const Vec& x0, const Prec& prec, double lim, bool flexible, Work& w);
+int pcg(const SpMat& A, const Vec& b, const Vec& x0, const Prec& prec, double lim, bool flexible, Work& w,
+        int max_it = 1000, Vec* x_out = nullptr);
 
 }  // namespace bench::precond
