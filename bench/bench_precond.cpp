@@ -9,7 +9,7 @@
 // prolongation, all with Galerkin coarse operators. Counts from a zero start and from the
 // integrator's warm start; work in fine-matrix-product equivalents (precond_report.cpp).
 // What it answers: whether a hierarchy keeps the CG count within 2x from 20 x 20 to 80 x 80 and at
-// what work per solve. Grid sizes: STAPLESIM_PRECOND_GRIDS=20,40,80 (default 10,20,40,60,80;
+// what work per solve. Grid sizes: STAPLESIM_PRECOND_GRIDS=20,40,60,80 (default 10,20,40,80;
 // --quick 10,20). Diagnostics: STAPLESIM_PRECOND_ONLY=<variant indices>, STAPLESIM_PRECOND_NOCONTACT=1
 // (the system without the tissue-contact stencils), STAPLESIM_PRECOND_DEBUG=1 (levels, rho).
 #include <Eigen/Sparse>
@@ -364,7 +364,7 @@ std::vector<int> grid_sizes(bool quick) {
     if (!v.empty()) return v;
     std::fprintf(stderr, "  STAPLESIM_PRECOND_GRIDS=\"%s\" ignored (want e.g. 20,40,80)\n", e);
   }
-  return quick ? std::vector<int>{10, 20} : std::vector<int>{10, 20, 40, 60, 80};
+  return quick ? std::vector<int>{10, 20} : std::vector<int>{10, 20, 40, 80};  // ~3 min; 60 by the variable
 }
 
 int run(const bench::Options& opt, nlohmann::json& j) {
@@ -388,6 +388,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
                                     {"work_warm", r.res[k].work[1]}, {"setup", r.res[k].setup},
                                     {"factor", r.res[k].factor}};
     jr["alpha_warm"] = r.alpha;
+    for (const Result& q : r.power) jr["power_warm"].push_back({{"warm", q.it[1]}, {"setup", q.setup}});
     arr.push_back(jr);
   }
   j["precond"] = arr;

@@ -79,7 +79,10 @@ std::string report(const std::vector<Row>& rows, const Config& cfg, int settle, 
     const double ld = std::log(static_cast<double>(z.dofs) / static_cast<double>(a.dofs));
     const double es = std::log(z.res[k].work[1] * z.nnz / (a.res[k].work[1] * a.nnz)) / ld;
     const double et = std::log((z.res[k].work[1] + z.res[k].setup) * z.nnz / ((a.res[k].work[1] + a.res[k].setup) * a.nnz)) / ld;
-    md << " " << bench::fmt("%.2f", es) << " | " << bench::fmt("%.2f", et) << " |\n";
+    if (std::isfinite(es) && std::isfinite(et) && z.dofs != a.dofs)
+      md << " " << bench::fmt("%.2f", es) << " | " << bench::fmt("%.2f", et) << " |\n";
+    else
+      md << " - | - |\n";  // one grid only, or the variant not measured
   }
   md << "\nChebyshev interval sensitivity: warm iterations for alpha =";
   for (double al : kAlphas) md << " " << al;
