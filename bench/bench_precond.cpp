@@ -49,6 +49,8 @@ using P::Sweep;
 using P::kAlphas;
 using P::kPowerIts;
 using P::kPowerVariants;
+using P::kLags;
+using P::kLagVariants;
 
 
 void block(std::vector<Trip>& t, const std::vector<char>& pin, uint32_t a, uint32_t b, const double B[9], double s) {
@@ -57,17 +59,15 @@ void block(std::vector<Trip>& t, const std::vector<char>& pin, uint32_t a, uint3
     for (int c = 0; c < 3; ++c) t.emplace_back(3 * a + r, 3 * b + c, s * B[3 * r + c]);
 }
 
-Row measure(const sim::Scene& base, int N, int settle, const Config& cfg) {
-  Row row;
-  row.n = N;
-  sim::Scene sc0 = bench::resized(base, N, N);
-  for (auto& l : sc0.limbs) l.rings = 2;
-  sc0.integrator.kind = sim::IntegratorKind::ImplicitEuler;
-  // The default cap (100) stops the 80 x 80 grid in its first step (capped CG, energy check).
-  sc0.integrator.cg_max_iterations = 1000;
-  auto sc = std::make_shared<const sim::Scene>(std::move(sc0));
-  sim::World w(sc);
-  bench::step_n(w, settle);
+// The system of the world's next step, assembled as the integrator does, as sparse matrices.
+struct Extracted {
+  sim::State s;
+  SpMat A, Dinv;
+  Vec b;
+  std::vector<char> pin;
+};
+
+Extracted extract(const sim::World& w, const std::shared_ptr<const sim::Scene>& sc) {
   sim::State s = w.state();
   sim::ForceTerms terms;
   sim::bending_terms(s, terms);
@@ -91,17 +91,8 @@ Row measure(const sim::Scene& base, int N, int settle, const Config& cfg) {
   for (int p = 0; p < 2; ++p) I::precondition_part(p, s, sys);
   I::precondition_cross(s, sys);
   for (int p = 0; p < 2; ++p) I::invert_part(p, sys);
-  bool stable = !w.stopped();
-  std::string reason = "stopped in the settling steps";
-  bench::step_n(w, 1, [&](const sim::World&, const sim::InputFrame&, const sim::StepResult& r) {
-    row.solver = r.integrator.iterations;
-    stable = stable && r.stable;
-    if (!r.stable) reason = r.stability.reason;
-  });
-  if (!stable) std::fprintf(stderr, "  %dx%d: world unstable (%s)\n", N, N, reason.c_str());
 
   const size_t n = s.x.size(), dim = 3 * n;
-  row.dofs = dim;
   std::vector<char> pin(n, 0);
   for (size_t i = 0; i < n; ++i) pin[i] = !(s.inv_mass[i] > 0);
   std::vector<Trip> t;
@@ -160,6 +151,56 @@ Row measure(const sim::Scene& base, int N, int settle, const Config& cfg) {
   SpMat Dinv(dim, dim);
   Dinv.setFromTriplets(dt.begin(), dt.end());
 
+  if (std::getenv("STAPLESIM_PRECOND_DEBUG")) {
+    size_t nh = 0, ng = 0;
+    for (const I::Part& part : sys.part) nh += part.nh, ng += part.ng;
+    std::fprintf(stderr, "    %zu particles: %zu hinge rows, %zu general (contact) rows\n", s.x.size(), nh, ng);
+  }
+  Extracted e;
+  e.s = std::move(s);
+  e.A = std::move(A);
+  e.Dinv = std::move(Dinv);
+  e.b = b;
+  e.pin = std::move(pin);
+  return e;
+}
+
+Row measure(const sim::Scene& base, int N, int settle, const Config& cfg) {
+  Row row;
+  row.n = N;
+  sim::Scene sc0 = bench::resized(base, N, N);
+  for (auto& l : sc0.limbs) l.rings = 2;
+  sc0.integrator.kind = sim::IntegratorKind::ImplicitEuler;
+  // The default cap (100) stops the 80 x 80 grid in its first step (capped CG, energy check).
+  sc0.integrator.cg_max_iterations = 1000;
+  auto sc = std::make_shared<const sim::Scene>(std::move(sc0));
+  sim::World w(sc);
+  // Lagged hierarchies: the systems kLags steps before the measured one.
+  std::vector<Extracted> old;
+  int done = 0;
+  for (int lag : kLags) {
+    const int at = std::max(0, settle - lag);
+    bench::step_n(w, at - done);
+    done = at;
+    old.push_back(extract(w, sc));
+  }
+  bench::step_n(w, settle - done);
+  Extracted cur = extract(w, sc);
+  const sim::State& s = cur.s;
+  const SpMat& A = cur.A;
+  const SpMat& Dinv = cur.Dinv;
+  const Vec& b = cur.b;
+  const std::vector<char>& pin = cur.pin;
+  const size_t n = s.x.size(), dim = 3 * n;
+  row.dofs = dim;
+  bool stable = !w.stopped();
+  std::string reason = "stopped in the settling steps";
+  bench::step_n(w, 1, [&](const sim::World&, const sim::InputFrame&, const sim::StepResult& r) {
+    row.solver = r.integrator.iterations;
+    stable = stable && r.stable;
+    if (!r.stable) reason = r.stability.reason;
+  });
+  if (!stable) std::fprintf(stderr, "  %dx%d: world unstable (%s)\n", N, N, reason.c_str());
   // Level-0 grids: particle index per (layer, ring position) cell, -1 where pinned.
   std::vector<P::Grid> grids;
   for (const sim::LimbLayout& L : w.limbs()) {
@@ -241,12 +282,8 @@ Row measure(const sim::Scene& base, int N, int settle, const Config& cfg) {
     }
     out.setup = v.kind == Variant::BlockJacobi ? 0 : h->setup_entries() / an;
     out.factor = v.kind == Variant::BlockJacobi ? 0 : h->factor_entries() / an;
+    out.rho = v.kind == Variant::BlockJacobi ? 0 : h->rho_entries() / an;
   };
-  if (std::getenv("STAPLESIM_PRECOND_DEBUG")) {
-    size_t nh = 0, ng = 0;
-    for (const I::Part& part : sys.part) nh += part.nh, ng += part.ng;
-    std::fprintf(stderr, "    %dx%d: %zu hinge rows, %zu general (contact) rows\n", N, N, nh, ng);
-  }
   // STAPLESIM_PRECOND_ONLY="0,5,9" (diagnostic): measure only these variants (others report 0).
   std::vector<char> only(variants().size(), 1);
   if (const char* e = std::getenv("STAPLESIM_PRECOND_ONLY")) {
@@ -320,6 +357,44 @@ Row measure(const sim::Scene& base, int N, int settle, const Config& cfg) {
     solve(v, pick(v), res);
     row.res.push_back(res);
   }
+  for (size_t lv : kLagVariants)
+    for (size_t li = 0; li < std::size(kLags); ++li) {
+      if (!only[lv]) {
+        row.lagged.insert(row.lagged.end(), {0, 0, 0});
+        continue;
+      }
+      const Variant& v = variants()[lv];
+      P::HierarchyOptions o;
+      o.coarsest_dofs = cfg.coarsest_dofs;
+      o.power_iterations = cfg.power_iterations;
+      o.rotations = v.rot;
+      o.smooth_p = v.sa;
+      o.checker = v.checker;
+      o.ai = v.ai;
+      o.aj = v.aj;
+      std::vector<double> opos(3 * n);
+      for (size_t i = 0; i < n; ++i)
+        for (int k = 0; k < 3; ++k) opos[3 * i + k] = old[li].s.x[i][k];
+      if (std::getenv("STAPLESIM_PRECOND_DEBUG") && lv == kLagVariants[0])
+        std::fprintf(stderr, "    %dx%d lag %d: |A - A_old|_F / |A|_F = %.3e, nnz %ld / %ld\n", N, N, kLags[li],
+                     SpMat(A - old[li].A).norm() / A.norm(), static_cast<long>(A.nonZeros()),
+                     static_cast<long>(old[li].A.nonZeros()));
+      for (int refresh = 0; refresh < 2; ++refresh) {
+        P::Hierarchy h(old[li].A, old[li].Dinv, grids, opos, o);
+        h.replace_fine(A, Dinv, refresh ? cfg.power_iterations : 0);
+        Result res;
+        solve(v, &h, res);
+        row.lagged.push_back(res.it[1]);
+      }
+      {  // the coarse levels rebuilt from the current matrix, only rho lagged
+        P::Hierarchy ho(old[li].A, old[li].Dinv, grids, opos, o);
+        P::Hierarchy h(A, Dinv, grids, pos, o);
+        h.take_rho(ho);
+        Result res;
+        solve(v, &h, res);
+        row.lagged.push_back(res.it[1]);
+      }
+    }
   for (size_t pv : kPowerVariants)
     for (int its : kPowerIts) {
       Result res;
@@ -386,9 +461,10 @@ int run(const bench::Options& opt, nlohmann::json& j) {
     for (size_t k = 0; k < vs.size(); ++k)
       jr["variants"][vs[k].name] = {{"zero", r.res[k].it[0]}, {"warm", r.res[k].it[1]}, {"work_zero", r.res[k].work[0]},
                                     {"work_warm", r.res[k].work[1]}, {"setup", r.res[k].setup},
-                                    {"factor", r.res[k].factor}};
+                                    {"factor", r.res[k].factor}, {"rho_setup", r.res[k].rho}};
     jr["alpha_warm"] = r.alpha;
     for (const Result& q : r.power) jr["power_warm"].push_back({{"warm", q.it[1]}, {"setup", q.setup}});
+    jr["lagged_warm"] = r.lagged;
     arr.push_back(jr);
   }
   j["precond"] = arr;

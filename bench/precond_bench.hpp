@@ -111,11 +111,16 @@ inline const std::vector<Sweep>& sweeps() {
 inline constexpr int kPowerIts[] = {3, 5, 10, 40, 0};  // 0: the bound ||D^-1 A||_inf
 inline constexpr size_t kPowerVariants[] = {9, 21, 42};
 
+// Lagged hierarchies: built from the system this many steps before the measured one (descending).
+inline constexpr int kLags[] = {100, 10, 1};
+inline constexpr size_t kLagVariants[] = {8, 42};
+
 struct Result {
   int it[2] = {};        // [zero start, warm start] at cfg.tol
   double work[2] = {};   // per solve, fine-product equivalents (cycle + outer CG)
   double setup = 0;      // per step (hierarchy), fine-product equivalents
   double factor = 0;     // of which the coarsest factorisation
+  double rho = 0;        // of which the power iterations (rho may be lagged: see the lag table)
 };
 
 struct Row {
@@ -127,6 +132,7 @@ struct Row {
   std::vector<Result> res;
   std::vector<int> alpha;  // [sweep][alpha] warm counts
   std::vector<Result> power;  // [kPowerVariants][kPowerIts]
+  std::vector<int> lagged;    // [kLagVariants][kLags][stale, fine rho refreshed, only rho lagged] warm counts
 };
 
 // The Markdown section (tables of counts, work, alpha and power-iteration sensitivity).

@@ -215,6 +215,12 @@ Hierarchy::Hierarchy(const SpMat& A0, const SpMat& D0inv, std::vector<Grid> grid
   setup_ += factor_;
 }
 
+void Hierarchy::replace_fine(const SpMat& A0, const SpMat& D0inv, int rho_its) {
+  lv_[0].A = A0;
+  lv_[0].Dinv = D0inv;
+  if (rho_its > 0) lv_[0].rho = power_rho(A0, D0inv, rho_its);
+}
+
 Vec Hierarchy::coarse_solve(const Vec& r, Work& w) const {
   w.entries += 2 * nnz(ldlt_->matrixL()) + 2.0 * static_cast<double>(r.size());
   return ldlt_->solve(r);

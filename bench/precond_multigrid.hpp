@@ -85,6 +85,14 @@ class Hierarchy {
   size_t coarsest_dofs() const { return lv_.back().dim; }
 
   void set(const Smoother& s, Cycle c) { sm_ = s; cycle_ = c; }
+  // A lagged hierarchy: a later step's fine matrix and block-Jacobi inverse on level 0, the coarse
+  // levels, P and every rho kept from the step the hierarchy was built for.
+  // rho_its > 0: the fine level's rho recomputed by that many power iterations.
+  void replace_fine(const SpMat& A0, const SpMat& D0inv, int rho_its = 0);
+  // Every level's rho taken from another hierarchy of the same shape (a lagged rho).
+  void take_rho(const Hierarchy& o) {
+    for (size_t l = 0; l < lv_.size() && l < o.lv_.size(); ++l) lv_[l].rho = o.lv_[l].rho;
+  }
   Vec apply(const Vec& r, Work& w) const { return cycle(0, r, w); }
   // Additive two-level: D^-1 r + P A_1^-1 P^T r (only for max_levels = 2).
   Vec additive(const Vec& r, Work& w) const;

@@ -67,22 +67,27 @@ std::string report(const std::vector<Row>& rows, const Config& cfg, int settle, 
   md << "\nWork per warm solve in fine-matrix-product equivalents (entries touched / nnz(A): outer CG products and "
         "vector operations, smoother products, D^-1, P, P^T, coarse products and the coarsest triangular solves), "
         "then `+ setup` per step (Galerkin products, coarse D^-1, the power iterations, the coarsest LDL^T "
-        "factorisation). Exponent: log(total entries " << z.n << " / " << a.n << ") / log(dofs " << z.n << " / "
+        "factorisation), in parentheses the power iterations' part of the setup (rho can be lagged by 100 steps at no "
+        "cost in iterations, the coarse operators cannot: see the lag table). Exponent: log(total entries " << z.n << " / " << a.n << ") / log(dofs " << z.n << " / "
      << a.n << "), total = solve + setup; block Jacobi's equals its iteration growth plus one.\n\n| preconditioner |";
   for (const Row& r : rows) md << " " << r.n << " x " << r.n << " |";
-  md << " exponent solve | exponent solve + setup |\n|---|";
-  for (size_t i = 0; i < rows.size() + 2; ++i) md << "---|";
+  md << " exponent solve | exponent solve + setup | exponent, rho lagged |\n|---|";
+  for (size_t i = 0; i < rows.size() + 3; ++i) md << "---|";
   md << "\n";
   for (size_t k = 0; k < vs.size(); ++k) {
     md << "| " << vs[k].name << " |";
-    for (const Row& r : rows) md << " " << bench::fmt("%.1f", r.res[k].work[1]) << " + " << bench::fmt("%.1f", r.res[k].setup) << " |";
+    for (const Row& r : rows)
+      md << " " << bench::fmt("%.1f", r.res[k].work[1]) << " + " << bench::fmt("%.1f", r.res[k].setup) << " ("
+         << bench::fmt("%.1f", r.res[k].rho) << ") |";
     const double ld = std::log(static_cast<double>(z.dofs) / static_cast<double>(a.dofs));
     const double es = std::log(z.res[k].work[1] * z.nnz / (a.res[k].work[1] * a.nnz)) / ld;
     const double et = std::log((z.res[k].work[1] + z.res[k].setup) * z.nnz / ((a.res[k].work[1] + a.res[k].setup) * a.nnz)) / ld;
-    if (std::isfinite(es) && std::isfinite(et) && z.dofs != a.dofs)
-      md << " " << bench::fmt("%.2f", es) << " | " << bench::fmt("%.2f", et) << " |\n";
+    const double el = std::log((z.res[k].work[1] + z.res[k].setup - z.res[k].rho) * z.nnz /
+                               ((a.res[k].work[1] + a.res[k].setup - a.res[k].rho) * a.nnz)) / ld;
+    if (std::isfinite(es) && std::isfinite(et) && std::isfinite(el) && z.dofs != a.dofs)
+      md << " " << bench::fmt("%.2f", es) << " | " << bench::fmt("%.2f", et) << " | " << bench::fmt("%.2f", el) << " |\n";
     else
-      md << " - | - |\n";  // one grid only, or the variant not measured
+      md << " - | - | - |\n";  // one grid only, or the variant not measured
   }
   md << "\nChebyshev interval sensitivity: warm iterations for alpha =";
   for (double al : kAlphas) md << " " << al;
@@ -110,6 +115,24 @@ std::string report(const std::vector<Row>& rows, const Config& cfg, int settle, 
       md << "| " << vs[kPowerVariants[pv]].name << " | " << r.n << " x " << r.n << " |";
       for (size_t q = 0; q < np; ++q)
         md << " " << r.power[pv * np + q].it[1] << " (" << bench::fmt("%.1f", r.power[pv * np + q].setup) << ") |";
+      md << "\n";
+    }
+  md << "\nLagged hierarchy: warm iterations when the coarse levels, P and rho come from the system k steps "
+        "earlier (the fine level is the current matrix and block Jacobi), against a fresh hierarchy. Each cell: "
+        "stale / the fine level's rho recomputed (" << cfg.power_iterations << " power iterations) / coarse levels "
+        "rebuilt from the current matrix with only every rho k steps old:\n\n"
+        "| preconditioner | grid | fresh |";
+  for (int lag : kLags) md << " " << lag << " steps old |";
+  md << "\n|---|---|---|";
+  for (size_t q = 0; q < std::size(kLags); ++q) md << "---|";
+  md << "\n";
+  const size_t nl = std::size(kLags);
+  for (size_t lv = 0; lv < std::size(kLagVariants); ++lv)
+    for (const Row& r : rows) {
+      md << "| " << vs[kLagVariants[lv]].name << " | " << r.n << " x " << r.n << " | " << r.res[kLagVariants[lv]].it[1] << " |";
+      for (size_t q = 0; q < nl; ++q)
+        md << " " << r.lagged[3 * (lv * nl + q)] << " / " << r.lagged[3 * (lv * nl + q) + 1] << " / "
+           << r.lagged[3 * (lv * nl + q) + 2] << " |";
       md << "\n";
     }
   return md.str();
