@@ -1,26 +1,30 @@
 // staplesim bench precond: a feasibility measurement for issue 16's preconditioner, not a solver
 // the simulator uses. The implicit Euler system of one step (sim/implicit_system.hpp, assembled
 // exactly as the integrator does) is written out as an Eigen sparse matrix and solved by
-// preconditioned CG with the integrator's stop rule (|r| < tol max(|b|, |dt M g|)) under three
-// preconditioners:
-//   block Jacobi        the integrator's own (inverse 3 x 3 diagonal blocks, sys.pre);
-//   additive two-level  z = D^-1 r + P A_c^-1 P^T r;
-//   two-level V(nu,nu)  nu damped block-Jacobi sweeps (omega = 1 / rho(D^-1 A)), coarse correction,
-//                       nu sweeps again (symmetric, so CG may use it), nu = 1 and 2,
-// with P the piecewise-constant prolongation onto 2 x 2 aggregates of each limb's (layer, ring
-// position) grid and A_c = P^T A P solved exactly (Eigen's SimplicialLDLT). Counts are taken from a
-// zero start and from the integrator's warm start (the previous step's dv); the block-Jacobi warm
-// count is shown beside the integrator's own count for the same step.
-// What it answers: whether an aggregation hierarchy keeps the iteration count flat as the grid grows
-// (block Jacobi grows like N); what it does not: the cost of a per-step coarse factorisation (an
-// exact coarse solve at N / 2 is far too dear, which is why a real implementation needs more levels).
+// preconditioned CG with the integrator's stop rule (|r| < tol max(|b|, |dt M g|)) under the
+// integrator's block Jacobi and a family of aggregation multigrid preconditioners
+// (bench/precond_multigrid.hpp): two-level (exact solve at N / 2) and recursive (2 x 2 aggregates
+// per level down to <= 200 unknowns), V- and K-cycles (the K-cycle with flexible CG), damped
+// block-Jacobi and Chebyshev smoothing, piecewise-constant, rotation-enriched and smoothed
+// prolongation, all with Galerkin coarse operators. Counts from a zero start and from the
+// integrator's warm start; work in fine-matrix-product equivalents (precond_report.cpp).
+// What it answers: whether a hierarchy keeps the CG count within 2x from 20 x 20 to 80 x 80 and at
+// what work per solve. Grid sizes: STAPLESIM_PRECOND_GRIDS=20,40,60,80 (default 10,20,40,80;
+// --quick 10,20). Diagnostics: STAPLESIM_PRECOND_ONLY=<variant indices>, STAPLESIM_PRECOND_NOCONTACT=1
+// (the system without the tissue-contact stencils), STAPLESIM_PRECOND_DEBUG=1 (levels, rho).
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
 #include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <map>
+#include <memory>
+#include <tuple>
 #include <cstdio>
 #include <sstream>
 
 #include "bench/bench.hpp"
+#include "bench/precond_bench.hpp"
 #include "bench/scenarios.hpp"
 #include "bench/stepping.hpp"
 #include "sim/bending.hpp"
@@ -34,14 +38,20 @@ using SpMat = Eigen::SparseMatrix<double>;
 using Vec = Eigen::VectorXd;
 using Trip = Eigen::Triplet<double>;
 namespace I = sim::implicit;
+namespace P = bench::precond;
+using P::Config;
+using P::Result;
+using P::Row;
+using P::Variant;
+using P::variants;
+using P::sweeps;
+using P::Sweep;
+using P::kAlphas;
+using P::kPowerIts;
+using P::kPowerVariants;
+using P::kLags;
+using P::kLagVariants;
 
-struct Row {
-  int n = 0;
-  size_t dofs = 0, coarse = 0;
-  double rho = 0;
-  int solver = 0;          // the integrator's own CG iterations for this step
-  int it[2][2][4] = {};    // [warm][tol 1e-4, 1e-6][block Jacobi, additive, V(1,1), V(2,2)]
-};
 
 void block(std::vector<Trip>& t, const std::vector<char>& pin, uint32_t a, uint32_t b, const double B[9], double s) {
   if (pin[a] || pin[b]) return;
@@ -49,21 +59,22 @@ void block(std::vector<Trip>& t, const std::vector<char>& pin, uint32_t a, uint3
     for (int c = 0; c < 3; ++c) t.emplace_back(3 * a + r, 3 * b + c, s * B[3 * r + c]);
 }
 
-Row measure(const sim::Scene& base, int N, int settle) {
-  Row row;
-  row.n = N;
-  sim::Scene sc0 = bench::resized(base, N, N);
-  for (auto& l : sc0.limbs) l.rings = 2;
-  sc0.integrator.kind = sim::IntegratorKind::ImplicitEuler;
-  // The default cap (100) stops the 80 x 80 grid in its first step (capped CG, energy check).
-  sc0.integrator.cg_max_iterations = 1000;
-  auto sc = std::make_shared<const sim::Scene>(std::move(sc0));
-  sim::World w(sc);
-  bench::step_n(w, settle);
+// The system of the world's next step, assembled as the integrator does, as sparse matrices.
+struct Extracted {
+  sim::State s;
+  SpMat A, Dinv;
+  Vec b;
+  std::vector<char> pin;
+};
+
+Extracted extract(const sim::World& w, const std::shared_ptr<const sim::Scene>& sc) {
   sim::State s = w.state();
   sim::ForceTerms terms;
   sim::bending_terms(s, terms);
-  if (sc->contact.present) {
+  // STAPLESIM_PRECOND_NOCONTACT=1 (diagnostic): the measured system without the tissue-contact
+  // stencils (the world still steps with them).
+  const char* nocontact = std::getenv("STAPLESIM_PRECOND_NOCONTACT");
+  if (sc->contact.present && !(nocontact && *nocontact && *nocontact != '0')) {
     sim::TissueContact tc;
     tc.terms(*sc, s, w.particle_radius(), w.particle_limb(), terms, nullptr, &w.model().initial_state().x);
   }
@@ -80,17 +91,8 @@ Row measure(const sim::Scene& base, int N, int settle) {
   for (int p = 0; p < 2; ++p) I::precondition_part(p, s, sys);
   I::precondition_cross(s, sys);
   for (int p = 0; p < 2; ++p) I::invert_part(p, sys);
-  bool stable = !w.stopped();
-  std::string reason = "stopped in the settling steps";
-  bench::step_n(w, 1, [&](const sim::World&, const sim::InputFrame&, const sim::StepResult& r) {
-    row.solver = r.integrator.iterations;
-    stable = stable && r.stable;
-    if (!r.stable) reason = r.stability.reason;
-  });
-  if (!stable) std::fprintf(stderr, "  %dx%d: world unstable (%s)\n", N, N, reason.c_str());
 
   const size_t n = s.x.size(), dim = 3 * n;
-  row.dofs = dim;
   std::vector<char> pin(n, 0);
   for (size_t i = 0; i < n; ++i) pin[i] = !(s.inv_mass[i] > 0);
   std::vector<Trip> t;
@@ -149,139 +151,334 @@ Row measure(const sim::Scene& base, int N, int settle) {
   SpMat Dinv(dim, dim);
   Dinv.setFromTriplets(dt.begin(), dt.end());
 
-  // 2 x 2 aggregates of free particles on each limb's grid.
-  std::vector<int> agg(n, -1);
-  int na = 0;
+  if (std::getenv("STAPLESIM_PRECOND_DEBUG")) {
+    size_t nh = 0, ng = 0;
+    for (const I::Part& part : sys.part) nh += part.nh, ng += part.ng;
+    std::fprintf(stderr, "    %zu particles: %zu hinge rows, %zu general (contact) rows\n", s.x.size(), nh, ng);
+  }
+  Extracted e;
+  e.s = std::move(s);
+  e.A = std::move(A);
+  e.Dinv = std::move(Dinv);
+  e.b = b;
+  e.pin = std::move(pin);
+  return e;
+}
+
+Row measure(const sim::Scene& base, int N, int settle, const Config& cfg) {
+  Row row;
+  row.n = N;
+  sim::Scene sc0 = bench::resized(base, N, N);
+  for (auto& l : sc0.limbs) l.rings = 2;
+  sc0.integrator.kind = sim::IntegratorKind::ImplicitEuler;
+  // The default cap (100) stops the 80 x 80 grid in its first step (capped CG, energy check).
+  sc0.integrator.cg_max_iterations = 1000;
+  auto sc = std::make_shared<const sim::Scene>(std::move(sc0));
+  sim::World w(sc);
+  // Lagged hierarchies: the systems kLags steps before the measured one.
+  std::vector<Extracted> old;
+  int done = 0;
+  for (int lag : kLags) {
+    const int at = std::max(0, settle - lag);
+    bench::step_n(w, at - done);
+    done = at;
+    old.push_back(extract(w, sc));
+  }
+  bench::step_n(w, settle - done);
+  Extracted cur = extract(w, sc);
+  const sim::State& s = cur.s;
+  const SpMat& A = cur.A;
+  const SpMat& Dinv = cur.Dinv;
+  const Vec& b = cur.b;
+  const std::vector<char>& pin = cur.pin;
+  const size_t n = s.x.size(), dim = 3 * n;
+  row.dofs = dim;
+  bool stable = !w.stopped();
+  std::string reason = "stopped in the settling steps";
+  bench::step_n(w, 1, [&](const sim::World&, const sim::InputFrame&, const sim::StepResult& r) {
+    row.solver = r.integrator.iterations;
+    stable = stable && r.stable;
+    if (!r.stable) reason = r.stability.reason;
+  });
+  if (!stable) std::fprintf(stderr, "  %dx%d: world unstable (%s)\n", N, N, reason.c_str());
+  // Level-0 grids: particle index per (layer, ring position) cell, -1 where pinned.
+  std::vector<P::Grid> grids;
   for (const sim::LimbLayout& L : w.limbs()) {
-    const int aj = (L.per_layer + 1) / 2;
+    P::Grid g;
+    g.rows = L.layers;
+    g.cols = L.per_layer;
     for (int i = 0; i < L.layers; ++i)
       for (int j = 0; j < L.per_layer; ++j) {
         const uint32_t p = L.particle(i, j);
-        if (!pin[p]) agg[p] = na + (i / 2) * aj + j / 2;
+        g.node.push_back(pin[p] ? -1 : static_cast<int>(p));
       }
-    na += ((L.layers + 1) / 2) * aj;
+    grids.push_back(std::move(g));
   }
-  std::vector<Trip> pt;
-  for (size_t i = 0; i < n; ++i)
-    if (agg[i] >= 0)
-      for (int k = 0; k < 3; ++k) pt.emplace_back(3 * i + k, 3 * agg[i] + k, 1.0);
-  SpMat P(dim, 3 * na);
-  P.setFromTriplets(pt.begin(), pt.end());
-  row.coarse = 3 * static_cast<size_t>(na);
-  // Empty aggregates (all pinned) get an identity row so A_c stays definite.
-  SpMat Ac = SpMat(P.transpose()) * A * P;
-  for (int a = 0; a < 3 * na; ++a)
-    if (Ac.coeff(a, a) == 0) Ac.coeffRef(a, a) = 1;
-  Eigen::SimplicialLDLT<SpMat> coarse(Ac);
-
-  double rho = 0;  // power iteration on D^-1 A from a fixed start
   {
-    Vec v = Vec::Ones(dim);
+    Vec v = Vec::Ones(dim);  // reference rho(D^-1 A): 40 power iterations
     for (int it = 0; it < 40; ++it) {
       const Vec u = Dinv * (A * v);
-      rho = u.norm() / v.norm();
+      row.rho = u.norm() / v.norm();
       v = u / u.norm();
     }
   }
-  row.rho = rho;
-  const double om = std::min(1.0, 1.0 / rho);
-  auto bj = [&](const Vec& r) { return Vec(Dinv * r); };
-  auto cc = [&](const Vec& r) { return Vec(P * coarse.solve(Vec(P.transpose() * r))); };
-  auto additive = [&](const Vec& r) { return Vec(bj(r) + cc(r)); };
-  // nu block-Jacobi sweeps, the coarse correction, nu sweeps again (symmetric).
-  auto vcycle = [&](const Vec& r, int nu) {
-    Vec x = Vec::Zero(dim);
-    for (int k = 0; k < nu; ++k) x += om * bj(Vec(r - A * x));
-    x += cc(Vec(r - A * x));
-    for (int k = 0; k < nu; ++k) x += om * bj(Vec(r - A * x));
-    return x;
+  std::vector<double> pos(3 * n);
+  for (size_t i = 0; i < n; ++i)
+    for (int k = 0; k < 3; ++k) pos[3 * i + k] = s.x[i][k];
+  std::map<std::tuple<int, bool, int, bool, int, int>, std::unique_ptr<P::Hierarchy>> hs;
+  auto pick = [&](const Variant& v) {
+    auto& h = hs[{v.levels, v.rot, v.sa, v.checker, v.ai, v.aj}];
+    if (!h) {
+      P::HierarchyOptions o;
+      if (v.levels == 2) o.max_levels = 2;
+      o.coarsest_dofs = cfg.coarsest_dofs;
+      o.power_iterations = cfg.power_iterations;
+      o.rotations = v.rot;
+      o.smooth_p = v.sa;
+      o.checker = v.checker;
+      o.ai = v.ai;
+      o.aj = v.aj;
+      h = std::make_unique<P::Hierarchy>(A, Dinv, grids, pos, o);
+    }
+    return h.get();
   };
+  {
+    const P::Hierarchy* h2 = pick(variants()[2]);
+    const P::Hierarchy* hm = pick(variants()[7]);
+    row.coarse = h2->coarsest_dofs();
+    row.levels = static_cast<int>(hm->levels().size());
+    row.coarsest = hm->coarsest_dofs();
+  }
+  const double an = static_cast<double>(A.nonZeros());
+  row.nnz = an;
 
   double floor2 = 0;
   for (size_t i = 0; i < n; ++i)
     if (!pin[i]) floor2 += (s.mass[i] * s.mass[i]) * sim::norm2(sc->gravity) * (sc->dt * sc->dt);
+  const double lim = cfg.tol * cfg.tol * std::max(b.squaredNorm(), floor2);
   Vec xw(dim);
   for (size_t i = 0; i < n; ++i)
     for (int k = 0; k < 3; ++k) xw[3 * i + k] = pin[i] ? 0.0 : s.warm_dv[i][k];
-  auto pcg = [&](auto&& prec, bool warm, double tol) {
-    Vec x = warm ? xw : Vec::Zero(dim);
-    Vec r = b - A * x;
-    Vec z = prec(r);
-    Vec p = z;
-    double rz = r.dot(z);
-    const double lim = tol * tol * std::max(b.squaredNorm(), floor2);
-    // Counted as Eigen's conjugate_gradient and the integrator count: the iteration that reaches
-    // the stop rule is not counted.
-    int it = 0;
-    if (!(r.squaredNorm() < lim)) {
-      while (it < 1000) {
-        const Vec q = A * p;
-        const double al = rz / p.dot(q);
-        x += al * p;
-        r -= al * q;
-        if (r.squaredNorm() < lim) break;
-        z = prec(r);
-        const double rz1 = r.dot(z);
-        p = z + (rz1 / rz) * p;
-        rz = rz1;
-        ++it;
+  const Vec x0 = Vec::Zero(dim);
+
+  auto solve = [&](const Variant& v, P::Hierarchy* h, Result& out) {
+    P::Prec prec;
+    if (v.kind == Variant::BlockJacobi)
+      prec = [&](const Vec& r, P::Work& wk) {
+        wk.entries += static_cast<double>(Dinv.nonZeros());
+        return Vec(Dinv * r);
+      };
+    else if (v.kind == Variant::Additive)
+      prec = [h](const Vec& r, P::Work& wk) { return h->additive(r, wk); };
+    else {
+      h->set(v.smoother, v.cycle);
+      prec = [h](const Vec& r, P::Work& wk) { return h->apply(r, wk); };
+    }
+    const bool flex = v.cycle == P::Cycle::K && v.kind == Variant::Cycle;
+    for (int wm = 0; wm < 2; ++wm) {
+      P::Work wk;
+      out.it[wm] = P::pcg(A, b, wm ? xw : x0, prec, lim, flex, wk);
+      out.work[wm] = wk.entries / an;
+    }
+    out.setup = v.kind == Variant::BlockJacobi ? 0 : h->setup_entries() / an;
+    out.factor = v.kind == Variant::BlockJacobi ? 0 : h->factor_entries() / an;
+    out.rho = v.kind == Variant::BlockJacobi ? 0 : h->rho_entries() / an;
+  };
+  // STAPLESIM_PRECOND_ONLY="0,5,9" (diagnostic): measure only these variants (others report 0).
+  std::vector<char> only(variants().size(), 1);
+  if (const char* e = std::getenv("STAPLESIM_PRECOND_ONLY")) {
+    std::fill(only.begin(), only.end(), 0);
+    std::stringstream ss(e);
+    std::string tok;
+    while (std::getline(ss, tok, ','))
+      if (const size_t k = static_cast<size_t>(std::atoi(tok.c_str())); k < only.size()) only[k] = 1;
+  }
+  // STAPLESIM_PRECOND_MODES=<variant index> (diagnostic): where the error sits after 4 iterations of
+  // that variant from a zero start (exact solution by a sparse LDL^T of A): energy fractions of the
+  // error field per limb grid under the sign modulations 1, (-1)^i, (-1)^j, (-1)^(i+j), each after a
+  // 2 x 2 average (a large fraction = the error is smooth after that modulation), split into the
+  // component along the local surface normal and the tangential rest.
+  if (const char* e = std::getenv("STAPLESIM_PRECOND_MODES")) {
+    const Variant& v = variants()[static_cast<size_t>(std::atoi(e))];
+    P::Hierarchy* h = pick(v);
+    h->set(v.smoother, v.cycle);
+    Eigen::SimplicialLDLT<SpMat> full(A);
+    const Vec xs = full.solve(b);
+    for (int k : {2, 4, 8}) {
+      Vec xk;
+      P::Work wk;
+      P::pcg(A, b, x0, [h](const Vec& r, P::Work& w2) { return h->apply(r, w2); }, 0.0, v.cycle == P::Cycle::K, wk, k, &xk);
+      const Vec err = xs - xk;
+      double tot[2] = {0, 0}, sm[2][4] = {};
+      for (const sim::LimbLayout& L : w.limbs()) {
+        auto at = [&](int i, int j) { return L.particle(i, j); };
+        for (int i = 0; i + 1 < L.layers; i += 2)
+          for (int j = 0; j + 1 < L.per_layer; j += 2) {
+            // normal of the 2 x 2 cell
+            const sim::Vec3 a = s.x[at(i + 1, j)] - s.x[at(i, j)], c = s.x[at(i, j + 1)] - s.x[at(i, j)];
+            sim::Vec3 nrm{a[1] * c[2] - a[2] * c[1], a[2] * c[0] - a[0] * c[2], a[0] * c[1] - a[1] * c[0]};
+            const double nn = std::sqrt(sim::norm2(nrm));
+            for (int q = 0; q < 3; ++q) nrm[q] /= nn;
+            for (int mo = 0; mo < 4; ++mo) {
+              double avg[2][3] = {};
+              for (int di = 0; di < 2; ++di)
+                for (int dj = 0; dj < 2; ++dj) {
+                  const uint32_t p = at(i + di, j + dj);
+                  const double sg = ((mo & 1) && di ? -1 : 1) * ((mo & 2) && dj ? -1 : 1);
+                  double en = 0;
+                  for (int q = 0; q < 3; ++q) en += err[3 * p + q] * nrm[q];
+                  for (int q = 0; q < 3; ++q) {
+                    avg[0][q] += 0.25 * sg * en * nrm[q];
+                    avg[1][q] += 0.25 * sg * (err[3 * p + q] - en * nrm[q]);
+                  }
+                  if (mo == 0) {
+                    tot[0] += en * en;
+                    tot[1] += err.segment<3>(3 * p).squaredNorm() - en * en;
+                  }
+                }
+              for (int tt = 0; tt < 2; ++tt)
+                for (int q = 0; q < 3; ++q) sm[tt][mo] += 4 * avg[tt][q] * avg[tt][q];
+            }
+          }
+      }
+      std::fprintf(stderr, "    %dx%d %s after %d it: |e|^2 normal %.3e tangential %.3e; smooth fraction after "
+                   "modulation 1 / (-1)^i / (-1)^j / (-1)^(i+j): normal %.2f %.2f %.2f %.2f, tangential %.2f %.2f %.2f %.2f\n",
+                   N, N, v.name, k, tot[0], tot[1], sm[0][0] / tot[0], sm[0][1] / tot[0], sm[0][2] / tot[0], sm[0][3] / tot[0],
+                   sm[1][0] / tot[1], sm[1][1] / tot[1], sm[1][2] / tot[1], sm[1][3] / tot[1]);
+    }
+  }
+  for (size_t vi = 0; vi < variants().size(); ++vi) {
+    const Variant& v = variants()[vi];
+    Result res;
+    if (!only[vi]) {
+      row.res.push_back(res);
+      continue;
+    }
+    solve(v, pick(v), res);
+    row.res.push_back(res);
+  }
+  for (size_t lv : kLagVariants)
+    for (size_t li = 0; li < std::size(kLags); ++li) {
+      if (!only[lv]) {
+        row.lagged.insert(row.lagged.end(), {0, 0, 0});
+        continue;
+      }
+      const Variant& v = variants()[lv];
+      P::HierarchyOptions o;
+      o.coarsest_dofs = cfg.coarsest_dofs;
+      o.power_iterations = cfg.power_iterations;
+      o.rotations = v.rot;
+      o.smooth_p = v.sa;
+      o.checker = v.checker;
+      o.ai = v.ai;
+      o.aj = v.aj;
+      std::vector<double> opos(3 * n);
+      for (size_t i = 0; i < n; ++i)
+        for (int k = 0; k < 3; ++k) opos[3 * i + k] = old[li].s.x[i][k];
+      if (std::getenv("STAPLESIM_PRECOND_DEBUG") && lv == kLagVariants[0])
+        std::fprintf(stderr, "    %dx%d lag %d: |A - A_old|_F / |A|_F = %.3e, nnz %ld / %ld\n", N, N, kLags[li],
+                     SpMat(A - old[li].A).norm() / A.norm(), static_cast<long>(A.nonZeros()),
+                     static_cast<long>(old[li].A.nonZeros()));
+      for (int refresh = 0; refresh < 2; ++refresh) {
+        P::Hierarchy h(old[li].A, old[li].Dinv, grids, opos, o);
+        h.replace_fine(A, Dinv, refresh ? cfg.power_iterations : 0);
+        Result res;
+        solve(v, &h, res);
+        row.lagged.push_back(res.it[1]);
+      }
+      {  // the coarse levels rebuilt from the current matrix, only rho lagged
+        P::Hierarchy ho(old[li].A, old[li].Dinv, grids, opos, o);
+        P::Hierarchy h(A, Dinv, grids, pos, o);
+        h.take_rho(ho);
+        Result res;
+        solve(v, &h, res);
+        row.lagged.push_back(res.it[1]);
       }
     }
-    return it;
-  };
-  const double tols[2] = {1e-4, 1e-6};
-  for (int wm = 0; wm < 2; ++wm)
-    for (int ti = 0; ti < 2; ++ti) {
-      row.it[wm][ti][0] = pcg(bj, wm, tols[ti]);
-      row.it[wm][ti][1] = pcg(additive, wm, tols[ti]);
-      row.it[wm][ti][2] = pcg([&](const Vec& r) { return vcycle(r, 1); }, wm, tols[ti]);
-      row.it[wm][ti][3] = pcg([&](const Vec& r) { return vcycle(r, 2); }, wm, tols[ti]);
+  for (size_t pv : kPowerVariants)
+    for (int its : kPowerIts) {
+      Result res;
+      if (only[pv]) {
+        const Variant& v = variants()[pv];
+        P::HierarchyOptions o;
+        o.coarsest_dofs = cfg.coarsest_dofs;
+        o.power_iterations = its;
+        o.rotations = v.rot;
+        o.smooth_p = v.sa;
+        o.checker = v.checker;
+        o.ai = v.ai;
+        o.aj = v.aj;
+        P::Hierarchy h(A, Dinv, grids, pos, o);
+        solve(v, &h, res);
+      }
+      row.power.push_back(res);
+    }
+  for (const Sweep& sw : sweeps())
+    for (double alpha : kAlphas) {
+      if (!only[sw.variant]) {
+        row.alpha.push_back(0);
+        continue;
+      }
+      Variant v = variants()[sw.variant];
+      v.smoother.alpha = alpha;
+      Result res;
+      solve(v, pick(v), res);
+      row.alpha.push_back(res.it[1]);
     }
   return row;
 }
 
+std::vector<int> grid_sizes(bool quick) {
+  // STAPLESIM_PRECOND_GRIDS="10,20,40" picks the sizes (the bench options have no per-suite flags).
+  if (const char* e = std::getenv("STAPLESIM_PRECOND_GRIDS")) {
+    std::vector<int> v;
+    std::stringstream ss(e);
+    std::string tok;
+    while (std::getline(ss, tok, ','))
+      if (const int x = std::atoi(tok.c_str()); x >= 4) v.push_back(x);
+    if (!v.empty()) return v;
+    std::fprintf(stderr, "  STAPLESIM_PRECOND_GRIDS=\"%s\" ignored (want e.g. 20,40,80)\n", e);
+  }
+  return quick ? std::vector<int>{10, 20} : std::vector<int>{10, 20, 40, 80};  // ~3 min; 60 by the variable
+}
+
 int run(const bench::Options& opt, nlohmann::json& j) {
   const sim::Scene base = bench::default_scene();
-  const std::vector<int> ns = opt.quick ? std::vector<int>{10, 20} : std::vector<int>{20, 40, 80};
+  const std::vector<int> ns = grid_sizes(opt.quick);
   const int settle = opt.quick ? 100 : 300;
+  const Config cfg;
   std::vector<Row> rows;
   nlohmann::json arr = nlohmann::json::array();
+  const auto& vs = variants();
   for (int n : ns) {
-    rows.push_back(measure(base, n, settle));
+    rows.push_back(measure(base, n, settle, cfg));
     const Row& r = rows.back();
-    std::fprintf(stderr, "  %2dx%-2d  zero start 1e-4: block Jacobi %d, additive %d, V(1,1) %d; solver %d\n", n, n,
-                 r.it[0][0][0], r.it[0][0][1], r.it[0][0][2], r.solver);
-    arr.push_back({{"n", n}, {"dofs", r.dofs}, {"coarse_dofs", r.coarse}, {"rho", r.rho}, {"solver_iterations", r.solver},
-                   {"zero_1e-4", r.it[0][0]}, {"zero_1e-6", r.it[0][1]}, {"warm_1e-4", r.it[1][0]},
-                   {"warm_1e-6", r.it[1][1]}});
+    std::fprintf(stderr, "  %2dx%-2d  warm 1e-4: block Jacobi %d (solver %d)", n, n, r.res[0].it[1], r.solver);
+    for (size_t k = 1; k < vs.size(); ++k) std::fprintf(stderr, ", %s %d", vs[k].name, r.res[k].it[1]);
+    std::fprintf(stderr, "\n");
+    nlohmann::json jr = {{"n", n}, {"dofs", r.dofs}, {"nnz", r.nnz}, {"rho", r.rho}, {"solver_iterations", r.solver},
+                         {"levels", r.levels}, {"coarsest_dofs", r.coarsest}, {"two_level_coarse_dofs", r.coarse}};
+    for (size_t k = 0; k < vs.size(); ++k)
+      jr["variants"][vs[k].name] = {{"zero", r.res[k].it[0]}, {"warm", r.res[k].it[1]}, {"work_zero", r.res[k].work[0]},
+                                    {"work_warm", r.res[k].work[1]}, {"setup", r.res[k].setup},
+                                    {"factor", r.res[k].factor}, {"rho_setup", r.res[k].rho}};
+    jr["alpha_warm"] = r.alpha;
+    for (const Result& q : r.power) jr["power_warm"].push_back({{"warm", q.it[1]}, {"setup", q.setup}});
+    jr["lagged_warm"] = r.lagged;
+    arr.push_back(jr);
   }
   j["precond"] = arr;
-  std::ostringstream md;
-  md << "Command: `staplesim bench precond" << (opt.quick ? " --quick" : "") << "`  \n" << bench::machine_line(j) << "\n\n";
-  md << "The implicit Euler system of one step of two N x N limbs (K = 2, the default scene otherwise, after " << settle
-     << " settling steps), assembled as the integrator does and solved by PCG with its stop rule under three "
-        "preconditioners: the integrator's block Jacobi, an additive two-level one (2 x 2 aggregates per limb grid, "
-        "exact coarse solve) and a symmetric two-level V(nu,nu) (nu block-Jacobi sweeps with omega = 1 / rho(D^-1 A), nu = 1, 2). "
-        "Iterations to the stop rule; `solver` is the integrator's own count for the same step (warm start, 1e-4), "
-        "which the block-Jacobi warm 1e-4 column reproduces (the same algorithm on the same matrix in other bits). A feasibility measurement: the simulator does not use "
-        "the two-level preconditioners.\n\n";
-  md << "| grid | dofs | coarse dofs | rho(D^-1 A) | solver | start | tol | block Jacobi | additive two-level | "
-        "two-level V(1,1) | two-level V(2,2) |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
-  for (const Row& r : rows)
-    for (int wm = 0; wm < 2; ++wm)
-      for (int ti = 0; ti < 2; ++ti)
-        md << "| " << r.n << " x " << r.n << " | " << r.dofs << " | " << r.coarse << " | " << bench::fmt("%.2f", r.rho)
-           << " | " << r.solver << " | " << (wm ? "warm" : "zero") << " | " << (ti ? "1e-6" : "1e-4") << " | "
-           << r.it[wm][ti][0] << " | " << r.it[wm][ti][1] << " | " << r.it[wm][ti][2] << " | " << r.it[wm][ti][3]
-           << " |\n";
-  std::printf("%s", md.str().c_str());
-  if (!opt.results_md.empty()) bench::write_results_section(opt.results_md, "precond: two-level preconditioner feasibility", md.str());
+  const std::string md = report(rows, cfg, settle, opt, j);
+  std::printf("%s", md.c_str());
+  if (!opt.results_md.empty()) bench::write_results_section(opt.results_md, "precond: two-level preconditioner feasibility", md);
   return 0;
 }
 
 const bench::BenchRegistrar reg{{"precond",
-                                 "CG iterations of the implicit system under block Jacobi and two-level aggregation "
-                                 "preconditioners, 20x20 ... 80x80 (feasibility, issue 16)",
+                                 "CG iterations and work of the implicit system under block Jacobi and two-level / "
+                                 "multilevel aggregation preconditioners (V- and K-cycles, Jacobi and Chebyshev "
+                                 "smoothing), 10x10 ... 80x80 (feasibility, issue 16; grid sizes: "
+                                 "STAPLESIM_PRECOND_GRIDS=20,40,80)",
                                  run}};
 
 }  // namespace
