@@ -117,6 +117,7 @@ void add_particle(sim::State& s, Vec3 x, double m, bool pinned) {
   s.mass.push_back(m);
   s.inv_mass.push_back(pinned ? 0.0 : 1.0 / m);
   s.warm_dv.push_back({});
+  s.warm_dv_prev.push_back({});
 }
 void add_link(sim::State& s, uint32_t a, uint32_t b, double rest, double k, double c) {
   sim::Link l;

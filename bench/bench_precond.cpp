@@ -258,7 +258,8 @@ Row measure(const sim::Scene& base, int N, int settle, const Config& cfg) {
   const double lim = cfg.tol * cfg.tol * std::max(b.squaredNorm(), floor2);
   Vec xw(dim);
   for (size_t i = 0; i < n; ++i)
-    for (int k = 0; k < 3; ++k) xw[3 * i + k] = pin[i] ? 0.0 : s.warm_dv[i][k];
+    for (int k = 0; k < 3; ++k)  // the integrator's warm start: 2 warm_dv - warm_dv_prev
+      xw[3 * i + k] = pin[i] ? 0.0 : s.warm_dv[i][k] * 2.0 - (s.warm_dv_prev.size() == n ? s.warm_dv_prev[i][k] : s.warm_dv[i][k]);
   const Vec x0 = Vec::Zero(dim);
 
   auto solve = [&](const Variant& v, P::Hierarchy* h, Result& out) {

@@ -43,6 +43,7 @@ inline uint32_t add_particle(sim::State& s, sim::Vec3 x, double mass, bool pinne
   s.mass.push_back(mass);
   s.inv_mass.push_back(pinned ? 0.0 : 1.0 / mass);
   s.warm_dv.push_back({});
+  s.warm_dv_prev.push_back({});
   return static_cast<uint32_t>(s.x.size() - 1);
 }
 
