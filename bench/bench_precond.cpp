@@ -53,6 +53,20 @@ using P::kLags;
 using P::kLagVariants;
 
 
+// The hierarchy a variant asks for (levels 2: two-level; 0: recursive to cfg.coarsest_dofs).
+P::HierarchyOptions hierarchy_options(const Variant& v, const Config& cfg) {
+  P::HierarchyOptions o;
+  if (v.levels == 2) o.max_levels = 2;
+  o.coarsest_dofs = cfg.coarsest_dofs;
+  o.power_iterations = cfg.power_iterations;
+  o.rotations = v.rot;
+  o.smooth_p = v.sa;
+  o.checker = v.checker;
+  o.ai = v.ai;
+  o.aj = v.aj;
+  return o;
+}
+
 void block(std::vector<Trip>& t, const std::vector<char>& pin, uint32_t a, uint32_t b, const double B[9], double s) {
   if (pin[a] || pin[b]) return;
   for (int r = 0; r < 3; ++r)
@@ -229,16 +243,7 @@ Row measure(const sim::Scene& base, int N, int settle, const Config& cfg) {
   auto pick = [&](const Variant& v) {
     auto& h = hs[{v.levels, v.rot, v.sa, v.checker, v.ai, v.aj}];
     if (!h) {
-      P::HierarchyOptions o;
-      if (v.levels == 2) o.max_levels = 2;
-      o.coarsest_dofs = cfg.coarsest_dofs;
-      o.power_iterations = cfg.power_iterations;
-      o.rotations = v.rot;
-      o.smooth_p = v.sa;
-      o.checker = v.checker;
-      o.ai = v.ai;
-      o.aj = v.aj;
-      h = std::make_unique<P::Hierarchy>(A, Dinv, grids, pos, o);
+      h = std::make_unique<P::Hierarchy>(A, Dinv, grids, pos, hierarchy_options(v, cfg));
     }
     return h.get();
   };
@@ -365,14 +370,7 @@ Row measure(const sim::Scene& base, int N, int settle, const Config& cfg) {
         continue;
       }
       const Variant& v = variants()[lv];
-      P::HierarchyOptions o;
-      o.coarsest_dofs = cfg.coarsest_dofs;
-      o.power_iterations = cfg.power_iterations;
-      o.rotations = v.rot;
-      o.smooth_p = v.sa;
-      o.checker = v.checker;
-      o.ai = v.ai;
-      o.aj = v.aj;
+      const P::HierarchyOptions o = hierarchy_options(v, cfg);
       std::vector<double> opos(3 * n);
       for (size_t i = 0; i < n; ++i)
         for (int k = 0; k < 3; ++k) opos[3 * i + k] = old[li].s.x[i][k];
