@@ -9,6 +9,7 @@
 #include "bench/scenarios.hpp"
 #include "bench/stepping.hpp"
 #include "common/data_dir.hpp"
+#include "sim/simd_path.hpp"
 #include "sim/world.hpp"
 
 namespace {
@@ -58,6 +59,8 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   const sim::IntegratorKind kinds[3] = {sim::IntegratorKind::SymplecticEuler, sim::IntegratorKind::ImplicitEuler,
                                         sim::IntegratorKind::Xpbd};
   const int steps = opt.quick ? 300 : 1000, warm = 2000;
+  std::fprintf(stderr, "  SIMD path: %s\n", sim::simd::active_path_name());
+  j["simd_path"] = sim::simd::active_path_name();
   std::vector<Row> rows;
   const std::vector<std::pair<int, int>> sizes =
       opt.quick ? std::vector<std::pair<int, int>>{{20, 20}}
@@ -103,6 +106,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
      << steps << " steps; the tissue-contact share of the step (broadphase and terms) and the CG iterations per "
         "step of implicit Euler in that block in the last table. "
         "Real-time factor = dt / time per step (target for the default 20 x 20 scene: >= 4 with every integrator).\n\n";
+  md << "SIMD path: " << sim::simd::active_path_name() << " (sim/simd_path.hpp; STAPLESIM_SIMD=auto|sse2|avx2, the same bits on each).\n\n";
   md << "Implicit Euler runs with one thread and again with the two-thread step (sim/parallel.hpp: the two "
         "limbs side by side on a persistent worker, the same bits; STAPLESIM_THREADS in the environment "
         "overrides both).\n\n";

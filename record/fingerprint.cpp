@@ -13,6 +13,7 @@
 
 #include "sim/build_info_gen.hpp"
 #include "sim/mesh_io.hpp"
+#include "sim/simd_path.hpp"
 #include "sim/source_digest_gen.hpp"
 
 namespace record {
@@ -115,6 +116,7 @@ BuildFingerprint current_build() {
   f.cpu_features = cpu_features();
   f.source_digest = STAPLESIM_SOURCE_DIGEST;
   f.importer = sim::importer_version();
+  f.simd_path = sim::simd::active_path_name();
   return f;
 }
 

@@ -9,7 +9,8 @@ namespace record {
 // This build: version, compiler, flags, build type, system (from sim/build_info_gen.hpp), the mesh
 // importer's version (sim::importer_version(): assimp's aiGetVersionMajor/Minor/Patch/Revision), the
 // digest of its state-path sources (sim/source_digest_gen.hpp, scripts/source_digest.cmake) and the
-// CPU features of the machine it runs on (cpu_features()).
+// CPU features of the machine it runs on (cpu_features()) and the SIMD path this process runs
+// (sim/simd_path.hpp, STAPLESIM_SIMD; it does not change the bits).
 BuildFingerprint current_build();
 
 // CPU features of this machine, read at run time (__builtin_cpu_supports) for a fixed list, in that

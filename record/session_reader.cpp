@@ -190,6 +190,7 @@ BuildFingerprint SessionReader::fingerprint() const {
   const auto digest = m.find("build_source_digest");
   if (digest != m.end()) f.source_digest = digest->second;
   if (const auto imp = m.find("build_importer"); imp != m.end()) f.importer = imp->second;
+  if (const auto sp = m.find("build_simd_path"); sp != m.end()) f.simd_path = sp->second;
   return f;
 }
 

@@ -36,6 +36,7 @@ struct BuildFingerprint {
   std::string version, compiler, flags, build_type, system, cpu_features;
   std::string source_digest;  // of the state-path sources (sim/); empty when a file does not say
   std::string importer;       // the mesh importer, sim::importer_version(); empty when a file does not say
+  std::string simd_path;      // sim::simd::active_path_name() ("sse2", "avx2", "scalar"); empty when a file does not say
   friend bool operator==(const BuildFingerprint&, const BuildFingerprint&) = default;
 };
 

@@ -253,6 +253,7 @@ SessionWriter SessionWriter::create(const std::string& path, const SessionMeta& 
     w.meta_text("build_cpu_features", fp.cpu_features);
     w.meta_text("build_source_digest", fp.source_digest);
     w.meta_text("build_importer", fp.importer);
+    w.meta_text("build_simd_path", fp.simd_path);
     w.meta_text("layout_hash", hex64(meta.layout_hash));
     w.meta_text("scene_name", meta.scene_name);
     w.meta_text("scene_json", meta.scene_json);

@@ -50,6 +50,9 @@ Compatibility check_compatibility(const record::SessionReader& r) {
   if (!rec.importer.empty() && rec.importer != now.importer)
     c.notes.push_back("mesh importer: recorded with " + rec.importer + ", this build has " + now.importer +
                       " (not used by the replay: the session holds the welded meshes)");
+  if (!rec.simd_path.empty() && rec.simd_path != now.simd_path)
+    c.notes.push_back("SIMD path: recorded on " + rec.simd_path + ", here " + now.simd_path +
+                      " (every path gives the same bits: sim/simd_path.hpp)");
   if (rec.cpu_features != now.cpu_features)
     c.notes.push_back("CPU features: recorded '" + rec.cpu_features + "', here '" + now.cpu_features + "'");
   c.ok = c.problems.empty();

@@ -4,6 +4,8 @@
 #include <tuple>
 
 #include "sim/bending_pair.hpp"
+#include "sim/bending_quad.hpp"
+#include "sim/simd_path.hpp"
 #include "sim/parallel.hpp"
 
 namespace sim {
@@ -169,9 +171,28 @@ namespace {
 // `par`. Replace: out.stencils' old elements are reused (bending_terms_replace), each half writes
 // in place. Append: the first half into out.stencils, the second into the worker's scratch (kept
 // at its size across steps: no clearing), appended after the first.
+// emit_range on the active SIMD path (sim/simd_path.hpp): the same stencils and bits on each.
+template <bool Energy>
+size_t emit_on(bool wide, const State& s, size_t lo, size_t hi, Stencil* o, double* energy) {
+#if defined(STAPLESIM_HAVE_AVX2_PATH)
+  if (wide) return bending_avx2::emit_range4<Energy>(s, lo, hi, o, energy);
+#endif
+  (void)wide;
+  return emit_range<Energy>(s, lo, hi, o, energy);
+}
+
+double energy_on(bool wide, const State& s, size_t lo, size_t hi) {
+#if defined(STAPLESIM_HAVE_AVX2_PATH)
+  if (wide) return bending_avx2::energy_range4(s, lo, hi);
+#endif
+  (void)wide;
+  return energy_range(s, lo, hi);
+}
+
 template <bool Energy>
 void terms(const State& s, ForceTerms& out, Parallel* par, double* energy, bool replace) {
   const size_t nh = s.hinges.size(), h0 = nh / 2;
+  const bool wide = simd::active_path() == simd::Path::avx2;
   double e[2] = {0, 0};
   size_t n[2] = {0, 0};
   if (replace) {
@@ -180,7 +201,7 @@ void terms(const State& s, ForceTerms& out, Parallel* par, double* energy, bool 
     out.stencils.resize(nh);
     Stencil* o = out.stencils.data();
     auto part = [&](int p) {
-      n[p] = p == 0 ? emit_range<Energy>(s, 0, h0, o, &e[0]) : emit_range<Energy>(s, h0, nh, o + h0, &e[1]);
+      n[p] = p == 0 ? emit_on<Energy>(wide, s, 0, h0, o, &e[0]) : emit_on<Energy>(wide, s, h0, nh, o + h0, &e[1]);
     };
     if (par) par->run(part);
     else {
@@ -200,9 +221,9 @@ void terms(const State& s, ForceTerms& out, Parallel* par, double* energy, bool 
       par->run([&](int p) {
         if (p == 0) {
           out.stencils.resize(base + h0);
-          n[0] = emit_range<Energy>(s, 0, h0, out.stencils.data() + base, &e[0]);
+          n[0] = emit_on<Energy>(wide, s, 0, h0, out.stencils.data() + base, &e[0]);
         } else {
-          n[1] = emit_range<Energy>(s, h0, nh, tail.data(), &e[1]);
+          n[1] = emit_on<Energy>(wide, s, h0, nh, tail.data(), &e[1]);
         }
       });
       out.stencils.resize(base + n[0]);
@@ -210,8 +231,8 @@ void terms(const State& s, ForceTerms& out, Parallel* par, double* energy, bool 
     } else {
       out.stencils.resize(base + nh);
       Stencil* o = out.stencils.data() + base;
-      n[0] = emit_range<Energy>(s, 0, h0, o, &e[0]);
-      n[1] = emit_range<Energy>(s, h0, nh, o + n[0], &e[1]);
+      n[0] = emit_on<Energy>(wide, s, 0, h0, o, &e[0]);
+      n[1] = emit_on<Energy>(wide, s, h0, nh, o + n[0], &e[1]);
       out.stencils.resize(base + n[0] + n[1]);
     }
   }
@@ -237,8 +258,9 @@ double bending_energy(const State& s, Parallel* par) {
   // Two halves of the hinges, each summed in order, then half 0 + half 1: the same bits with and
   // without `par` and for any thread count.
   const size_t nh = s.hinges.size();
+  const bool wide = simd::active_path() == simd::Path::avx2;
   double e[2] = {0, 0};
-  auto half = [&](int p) { e[p] = p == 0 ? energy_range(s, 0, nh / 2) : energy_range(s, nh / 2, nh); };
+  auto half = [&](int p) { e[p] = p == 0 ? energy_on(wide, s, 0, nh / 2) : energy_on(wide, s, nh / 2, nh); };
   if (par) par->run(half);
   else {
     half(0);

@@ -25,7 +25,8 @@ int usage() {
 }
 
 std::string describe(const record::BuildFingerprint& f) {
-  return f.compiler + " " + f.build_type + ", " + f.system + ", flags '" + f.flags + "', CPU '" + f.cpu_features + "'";
+  return f.compiler + " " + f.build_type + ", " + f.system + ", flags '" + f.flags + "', CPU '" + f.cpu_features + "'" +
+         (f.simd_path.empty() ? std::string() : ", SIMD " + f.simd_path);
 }
 
 }  // namespace
