@@ -33,22 +33,43 @@ STAPLESIM_AVX2_INLINE F4 dot(const V4& a, const V4& b) { return a.x * b.x + a.y 
 STAPLESIM_AVX2_INLINE V4 cross(const V4& a, const V4& b) {
   return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
 }
-STAPLESIM_AVX2_INLINE V4 gather(const Vec3* x, const Hinge* const h[4], int k) {
-  const Vec3 &a = x[h[0]->p[k]], &b = x[h[1]->p[k]], &c = x[h[2]->p[k]], &d = x[h[3]->p[k]];
-  return {v4::set(a.x, b.x, c.x, d.x), v4::set(a.y, b.y, c.y, d.y), v4::set(a.z, b.z, c.z, d.z)};
+// (x, y, z, -) of a Vec3 without reading past it (the last particle of s.x ends the array).
+STAPLESIM_AVX2_INLINE __m256d load3(const Vec3& v) {
+  return _mm256_maskload_pd(&v.x, _mm256_set_epi64x(0, -1, -1, -1));
 }
-// Lane k of v to g[k][j] (g[k] a hinge's 6 gradients): a 4x4 transpose, then one row per hinge.
-STAPLESIM_AVX2_INLINE void scatter(std::array<Vec3, 6>* const g[4], int j, const V4& v) {
+// Point k of the four hinges: four rows (x, y, z, -) transposed to lanes.
+STAPLESIM_AVX2_INLINE V4 gather(const Vec3* x, const Hinge* const h[4], int k) {
+  const __m256d r0 = load3(x[h[0]->p[k]]), r1 = load3(x[h[1]->p[k]]);
+  const __m256d r2 = load3(x[h[2]->p[k]]), r3 = load3(x[h[3]->p[k]]);
+  const __m256d t0 = _mm256_unpacklo_pd(r0, r1);  // x0 x1 z0 z1
+  const __m256d t1 = _mm256_unpackhi_pd(r0, r1);  // y0 y1 - -
+  const __m256d t2 = _mm256_unpacklo_pd(r2, r3);  // x2 x3 z2 z3
+  const __m256d t3 = _mm256_unpackhi_pd(r2, r3);  // y2 y3 - -
+  return {{_mm256_permute2f128_pd(t0, t2, 0x20)}, {_mm256_permute2f128_pd(t1, t3, 0x20)},
+          {_mm256_permute2f128_pd(t0, t2, 0x31)}};
+}
+// Lanes to rows: r[k] = (x_k, y_k, z_k, z_k).
+STAPLESIM_AVX2_INLINE void rows(const V4& v, __m256d r[4]) {
   const __m256d t0 = _mm256_unpacklo_pd(v.x.v, v.y.v);  // x0 y0 x2 y2
   const __m256d t1 = _mm256_unpackhi_pd(v.x.v, v.y.v);  // x1 y1 x3 y3
   const __m256d t2 = _mm256_unpacklo_pd(v.z.v, v.z.v);  // z0 z0 z2 z2
   const __m256d t3 = _mm256_unpackhi_pd(v.z.v, v.z.v);  // z1 z1 z3 z3
-  const __m256d r[4] = {_mm256_permute2f128_pd(t0, t2, 0x20), _mm256_permute2f128_pd(t1, t3, 0x20),
-                        _mm256_permute2f128_pd(t0, t2, 0x31), _mm256_permute2f128_pd(t1, t3, 0x31)};
+  r[0] = _mm256_permute2f128_pd(t0, t2, 0x20);
+  r[1] = _mm256_permute2f128_pd(t1, t3, 0x20);
+  r[2] = _mm256_permute2f128_pd(t0, t2, 0x31);
+  r[3] = _mm256_permute2f128_pd(t1, t3, 0x31);
+}
+// Row k to g[k][j]. Wide: four doubles (the fourth lands on g[k][j + 1].x, written after; j < 5).
+template <bool Wide>
+STAPLESIM_AVX2_INLINE void put(std::array<Vec3, 6>* const g[4], int j, const __m256d r[4]) {
   for (int k = 0; k < 4; ++k) {
     double* p = &(*g[k])[j].x;
-    _mm_storeu_pd(p, _mm256_castpd256_pd128(r[k]));
-    _mm_store_sd(p + 2, _mm256_extractf128_pd(r[k], 1));
+    if (Wide) {
+      _mm256_storeu_pd(p, r[k]);
+    } else {
+      _mm_storeu_pd(p, _mm256_castpd256_pd128(r[k]));
+      _mm_store_sd(p + 2, _mm256_extractf128_pd(r[k], 1));
+    }
   }
 }
 
@@ -86,12 +107,18 @@ STAPLESIM_AVX2_INLINE int hinge_psi4(const Vec3* x, const Hinge* const h[4], F4*
     const V4 u3 = w1 * (dot(d14, E) * ile) + w2 * (dot(d24, E) * ile);
     const V4 u4 = w1 * (-dot(d13, E) * ile) - w2 * (dot(d23, E) * ile);
     const V4 g2 = u1 * (half * s), g4 = u2 * (half * s);
-    scatter(g, 0, u3 * s);
-    scatter(g, 1, u4 * s);
-    scatter(g, 2, g2);
-    scatter(g, 3, g2);
-    scatter(g, 4, g4);
-    scatter(g, 5, g4);
+    // In gradient order (each wide store's spill is overwritten by the next gradient).
+    __m256d r[4];
+    rows(u3 * s, r);
+    put<true>(g, 0, r);
+    rows(u4 * s, r);
+    put<true>(g, 1, r);
+    rows(g2, r);
+    put<true>(g, 2, r);
+    put<true>(g, 3, r);
+    rows(g4, r);
+    put<true>(g, 4, r);
+    put<false>(g, 5, r);
   }
   return valid;
 }

@@ -21,10 +21,68 @@
 
 #include "sim/implicit_system.hpp"
 #include "sim/simd_pair.hpp"
+#include "sim/simd_path.hpp"
+#include "sim/simd_quad.hpp"
 
 namespace sim::STAPLESIM_IMPLICIT_NS {
 
 using simd::F2;
+
+#if defined(STAPLESIM_HAVE_AVX2_PATH)
+namespace {
+
+// The product's hinge-stencil loop on the AVX2 path (sim/simd_path.hpp): per hinge the same IEEE
+// operations in the same order as the SSE2 loop in Cg::product. A block row (x, y, z) is one
+// 256-bit register (fourth lane 0, loaded masked: p ends at the last particle); the four dot
+// products g_j.P_j (P_j = p0, p1, p2 + p3, p4 + p5) are multiplied row-wise, transposed and summed
+// as (gx px + gy py) + gz pz; sp = (d0 + d1) + (d2 + d3) (hadd gives the two inner sums); the
+// additions y_i += g_j (w sp) go row by row in particle order p0 .. p5 as (x, y) and z, as the SSE2
+// loop's. Returns the sum in hinge order of w sp^2 (from +0), the SSE2 loop's qs[0].
+STAPLESIM_AVX2_INLINE __m256d load_row(const double* p, uint32_t i) {
+  return _mm256_maskload_pd(p + 3 * i, _mm256_set_epi64x(0, -1, -1, -1));
+}
+STAPLESIM_AVX2_INLINE void add_row(double* y, uint32_t i, __m256d s) {
+  double* yi = y + 3 * i;
+  _mm_storeu_pd(yi, _mm_add_pd(_mm_loadu_pd(yi), _mm256_castpd256_pd128(s)));
+  _mm_store_sd(yi + 2, _mm_add_sd(_mm_load_sd(yi + 2), _mm256_extractf128_pd(s, 1)));
+}
+
+STAPLESIM_AVX2 double hinge_rows_avx2(const HingeRow* rows, size_t nh, const double* p, double* y) {
+  double q = 0;
+  for (size_t kh = 0; kh < nh; ++kh) {
+    const HingeRow& h = rows[kh];
+    const double* g = h.g;
+    const __m256d P0 = load_row(p, h.p[0]), P1 = load_row(p, h.p[1]);
+    const __m256d P2 = _mm256_add_pd(load_row(p, h.p[2]), load_row(p, h.p[3])), P3 = _mm256_add_pd(load_row(p, h.p[4]), load_row(p, h.p[5]));
+    // g + 9 reads g[9 .. 12]: g[12] is h.w (inside the row); its lane is not used.
+    const __m256d G0 = _mm256_loadu_pd(g), G1 = _mm256_loadu_pd(g + 3), G2 = _mm256_loadu_pd(g + 6),
+                  G3 = _mm256_loadu_pd(g + 9);
+    const __m256d M0 = _mm256_mul_pd(G0, P0), M1 = _mm256_mul_pd(G1, P1), M2 = _mm256_mul_pd(G2, P2),
+                  M3 = _mm256_mul_pd(G3, P3);
+    const __m256d t0 = _mm256_unpacklo_pd(M0, M1), t1 = _mm256_unpackhi_pd(M0, M1);
+    const __m256d t2 = _mm256_unpacklo_pd(M2, M3), t3 = _mm256_unpackhi_pd(M2, M3);
+    const __m256d X = _mm256_permute2f128_pd(t0, t2, 0x20);  // gx px of the four
+    const __m256d Y = _mm256_permute2f128_pd(t1, t3, 0x20);
+    const __m256d Z = _mm256_permute2f128_pd(t0, t2, 0x31);
+    const __m256d D = _mm256_add_pd(_mm256_add_pd(X, Y), Z);  // d0 d1 d2 d3
+    const __m256d H = _mm256_hadd_pd(D, D);                    // d0+d1, -, d2+d3, -
+    const double sp = _mm_cvtsd_f64(_mm_add_sd(_mm256_castpd256_pd128(H), _mm256_extractf128_pd(H, 1)));
+    const double ws = h.w * sp;
+    const __m256d W = _mm256_set1_pd(ws);
+    const __m256d S[4] = {_mm256_mul_pd(G0, W), _mm256_mul_pd(G1, W), _mm256_mul_pd(G2, W), _mm256_mul_pd(G3, W)};
+    add_row(y, h.p[0], S[0]);
+    add_row(y, h.p[1], S[1]);
+    add_row(y, h.p[2], S[2]);
+    add_row(y, h.p[3], S[2]);
+    add_row(y, h.p[4], S[3]);
+    add_row(y, h.p[5], S[3]);
+    q += ws * sp;
+  }
+  return q;
+}
+
+}  // namespace
+#endif
 
 // y = A p; returns p.Ap when Quad. With Update, first p = z + beta p (CG's direction update, fused
 // into the particle pass).
@@ -93,6 +151,12 @@ double Cg::product(int part, const System& sys, double* p, double* y, const doub
     simd::store(yi, simd::load(yi) + sxy);
     yi[2] += sz;
   };
+#if defined(STAPLESIM_HAVE_AVX2_PATH)
+  if (wide_) {
+    const double q = hinge_rows_avx2(rows.hinge.data(), rows.nh, p, y);
+    if (Quad) qs[0] = q;
+  } else
+#endif
   for (size_t kh = 0; kh < rows.nh; ++kh) {
     const HingeRow& h = rows.hinge[kh];
     const double* p0 = p + 3 * h.p[0];
@@ -178,6 +242,7 @@ CgResult Cg::solve(Parallel& par, const System& sys, double tol, int max_it, dou
   const double* b = sys.b.data();
   const Sym3* P = sys.pre.data();
   CgResult out;
+  wide_ = simd::active_path() == simd::Path::avx2;
 
   // r = b - A x, |b|^2, |r|^2, p = z = P r, r.z.
   par.run([&](int part) { product<false, false>(part, sys, x, q); });

@@ -153,6 +153,7 @@ class Cg {
   template <bool Quad, bool Update>
   double product(int part, const System& sys, double* p, double* y, const double* z = nullptr, double beta = 0) const;
   std::vector<double> r_, z_, p_, q_;
+  bool wide_ = false;  // the AVX2 path (sim/simd_path.hpp), read once per solve
 };
 
 }  // namespace sim::STAPLESIM_IMPLICIT_NS

@@ -34,7 +34,9 @@ STAPLESIM_AVX2 int psi4(const std::vector<Vec3>& x, const sim::Hinge* const h[4]
 }
 
 #define SKIP_WITHOUT_AVX2()                                                              \
-  if (!sim::simd::path_available(sim::simd::Path::avx2)) GTEST_SKIP() << "this CPU has no AVX2: path avx2 not tested"
+  if (!sim::simd::path_available(sim::simd::Path::avx2)) {                              \
+    GTEST_SKIP() << "this CPU has no AVX2: path avx2 not tested";                       \
+  }
 
 // Lane k = hinge hs[k]: validity, psi and gradient against hinge_psi; psi alone too. Returns the
 // number of valid lanes.
@@ -239,7 +241,9 @@ TEST(SimdQuad, LoopsSameAsTheSse2Loops) {
           ASSERT_TRUE(same(got[i].k, ref[i].k));
           ASSERT_TRUE(same(got[i].c, ref[i].c));
         }
-        if (energy) EXPECT_TRUE(same(e_got, e_ref)) << lo << " " << hi;
+        if (energy) {
+          EXPECT_TRUE(same(e_got, e_ref)) << lo << " " << hi;
+        }
         compared += static_cast<int>(nr);
       }
       EXPECT_TRUE(same(bq::energy_range4(s, lo, hi), bp::energy_range(s, lo, hi))) << lo << " " << hi;
