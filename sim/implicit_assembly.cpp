@@ -12,6 +12,8 @@
 #include "sim/forces.hpp"
 #include "sim/implicit_system.hpp"
 #include "sim/simd_pair.hpp"
+#include "sim/simd_path.hpp"
+#include "sim/simd_quad.hpp"
 
 namespace sim::STAPLESIM_IMPLICIT_NS {
 
@@ -22,6 +24,24 @@ using simd::F2;
 // The links of part q that act (scanner 0's, then scanner 1's): their blocks and rhs. A run of
 // equal a split between the scanners gives the same additions in the same order (b of a is stored
 // and loaded back), and its coupled links stay consecutive.
+#if defined(STAPLESIM_HAVE_AVX2_PATH)
+// The links' |d| = sqrt(|d|^2) in place and 1 / |d|, four per 256-bit operation (elementwise: the
+// bits of the SSE2 and scalar loops), the rest one by one.
+STAPLESIM_AVX2 void lengths_avx2(double* len, double* inv_len, size_t ns) {
+  const __m256d one = _mm256_set1_pd(1.0);
+  size_t m = 0;
+  for (; m + 4 <= ns; m += 4) {
+    const __m256d l = _mm256_sqrt_pd(_mm256_loadu_pd(&len[m]));
+    _mm256_storeu_pd(&len[m], l);
+    _mm256_storeu_pd(&inv_len[m], _mm256_div_pd(one, l));
+  }
+  for (; m < ns; ++m) {
+    len[m] = std::sqrt(len[m]);
+    inv_len[m] = 1.0 / len[m];
+  }
+}
+#endif
+
 void assemble_links(const State& s, double dt, const AssemblyParams& ap, int q, System& sys) {
   const double dt2 = dt * dt;
   const Vec3* X = s.x.data();
@@ -40,6 +60,10 @@ void assemble_links(const State& s, double dt, const AssemblyParams& ap, int q, 
     const uint32_t* sel = seg.sel.data();
     double* len_ = seg.len.data();
     double* inv_len_ = seg.inv_len.data();
+#if defined(STAPLESIM_HAVE_AVX2_PATH)
+    if (simd::active_path() == simd::Path::avx2) lengths_avx2(len_, inv_len_, ns);
+    else
+#endif
     {
       size_t m = 0;
       const F2 one = simd::splat(1.0);

@@ -81,6 +81,22 @@ STAPLESIM_AVX2 double hinge_rows_avx2(const HingeRow* rows, size_t nh, const dou
   return q;
 }
 
+// CG's x += alpha p, r -= alpha q over the flat range [lo, hi) of a part (elementwise: the bits of
+// the scalar loop whatever the width), four values per 256-bit operation, then the rest one by one.
+STAPLESIM_AVX2 void update_avx2(double* x, double* r, const double* p, const double* q, double alpha, size_t lo,
+                                size_t hi) {
+  const __m256d a = _mm256_set1_pd(alpha);
+  size_t j = lo;
+  for (; j + 4 <= hi; j += 4) {
+    _mm256_storeu_pd(x + j, _mm256_add_pd(_mm256_loadu_pd(x + j), _mm256_mul_pd(a, _mm256_loadu_pd(p + j))));
+    _mm256_storeu_pd(r + j, _mm256_sub_pd(_mm256_loadu_pd(r + j), _mm256_mul_pd(a, _mm256_loadu_pd(q + j))));
+  }
+  for (; j < hi; ++j) {
+    x[j] += alpha * p[j];
+    r[j] -= alpha * q[j];
+  }
+}
+
 }  // namespace
 #endif
 
@@ -284,6 +300,13 @@ CgResult Cg::solve(Parallel& par, const System& sys, double tol, int max_it, dou
       double r2s[2][4] = {}, rzs[2][4] = {};
       par.run([&](int part) {
         double r2p[4] = {0, 0, 0, 0}, rzp[4] = {0, 0, 0, 0};
+#if defined(STAPLESIM_HAVE_AVX2_PATH)
+        if (wide_) {
+          update_avx2(x, r, p, q, alpha, 3 * sys.begin(part), 3 * sys.end(part));
+          for (size_t k = sys.begin(part), e = sys.end(part); k < e; ++k)
+            rzp[k & 3] += precondition(P[k], k, r, z, &r2p[k & 3]);
+        } else
+#endif
         for (size_t k = sys.begin(part), e = sys.end(part); k < e; ++k) {
           for (int c = 0; c < 3; ++c) {
             const size_t j = 3 * k + c;
