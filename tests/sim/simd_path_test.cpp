@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "record/fingerprint.hpp"
 #include "sim/input_source.hpp"
 #include "sim/simd_path.hpp"
 #include "sim/step_loop.hpp"
@@ -68,6 +69,18 @@ TEST(SimdPath, OverrideForTests) {
   simd::clear_path_override();
   // Without the override: STAPLESIM_SIMD (CI may set it) or the CPU's best.
   EXPECT_EQ(simd::active_path(), simd::resolve_path(std::getenv("STAPLESIM_SIMD")));
+}
+
+// The path a session was recorded on is in its build fingerprint (meta build_simd_path).
+TEST(SimdPath, RecordedInTheFingerprint) {
+  EXPECT_EQ(record::current_build().simd_path, std::string(simd::active_path_name()));
+  simd::set_path_override(simd::Path::portable);
+  EXPECT_EQ(record::current_build().simd_path, std::string(simd::path_name(simd::Path::portable)));
+  if (simd::path_available(simd::Path::avx2)) {
+    simd::set_path_override(simd::Path::avx2);
+    EXPECT_EQ(record::current_build().simd_path, "avx2");
+  }
+  simd::clear_path_override();
 }
 
 void step_one(sim::World& w, sim::InputSource& src) {
