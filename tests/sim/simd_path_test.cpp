@@ -10,12 +10,17 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <cstring>
+#include <random>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "record/fingerprint.hpp"
+#include "sim/bending.hpp"
 #include "sim/input_source.hpp"
+#include "sim/integrator.hpp"
+#include "sim/tissue_contact.hpp"
 #include "sim/simd_path.hpp"
 #include "sim/step_loop.hpp"
 #include "sim/world.hpp"
@@ -81,6 +86,48 @@ TEST(SimdPath, RecordedInTheFingerprint) {
     EXPECT_EQ(record::current_build().simd_path, "avx2");
   }
   simd::clear_path_override();
+}
+
+// The implicit integrator's AVX2 kernels (the CG product's hinge rows, the x/r update, the link
+// lengths) and the hinge kernel on the same states as the SSE2 path, one step at a time from states
+// perturbed by random jitters (most steps: hinges, table and limb contacts act): the same x, v,
+// warm starts, iterations and residual to the bit.
+TEST(SimdPath, ImplicitStepSameBitsOnEveryPath) {
+  if (!simd::path_available(simd::Path::avx2)) GTEST_SKIP() << "this CPU has no AVX2: path avx2 not tested";
+  auto sc = std::make_shared<const sim::Scene>(sim::load_scene(kSrc + "/sessions/side_to_side.json"));
+  sim::World w(sc);
+  sim::IntegratorParams ip = sc->integrator;
+  ip.threads = 1;
+  auto one = sim::make_implicit_euler(ip), two = sim::make_implicit_euler(ip);
+  sim::State s1 = w.state();
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-1, 1);
+  sim::TissueContact contact;
+  int iterations = 0;
+  for (int k = 0; k < 300; ++k) {
+    if (k % 50 == 25)  // a kick: the solve works harder
+      for (auto& p : s1.x) p += sim::Vec3{u(rng), u(rng), u(rng)} * 2e-4;
+    sim::State s2 = s1;
+    sim::IntegratorStats a, b;
+    sim::ForceTerms t1, t2;
+    simd::set_path_override(simd::Path::portable);
+    sim::bending_terms(s1, t1, nullptr);
+    contact.terms(*sc, s1, w.particle_radius(), w.particle_limb(), t1, nullptr);
+    one->advance(*sc, s1, &a, &t1);
+    simd::set_path_override(simd::Path::avx2);
+    sim::bending_terms(s2, t2, nullptr);
+    contact.terms(*sc, s2, w.particle_radius(), w.particle_limb(), t2, nullptr);
+    two->advance(*sc, s2, &b, &t2);
+    simd::clear_path_override();
+    ASSERT_EQ(t1.stencils.size(), t2.stencils.size()) << "step " << k;
+    ASSERT_EQ(a.iterations, b.iterations) << "step " << k;
+    ASSERT_EQ(std::memcmp(&a.residual, &b.residual, sizeof(double)), 0) << "step " << k;
+    ASSERT_EQ(std::memcmp(s1.x.data(), s2.x.data(), s1.x.size() * sizeof(sim::Vec3)), 0) << "step " << k;
+    ASSERT_EQ(std::memcmp(s1.v.data(), s2.v.data(), s1.v.size() * sizeof(sim::Vec3)), 0) << "step " << k;
+    ASSERT_EQ(std::memcmp(s1.warm_dv.data(), s2.warm_dv.data(), s1.x.size() * sizeof(sim::Vec3)), 0) << "step " << k;
+    iterations += a.iterations;
+  }
+  EXPECT_GT(iterations, 300);  // CG ran (several iterations a step on average)
 }
 
 void step_one(sim::World& w, sim::InputSource& src) {
