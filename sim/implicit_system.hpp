@@ -148,12 +148,9 @@ class Cg {
   CgResult solve(Parallel& par, const System& sys, double tol, int max_it, double floor2, std::vector<double>& x);
 
  private:
-  // y = A p over the rows of part `part` (0, 1: also the diagonal blocks of its particles; 2: the
-  // cross rows, then the pinned identity rows); returns the part's share of p.Ap when Quad.
-  template <bool Quad, bool Update>
-  double product(int part, const System& sys, double* p, double* y, const double* z = nullptr, double beta = 0) const;
+  // Scratch of the solve (implicit_cg.cpp; the product, y = A p over the rows of one part, is in
+  // sim/simd_body_cg.hpp).
   std::vector<double> r_, z_, p_, q_;
-  bool wide_ = false;  // the AVX2 path (sim/simd_path.hpp), read once per solve
 };
 
 }  // namespace sim::STAPLESIM_IMPLICIT_NS
