@@ -14,7 +14,9 @@
 // compiler. Links come in runs of equal first particle (sim/grid.cpp), so the product keeps that
 // particle's sums in registers over a run (same order of additions as one link at a time), and
 // (x, y) of a block row go through one sim::simd::F2 (lane by lane the same IEEE operations in the
-// SSE2 and the scalar build, so the same bits).
+// SSE2 and the scalar build, so the same bits). The body is sim/simd_body_cg.hpp, compiled twice:
+// as written, and on the AVX2 path (sim/simd_path.hpp) for target avx2 with the product's hinge rows
+// and the x/r update four lanes wide (the same operations in the same order: the same bits).
 #include <algorithm>
 #include <cfloat>
 #include <cmath>

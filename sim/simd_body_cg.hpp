@@ -146,11 +146,9 @@ double product(int part, const System& sys, double* p, double* y, const double* 
     yi[2] += sz;
   };
 #if STAPLESIM_CG_WIDE
-  if (true) {
-    const double q = hinge_rows_avx2(rows.hinge.data(), rows.nh, p, y);
-    if (Quad) qs[0] = q;
-  } else
-#endif
+  const double qh = hinge_rows_avx2(rows.hinge.data(), rows.nh, p, y);  // the same, four lanes
+  if (Quad) qs[0] = qh;
+#else
   for (size_t kh = 0; kh < rows.nh; ++kh) {
     const HingeRow& h = rows.hinge[kh];
     const double* p0 = p + 3 * h.p[0];
@@ -178,6 +176,7 @@ double product(int part, const System& sys, double* p, double* y, const double* 
     add(h.p[5], s3, z3);
     if (Quad) qs[0] += ws * sp;
   }
+#endif
   // Other stencils (contacts), in their order: sp = sum_i ((gx px + gy py) + gz pz).
   for (size_t kg = 0; kg < rows.ng; ++kg) {
     const StencilRow& st = rows.general[kg];
@@ -279,12 +278,11 @@ CgResult solve(Parallel& par, const System& sys, double tol, int max_it, double 
       par.run([&](int part) {
         double r2p[4] = {0, 0, 0, 0}, rzp[4] = {0, 0, 0, 0};
 #if STAPLESIM_CG_WIDE
-        if (true) {
-          update_avx2(x, r, p, q, alpha, 3 * sys.begin(part), 3 * sys.end(part));
-          for (size_t k = sys.begin(part), e = sys.end(part); k < e; ++k)
-            rzp[k & 3] += precondition(P[k], k, r, z, &r2p[k & 3]);
-        } else
-#endif
+        // x and r first over the part's flat range (elementwise: the same bits), then z = P r.
+        update_avx2(x, r, p, q, alpha, 3 * sys.begin(part), 3 * sys.end(part));
+        for (size_t k = sys.begin(part), e = sys.end(part); k < e; ++k)
+          rzp[k & 3] += precondition(P[k], k, r, z, &r2p[k & 3]);
+#else
         for (size_t k = sys.begin(part), e = sys.end(part); k < e; ++k) {
           for (int c = 0; c < 3; ++c) {
             const size_t j = 3 * k + c;
@@ -293,6 +291,7 @@ CgResult solve(Parallel& par, const System& sys, double tol, int max_it, double 
           }
           rzp[k & 3] += precondition(P[k], k, r, z, &r2p[k & 3]);
         }
+#endif
         for (int c = 0; c < 4; ++c) {
           r2s[part][c] = r2p[c];
           rzs[part][c] = rzp[c];
