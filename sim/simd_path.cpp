@@ -31,7 +31,7 @@ const char* path_name(Path p) {
       return "avx2";
     case Path::portable:
     default:
-#if defined(__SSE2__)
+#if defined(__SSE2__) && !defined(STAPLESIM_SCALAR)
       return "sse2";
 #else
       return "scalar";
