@@ -63,6 +63,8 @@ PRAGMA user_version = 3;             -- format version
 --   build_type           CMake build type
 --   build_system         OS and processor of the build
 --   build_cpu_features   CPU features of the recording machine, read at run time, space separated
+--   build_simd_path      the SIMD path the recording build stepped on ('sse2', 'avx2' or 'scalar';
+--                        sim/simd_path.hpp; every path gives the same bits); may be absent (older)
 --   build_source_digest  16 hex digits of SHA-256 over the state-path sources (sim/) of the recording
 --                        build (scripts/source_digest.cmake); may be absent (then unknown)
 --   build_importer       the mesh importer of the recording build, 'assimp MAJOR.MINOR.PATCH (revision
