@@ -49,6 +49,25 @@
 //    with the bits of their inputs (k, c, w_a, w_b, and h) and recomputed only when one differs.
 //  - With one iteration per substep the multipliers are always 0 when read, so they are not stored
 //    (the scalar formula's "- tilde alpha * 0" is dropped; it changes no bits for finite tilde alpha).
+//  - Two parts (sim/parallel.hpp), as implicit Euler's: particles [0, split) and [split, n), split
+//    the second limb's first particle (limb_split, a function of the state). Every constraint
+//    belongs to a segment: 0 or 1 when all its particles are in that part, 2 (cross) otherwise
+//    (contacts between the limbs, the join's seam links and hinges). One Gauss-Seidel sweep visits
+//    segment 0 (its links in colour order, its anchors, its hinges and contacts in array order),
+//    then segment 1, then segment 2; the velocity pass likewise (links, stencils, anchors). Segments
+//    0 and 1 touch disjoint particles, so they run side by side (part 0 on the caller, part 1 on
+//    the worker) or one after the other with the same bits; segment 2 runs on the caller after
+//    both. Per substep: one fork for predict + segment 0/1 projections, one for velocities + 0/1
+//    dashpots; with no cross constraint at all, one fork for the whole step. This is the previous
+//    order (all links in colour order, anchors, stencils) with the two limbs' constraints moved
+//    apart, which commute (disjoint particles); it gives other bits only where a cross constraint
+//    now comes later than before: an anchor or a within-limb contact that used to follow it, a
+//    seam link after a join (the default scene with XPBD at rest, whose cross constraints are
+//    contacts between the limbs, keeps its hash).
+//    A colour order for the hinges (so consecutive projections do not wait on each other) was
+//    measured and dropped: more instructions (7.66 M vs 7.30 M per World::step) and slower wall
+//    time, the hinges' 200-byte records then being read in scattered order.
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstring>
@@ -57,6 +76,7 @@
 
 #include "sim/forces.hpp"
 #include "sim/integrator.hpp"
+#include "sim/parallel.hpp"
 #include "sim/simd_pair.hpp"
 
 namespace sim {
@@ -115,21 +135,48 @@ struct LinkView {
         inv_den(s.inv_den.data()), fac(s.fac.data()) {}
 };
 
+// The first particle of the second limb: the lowest particle of the quads a limb >= 1 built (not
+// the join's seam quads, which span both limbs); n with one limb. A function of the state only
+// (the same partition as sim/integrator_implicit.cpp's).
+uint32_t limb_split(const State& s) {
+  uint32_t split = static_cast<uint32_t>(s.x.size());
+  constexpr uint8_t seam = kQuadSeamTop | kQuadSeamBottom;
+  for (const Quad& q : s.quads) {
+    if (q.limb == 0 || (q.flags & seam)) continue;
+    for (uint32_t p : q.p) split = std::min(split, p);
+  }
+  return split;
+}
+
+constexpr int kColours = 64;
+constexpr int kGroups = kColours + 1;  // groups per segment: the colours, then the uncoloured rest
+
 class Xpbd final : public Integrator {
  public:
   explicit Xpbd(const IntegratorParams& p)
-      : substeps_(p.substeps < 1 ? 1 : p.substeps), iterations_(p.iterations < 1 ? 1 : p.iterations) {}
+      : substeps_(p.substeps < 1 ? 1 : p.substeps), iterations_(p.iterations < 1 ? 1 : p.iterations),
+        requested_threads_(p.threads) {}
+
+  int threads() const override { return par_ ? par_->threads() : 0; }
+  Parallel* parallel() override { return par_.get(); }
 
   void advance(const Scene& sc, State& s, IntegratorStats* stats, const ForceTerms* terms) override {
     const size_t n = s.x.size();
     const double h = sc.dt / substeps_;
+    const uint32_t split = limb_split(s);
+    // The thread count never changes the bits (sim/parallel.hpp), so it is chosen once.
+    if (!par_) par_ = std::make_unique<Parallel>(resolve_threads(requested_threads_, split < n, n));
+    Parallel& par = *par_;
+    const uint32_t range[3] = {0, split, static_cast<uint32_t>(n)};
+    // Segment of a set of particles: 0 or 1 when all are in that part, 2 (the cross segment) otherwise.
+    auto part = [split](uint32_t p) { return p < split ? 0 : 1; };
     // Bending and contact terms: compliant constraints, linearised at the step's start (the
     // stencil's phi and gradient g, sim/force_terms.hpp), C(x) = phi + sum_i g_i . (x_i - x0_i),
     // compliance 1 / k, projected after the links and anchors in every substep in stencil order;
     // a hinge is an equality, a contact acts only while C < 0. Their dashpots (c along g) join the
     // velocity pass. The table, as in XPBD generally, is a position constraint in every substep
     // (z >= its contact height, sticking friction), not a penalty.
-    stencils_.clear();
+    for (auto& v : stencils_) v.clear();
     if (terms) {
       x0_.assign(s.x.begin(), s.x.end());
       for (size_t k = 0; k < terms->stencils.size(); ++k) {
@@ -146,7 +193,10 @@ class Xpbd final : public Integrator {
           const double ch = st.c * h;
           c.fac = ch / (1.0 + ch * gw2);
         }
-        stencils_.push_back(c);
+        int seg = part(st.p[0]);
+        for (int i = 1; i < st.n; ++i)
+          if (part(st.p[i]) != seg) seg = 2;
+        stencils_[seg].push_back(c);
       }
     }
     const double* table_z = terms && terms->table_z.size() == n ? terms->table_z.data() : nullptr;
@@ -165,9 +215,9 @@ class Xpbd final : public Integrator {
       pairs_.push_back(l.b);
       active_.push_back(i);
     }
-    if (pairs_.size() != order_pairs_.size() || order_n_ != n ||
+    if (pairs_.size() != order_pairs_.size() || order_n_ != n || order_split_ != split ||
         (!pairs_.empty() && std::memcmp(pairs_.data(), order_pairs_.data(), pairs_.size() * sizeof(uint32_t)) != 0))
-      colour(n);
+      colour(n, split);
 
     // Per-step constants of every constraint and dashpot, in colour order (masses, stiffness and
     // damping do not change within a step), from the cache when their inputs are bit-equal.
@@ -225,7 +275,7 @@ class Xpbd final : public Integrator {
     }
     cons_.resize(nc);
     damp_.resize(nd);
-    anchors_.clear();
+    for (auto& v : anchors_) v.clear();
     for (const AnchorSpring& a : s.anchors) {
       const double wp = w[a.particle];
       if (wp == 0) continue;
@@ -242,12 +292,12 @@ class Xpbd final : public Integrator {
         const double ch = a.damping * h;
         c.fac = ch / (1.0 + ch * wp);
       }
-      anchors_.push_back(c);
+      anchors_[part(c.p)].push_back(c);
     }
     x_prev_.resize(n);
     const bool multipliers = iterations_ > 1;
     if (multipliers) lambda_.resize(cons_.size());
-    lambda_anchor_.resize(anchors_.size());
+    for (int p = 0; p < 2; ++p) lambda_anchor_[p].resize(anchors_[p].size());
 
     Vec3* x = s.x.data();
     Vec3* v = s.v.data();
@@ -255,69 +305,80 @@ class Xpbd final : public Integrator {
     const Vec3 gh = sc.gravity * h;
     const double inv_h = 1.0 / h;
 
-    for (int sub = 0; sub < substeps_; ++sub) {
-      for (size_t i = 0; i < n; ++i) {
-        xp[i] = x[i];
-        if (w[i] == 0) { v[i] = {}; continue; }
-        v[i] += gh;
-        x[i] += v[i] * h;
-      }
-      if (multipliers) std::fill(lambda_.begin(), lambda_.end(), 0.0);
-      std::fill(lambda_anchor_.begin(), lambda_anchor_.end(), Vec3{});
-
-      for (int it = 0; it < iterations_; ++it) {
-        if (multipliers)
-          for (size_t k = 0; k < cons_.size(); ++k) project_lambda(k, x);
-        else
-          project_sweep(&x->x);
-        for (size_t k = 0; k < anchors_.size(); ++k) {
-          const Anchor& a = anchors_[k];
+    // Segment g's position pass: its links (colour order), its anchors (part g; array order), its
+    // stencils (array order). One Gauss-Seidel sweep in the order segment 0, 1, 2: segments 0 and 1
+    // touch disjoint particles (parts 0 and 1), so they may run side by side.
+    auto project_segment = [&](int g) {
+      if (multipliers)
+        for (size_t k = group_begin(cons_, g * kGroups); k < cons_.end[g * kGroups + kColours]; ++k)
+          project_lambda(k, x);
+      else
+        project_sweep(&x->x, g);
+      if (g < 2) {
+        std::vector<Anchor>& an = anchors_[g];
+        std::vector<Vec3>& la = lambda_anchor_[g];
+        for (size_t k = 0; k < an.size(); ++k) {
+          const Anchor& a = an[k];
           if (!(a.at > 0)) continue;
-          const Vec3 dl = (a.target - x[a.p] - lambda_anchor_[k] * a.at) * a.inv_den;
-          lambda_anchor_[k] += dl;
+          const Vec3 dl = (a.target - x[a.p] - la[k] * a.at) * a.inv_den;
+          la[k] += dl;
           x[a.p] += dl * a.w;
         }
-        for (const StencilC& c : stencils_) {
-          if (!(c.at > 0)) continue;
-          const double C = stencil_value(c, x);
-          if (c.contact && !(C < 0)) continue;
-          const double dl = -C / (c.gw2 + c.at);
-          for (int i = 0; i < c.st->n; ++i) {
-            const uint32_t p = c.st->p[i];
-            x[p] += c.st->g[i] * (dl * w[p]);
-          }
-        }
       }
-
-      if (table_z)
-        for (size_t p = 0; p < n; ++p)
-          if (w[p] > 0 && x[p].z < table_z[p]) {
-            x[p].z = table_z[p];
-            x[p].x = xp[p].x;
-            x[p].y = xp[p].y;
-          }
-      for (size_t i = 0; i < n; ++i) v[i] = w[i] == 0 ? Vec3{} : (x[i] - xp[i]) * inv_h;
-
-      damp_sweep(&x->x, &v->x);
-      for (const StencilC& c : stencils_) {
-        if (!(c.fac > 0)) continue;
-        if (c.contact && !(stencil_value(c, x) < 0)) continue;
-        double rate = 0;
-        for (int i = 0; i < c.st->n; ++i) rate += dot(c.st->g[i], v[c.st->p[i]]);
-        const double j = -c.fac * rate;
-        for (int i = 0; i < c.st->n; ++i) {
-          const uint32_t p = c.st->p[i];
-          v[p] += c.st->g[i] * (j * w[p]);
+      project_stencils(stencils_[g].data(), stencils_[g].data() + stencils_[g].size(), x, x0_.data(), w);
+    };
+    // Segment g's velocity pass: link dashpots (colour order), stencil dashpots, anchor dashpots.
+    auto damp_segment = [&](int g) {
+      damp_sweep(&x->x, &v->x, g);
+      damp_stencils(stencils_[g].data(), stencils_[g].data() + stencils_[g].size(), x, x0_.data(), v, w);
+      if (g < 2)
+        for (const Anchor& a : anchors_[g]) {
+          if (!(a.fac > 0)) continue;
+          v[a.p] += (v[a.p] - a.target_v) * (-a.fac * a.w);
         }
+    };
+
+    // One substep of part p (segments 0 and 1) up to the cross segment's position pass (pass 0) or
+    // from the velocities on (pass 1); the cross segment runs on the caller between them.
+    auto predict_project = [&](int p, int it) {
+      if (it == 0) {
+        predict(range[p], range[p + 1], x, v, xp, w, gh, h);
+        if (multipliers) std::fill(lambda_.begin() + group_begin(cons_, p * kGroups),
+                                   lambda_.begin() + cons_.end[p * kGroups + kColours], 0.0);
+        std::fill(lambda_anchor_[p].begin(), lambda_anchor_[p].end(), Vec3{});
       }
-      for (const Anchor& a : anchors_) {
-        if (!(a.fac > 0)) continue;
-        v[a.p] += (v[a.p] - a.target_v) * (-a.fac * a.w);
+      project_segment(p);
+    };
+    auto velocities_damp = [&](int p) {
+      velocities(range[p], range[p + 1], x, v, xp, w, table_z, inv_h);
+      damp_segment(p);
+    };
+    const size_t cross_links = cons_.end.back() - group_begin(cons_, 2 * kGroups) + damp_.end.back() -
+                               group_begin(damp_, 2 * kGroups);
+    if (cross_links == 0 && stencils_[2].empty()) {
+      // Nothing couples the parts: each runs all its substeps in one fork (the same operations in
+      // the same order as the loop below, whose cross passes would be empty).
+      par.run([&](int p) {
+        for (int sub = 0; sub < substeps_; ++sub) {
+          for (int it = 0; it < iterations_; ++it) predict_project(p, it);
+          velocities_damp(p);
+        }
+      });
+    } else {
+      for (int sub = 0; sub < substeps_; ++sub) {
+        if (multipliers) std::fill(lambda_.begin() + group_begin(cons_, 2 * kGroups), lambda_.end(), 0.0);
+        for (int it = 0; it < iterations_; ++it) {
+          par.run([&](int p) { predict_project(p, it); });
+          project_segment(2);
+        }
+        par.run(velocities_damp);
+        damp_segment(2);
       }
     }
     if (stats) {
       stats->iterations = substeps_ * iterations_;
       stats->residual = 0;
+      stats->threads = par.threads();
     }
   }
 
@@ -330,16 +391,69 @@ class Xpbd final : public Integrator {
     double at = 0;         // tilde alpha = 1 / (k h^2); 0: no position constraint
     double fac = 0;        // dashpot: c h / (1 + c h gw2); 0: none
   };
+  // Particles [b, e): x_prev = x, v += h g, x += h v (free particles; pinned: v = 0).
+  static void predict(size_t b, size_t e, Vec3* x, Vec3* v, Vec3* xp, const double* w, Vec3 gh, double h) {
+    for (size_t i = b; i < e; ++i) {
+      xp[i] = x[i];
+      if (w[i] == 0) { v[i] = {}; continue; }
+      v[i] += gh;
+      x[i] += v[i] * h;
+    }
+  }
+  // Particles [b, e): the table (z >= table_z, sticking), then v = (x - x_prev) / h.
+  static void velocities(size_t b, size_t e, Vec3* x, Vec3* v, const Vec3* xp, const double* w,
+                         const double* table_z, double inv_h) {
+    if (table_z)
+      for (size_t i = b; i < e; ++i)
+        if (w[i] > 0 && x[i].z < table_z[i]) {
+          x[i].z = table_z[i];
+          x[i].x = xp[i].x;
+          x[i].y = xp[i].y;
+        }
+    for (size_t i = b; i < e; ++i) v[i] = w[i] == 0 ? Vec3{} : (x[i] - xp[i]) * inv_h;
+  }
+
   // The linearised constraint value at x: phi + sum_i g_i . (x_i - x0_i), in the stencil's order.
-  double stencil_value(const StencilC& c, const Vec3* x) const {
-    double C = c.st->phi;
-    for (int i = 0; i < c.st->n; ++i) {
-      const uint32_t p = c.st->p[i];
-      C += dot(c.st->g[i], x[p] - x0_[p]);
+  static XPBD_INLINE double stencil_value(const StencilC& c, const Vec3* x, const Vec3* x0) {
+    const Stencil& st = *c.st;
+    double C = st.phi;
+    for (int i = 0; i < st.n; ++i) {
+      const uint32_t p = st.p[i];
+      C += dot(st.g[i], x[p] - x0[p]);
     }
     return C;
   }
-  std::vector<StencilC> stencils_;  // scratch: this step's stencils (pointers into the step's terms)
+  // The position pass over stencils [b, e) in their order.
+  static void project_stencils(const StencilC* b, const StencilC* e, Vec3* x, const Vec3* x0, const double* w) {
+    for (const StencilC* c = b; c != e; ++c) {
+      if (!(c->at > 0)) continue;
+      const double C = stencil_value(*c, x, x0);
+      if (c->contact && !(C < 0)) continue;
+      const double dl = -C / (c->gw2 + c->at);
+      const Stencil& st = *c->st;
+      for (int i = 0; i < st.n; ++i) {
+        const uint32_t p = st.p[i];
+        x[p] += st.g[i] * (dl * w[p]);
+      }
+    }
+  }
+  // The dashpot pass over stencils [b, e) in their order.
+  static void damp_stencils(const StencilC* b, const StencilC* e, const Vec3* x, const Vec3* x0, Vec3* v,
+                            const double* w) {
+    for (const StencilC* c = b; c != e; ++c) {
+      if (!(c->fac > 0)) continue;
+      if (c->contact && !(stencil_value(*c, x, x0) < 0)) continue;
+      const Stencil& st = *c->st;
+      double rate = 0;
+      for (int i = 0; i < st.n; ++i) rate += dot(st.g[i], v[st.p[i]]);
+      const double j = -c->fac * rate;
+      for (int i = 0; i < st.n; ++i) {
+        const uint32_t p = st.p[i];
+        v[p] += st.g[i] * (j * w[p]);
+      }
+    }
+  }
+  std::vector<StencilC> stencils_[3];  // scratch: this step's stencils by segment (pointers into the step's terms)
   std::vector<Vec3> x0_;            // scratch: positions at the step's start
   struct Anchor {
     uint32_t p = 0;
@@ -401,13 +515,16 @@ class Xpbd final : public Integrator {
     move_apart(pa0, pa1, pb0, pb1, a, b, d, simd::load(&L.wa[k]) * q, simd::load(&L.wb[k]) * q);
   }
 
-  void project_sweep(double* xd) const {
+  static size_t group_begin(const LinkSoA& s, size_t g) { return g == 0 ? 0 : s.end[g - 1]; }
+
+  // Segment seg's links (groups seg * kGroups ...), colour by colour.
+  void project_sweep(double* xd, int seg) const {
     const LinkView cv(cons_);
-    size_t k = 0;
-    const size_t groups = cons_.end.size();
-    for (size_t g = 0; g < groups; ++g) {
+    const size_t g0 = size_t(seg) * kGroups;
+    size_t k = group_begin(cons_, g0);
+    for (size_t g = g0; g < g0 + kGroups; ++g) {
       const size_t e = cons_.end[g];
-      if (g + 1 < groups)  // a colour (the last group, uncoloured, runs one by one)
+      if (g != g0 + kColours)  // a colour (the last group, uncoloured, runs one by one)
         for (; k + 1 < e; k += 2) project_two(cv, k, xd);
       for (; k < e; ++k) project_one(cv, k, xd);
     }
@@ -449,43 +566,46 @@ class Xpbd final : public Integrator {
     move_apart(pa0, pa1, pb0, pb1, a, b, d, simd::load(&L.wa[k]) * q, simd::load(&L.wb[k]) * q);
   }
 
-  void damp_sweep(const double* xd, double* vd) const {
+  void damp_sweep(const double* xd, double* vd, int seg) const {
     const LinkView dv(damp_);
-    size_t k = 0;
-    const size_t groups = damp_.end.size();
-    for (size_t g = 0; g < groups; ++g) {
+    const size_t g0 = size_t(seg) * kGroups;
+    size_t k = group_begin(damp_, g0);
+    for (size_t g = g0; g < g0 + kGroups; ++g) {
       const size_t e = damp_.end[g];
-      if (g + 1 < groups)
+      if (g != g0 + kColours)
         for (; k + 1 < e; k += 2) damp_two(dv, k, xd, vd);
       for (; k < e; ++k) damp_one(dv, k, xd, vd);
     }
   }
 
-  // Greedy colouring of the active links (pairs_) in array order; order_ = indices into active_,
-  // colour 0 first, array order within a colour, the uncoloured rest last in array order.
-  void colour(size_t n) {
-    constexpr int kColours = 64;
+  // The active links (pairs_) by segment (0: both ends in part 0, 1: both in part 1, 2: across),
+  // greedily coloured in array order within each segment; order_ = indices into active_: segment
+  // 0's colour 0 first, array order within a colour, its uncoloured rest last, then segment 1's,
+  // then segment 2's (group seg * kGroups + colour).
+  void colour(size_t n, uint32_t split) {
     const size_t m = active_.size();
-    mask_.assign(n, 0);
+    mask_.assign(3 * n, 0);
     colour_of_.resize(m);
-    uint32_t count[kColours + 1] = {};
+    uint32_t count[3 * kGroups] = {};
     for (size_t k = 0; k < m; ++k) {
       const uint32_t a = pairs_[2 * k], b = pairs_[2 * k + 1];
-      const uint64_t used = mask_[a] | mask_[b];
+      const int seg = (a < split) == (b < split) ? (a < split ? 0 : 1) : 2;
+      uint64_t* mask = mask_.data() + seg * n;
+      const uint64_t used = mask[a] | mask[b];
       int c = kColours;
       if (used != ~uint64_t{0}) {
         c = 0;
         while (used & (uint64_t{1} << c)) ++c;
-        mask_[a] |= uint64_t{1} << c;
-        mask_[b] |= uint64_t{1} << c;
+        mask[a] |= uint64_t{1} << c;
+        mask[b] |= uint64_t{1} << c;
       }
-      colour_of_[k] = static_cast<uint8_t>(c);
-      ++count[c];
+      colour_of_[k] = static_cast<uint8_t>(seg * kGroups + c);
+      ++count[seg * kGroups + c];
     }
-    uint32_t start[kColours + 1];
+    uint32_t start[3 * kGroups];
     uint32_t acc = 0;
     colour_end_.assign(1, 0);
-    for (int c = 0; c <= kColours; ++c) {
+    for (int c = 0; c < 3 * kGroups; ++c) {
       start[c] = acc;
       acc += count[c];
       colour_end_.push_back(acc);
@@ -494,6 +614,7 @@ class Xpbd final : public Integrator {
     for (size_t k = 0; k < m; ++k) order_[start[colour_of_[k]]++] = static_cast<uint32_t>(k);
     order_pairs_ = pairs_;
     order_n_ = n;
+    order_split_ = split;
     consts_.clear();
   }
 
@@ -503,6 +624,7 @@ class Xpbd final : public Integrator {
   std::vector<uint32_t> pairs_, active_;  // this step's active links: (a, b) pairs and link indices
   std::vector<uint32_t> order_pairs_;     // the pairs the order was computed for
   size_t order_n_ = 0;
+  uint32_t order_split_ = 0;
   std::vector<uint32_t> order_;           // colour order, indices into active_
   std::vector<uint32_t> colour_end_;      // colour c is order_[colour_end_[c] .. colour_end_[c + 1])
   std::vector<uint64_t> mask_;
@@ -515,10 +637,12 @@ class Xpbd final : public Integrator {
   std::vector<LinkConsts> consts_;
   uint64_t cache_h_ = 0;                  // bits of the h the constants were computed for
   LinkSoA cons_, damp_;
-  std::vector<Anchor> anchors_;
+  std::vector<Anchor> anchors_[2];  // by part
   std::vector<Vec3> x_prev_;
   std::vector<double> lambda_;
-  std::vector<Vec3> lambda_anchor_;
+  std::vector<Vec3> lambda_anchor_[2];
+  int requested_threads_;
+  std::unique_ptr<Parallel> par_;  // worker thread (not state: the bits do not depend on it)
 };
 
 static_assert(sizeof(Vec3) == 3 * sizeof(double), "positions are read as a flat array of doubles");
