@@ -122,11 +122,8 @@ struct LinkSoA {
 
 #if defined(__GNUC__)
 #define XPBD_INLINE inline __attribute__((always_inline))
-#define XPBD_PRAGMA(x) _Pragma(#x)
-#define XPBD_UNROLL XPBD_PRAGMA(GCC unroll 6)
 #else
 #define XPBD_INLINE inline
-#define XPBD_UNROLL
 #endif
 
 // Raw pointers into a LinkSoA for the inner loops.
@@ -192,16 +189,6 @@ class Xpbd final : public Integrator {
         if (!(gw2 > 0)) continue;
         c.gw2 = gw2;
         c.at = st.k > 0 ? 1.0 / (st.k * (h * h)) : 0.0;
-        c.den = c.gw2 + c.at;
-        // Unrolled code for 2, 4 or 6 distinct particles (a repeated one goes one by one).
-        c.kind = 0;
-        if (st.n == 2 || st.n == 4 || st.n == 6) {
-          bool distinct = true;
-          for (int i = 1; i < st.n; ++i)
-            for (int j = 0; j < i; ++j) distinct &= st.p[i] != st.p[j];
-          if (distinct) c.kind = static_cast<uint8_t>(2 * st.n);
-        }
-        c.kind |= c.contact ? 1 : 0;
         if (st.c > 0) {
           const double ch = st.c * h;
           c.fac = ch / (1.0 + ch * gw2);
@@ -212,7 +199,6 @@ class Xpbd final : public Integrator {
         stencils_[seg].push_back(c);
       }
     }
-    for (int g = 0; g < 3; ++g) build_runs(g);
     const double* table_z = terms && terms->table_z.size() == n ? terms->table_z.data() : nullptr;
     const double h2 = h * h;
     const double* w = s.inv_mass.data();
@@ -339,12 +325,12 @@ class Xpbd final : public Integrator {
           x[a.p] += dl * a.w;
         }
       }
-      project_stencils(g, x, x0_.data(), w);
+      project_stencils(stencils_[g].data(), stencils_[g].data() + stencils_[g].size(), x, x0_.data(), w);
     };
     // Segment g's velocity pass: link dashpots (colour order), stencil dashpots, anchor dashpots.
     auto damp_segment = [&](int g) {
       damp_sweep(&x->x, &v->x, g);
-      damp_stencils(g, x, x0_.data(), v, w);
+      damp_stencils(stencils_[g].data(), stencils_[g].data() + stencils_[g].size(), x, x0_.data(), v, w);
       if (g < 2)
         for (const Anchor& a : anchors_[g]) {
           if (!(a.fac > 0)) continue;
@@ -404,8 +390,6 @@ class Xpbd final : public Integrator {
     double gw2 = 0;        // sum_i w_i |g_i|^2
     double at = 0;         // tilde alpha = 1 / (k h^2); 0: no position constraint
     double fac = 0;        // dashpot: c h / (1 + c h gw2); 0: none
-    double den = 0;        // gw2 + at
-    uint8_t kind = 0;      // 2 n for n = 2, 4, 6 distinct particles (unrolled), else 0; + 1 for a contact
   };
   // Particles [b, e): x_prev = x, v += h g, x += h v (free particles; pinned: v = 0).
   static void predict(size_t b, size_t e, Vec3* x, Vec3* v, Vec3* xp, const double* w, Vec3 gh, double h) {
@@ -439,125 +423,36 @@ class Xpbd final : public Integrator {
     }
     return C;
   }
-  // Stencil c of N distinct particles (the order and arithmetic of the loops in project_stencils /
-  // damp_stencils' one-by-one code, unrolled; no particle is read after one is written).
-  template <int N, bool CONTACT>
-  static XPBD_INLINE void project_n(const StencilC& c, Vec3* x, const Vec3* x0, const double* w) {
-    const Stencil& st = *c.st;
-    uint32_t p[N];
-    Vec3 xs[N];
-    double C = st.phi;
-    XPBD_UNROLL for (int i = 0; i < N; ++i) {
-      p[i] = st.p[i];
-      xs[i] = x[p[i]];
-      C += dot(st.g[i], xs[i] - x0[p[i]]);
-    }
-    if (CONTACT && !(C < 0)) return;
-    const double dl = -C / c.den;
-    XPBD_UNROLL for (int i = 0; i < N; ++i) x[p[i]] = xs[i] + st.g[i] * (dl * w[p[i]]);
-  }
-  template <int N, bool CONTACT>
-  static XPBD_INLINE void damp_n(const StencilC& c, const Vec3* x, const Vec3* x0, Vec3* v, const double* w) {
-    const Stencil& st = *c.st;
-    uint32_t p[N];
-    XPBD_UNROLL for (int i = 0; i < N; ++i) p[i] = st.p[i];
-    if (CONTACT) {
-      double C = st.phi;
-      XPBD_UNROLL for (int i = 0; i < N; ++i) C += dot(st.g[i], x[p[i]] - x0[p[i]]);
-      if (!(C < 0)) return;
-    }
-    Vec3 vs[N];
-    double rate = 0;
-    XPBD_UNROLL for (int i = 0; i < N; ++i) {
-      vs[i] = v[p[i]];
-      rate += dot(st.g[i], vs[i]);
-    }
-    const double j = -c.fac * rate;
-    XPBD_UNROLL for (int i = 0; i < N; ++i) v[p[i]] = vs[i] + st.g[i] * (j * w[p[i]]);
-  }
-  static void project_one_stencil(const StencilC& c, Vec3* x, const Vec3* x0, const double* w) {
-    const double C = stencil_value(c, x, x0);
-    if (c.contact && !(C < 0)) return;
-    const double dl = -C / c.den;
-    const Stencil& st = *c.st;
-    for (int i = 0; i < st.n; ++i) {
-      const uint32_t p = st.p[i];
-      x[p] += st.g[i] * (dl * w[p]);
-    }
-  }
-  static void damp_one_stencil(const StencilC& c, const Vec3* x, const Vec3* x0, Vec3* v, const double* w) {
-    if (c.contact && !(stencil_value(c, x, x0) < 0)) return;
-    const Stencil& st = *c.st;
-    double rate = 0;
-    for (int i = 0; i < st.n; ++i) rate += dot(st.g[i], v[st.p[i]]);
-    const double j = -c.fac * rate;
-    for (int i = 0; i < st.n; ++i) {
-      const uint32_t p = st.p[i];
-      v[p] += st.g[i] * (j * w[p]);
-    }
-  }
-  // Runs of consecutive stencils of segment g of one kind that take part in a pass (at > 0 for the
-  // position pass, fac > 0 for the dashpots), so that the inner loops need no per-stencil tests; the
-  // stencils keep their order.
-  struct Run {
-    uint32_t begin, end, kind;
-  };
-  void build_runs(int g) {
-    proj_runs_[g].clear();
-    damp_runs_[g].clear();
-    Run pr{0, 0, ~0u}, dr{0, 0, ~0u};
-    const std::vector<StencilC>& sv = stencils_[g];
-    for (uint32_t i = 0; i < sv.size(); ++i) {
-      const uint32_t kind = sv[i].kind;
-      if (sv[i].at > 0) {
-        if (pr.end == i && pr.kind == kind) ++pr.end;
-        else {
-          if (pr.end > pr.begin) proj_runs_[g].push_back(pr);
-          pr = {i, i + 1, kind};
-        }
-      }
-      if (sv[i].fac > 0) {
-        if (dr.end == i && dr.kind == kind) ++dr.end;
-        else {
-          if (dr.end > dr.begin) damp_runs_[g].push_back(dr);
-          dr = {i, i + 1, kind};
-        }
-      }
-    }
-    if (pr.end > pr.begin) proj_runs_[g].push_back(pr);
-    if (dr.end > dr.begin) damp_runs_[g].push_back(dr);
-  }
-  // The position pass over segment g's stencils in their order.
-  void project_stencils(int g, Vec3* x, const Vec3* x0, const double* w) const {
-    for (const Run& run : proj_runs_[g]) {
-      const StencilC *b = stencils_[g].data() + run.begin, *e = stencils_[g].data() + run.end;
-      switch (run.kind) {
-        case 8: for (; b != e; ++b) project_n<4, false>(*b, x, x0, w); break;
-        case 9: for (; b != e; ++b) project_n<4, true>(*b, x, x0, w); break;
-        case 12: for (; b != e; ++b) project_n<6, false>(*b, x, x0, w); break;
-        case 13: for (; b != e; ++b) project_n<6, true>(*b, x, x0, w); break;
-        case 4: for (; b != e; ++b) project_n<2, false>(*b, x, x0, w); break;
-        case 5: for (; b != e; ++b) project_n<2, true>(*b, x, x0, w); break;
-        default: for (; b != e; ++b) project_one_stencil(*b, x, x0, w);
+  // The position pass over stencils [b, e) in their order.
+  static void project_stencils(const StencilC* b, const StencilC* e, Vec3* x, const Vec3* x0, const double* w) {
+    for (const StencilC* c = b; c != e; ++c) {
+      if (!(c->at > 0)) continue;
+      const double C = stencil_value(*c, x, x0);
+      if (c->contact && !(C < 0)) continue;
+      const double dl = -C / (c->gw2 + c->at);
+      const Stencil& st = *c->st;
+      for (int i = 0; i < st.n; ++i) {
+        const uint32_t p = st.p[i];
+        x[p] += st.g[i] * (dl * w[p]);
       }
     }
   }
-  // The dashpot pass over segment g's stencils in their order.
-  void damp_stencils(int g, const Vec3* x, const Vec3* x0, Vec3* v, const double* w) const {
-    for (const Run& run : damp_runs_[g]) {
-      const StencilC *b = stencils_[g].data() + run.begin, *e = stencils_[g].data() + run.end;
-      switch (run.kind) {
-        case 8: for (; b != e; ++b) damp_n<4, false>(*b, x, x0, v, w); break;
-        case 9: for (; b != e; ++b) damp_n<4, true>(*b, x, x0, v, w); break;
-        case 12: for (; b != e; ++b) damp_n<6, false>(*b, x, x0, v, w); break;
-        case 13: for (; b != e; ++b) damp_n<6, true>(*b, x, x0, v, w); break;
-        case 4: for (; b != e; ++b) damp_n<2, false>(*b, x, x0, v, w); break;
-        case 5: for (; b != e; ++b) damp_n<2, true>(*b, x, x0, v, w); break;
-        default: for (; b != e; ++b) damp_one_stencil(*b, x, x0, v, w);
+  // The dashpot pass over stencils [b, e) in their order.
+  static void damp_stencils(const StencilC* b, const StencilC* e, const Vec3* x, const Vec3* x0, Vec3* v,
+                            const double* w) {
+    for (const StencilC* c = b; c != e; ++c) {
+      if (!(c->fac > 0)) continue;
+      if (c->contact && !(stencil_value(*c, x, x0) < 0)) continue;
+      const Stencil& st = *c->st;
+      double rate = 0;
+      for (int i = 0; i < st.n; ++i) rate += dot(st.g[i], v[st.p[i]]);
+      const double j = -c->fac * rate;
+      for (int i = 0; i < st.n; ++i) {
+        const uint32_t p = st.p[i];
+        v[p] += st.g[i] * (j * w[p]);
       }
     }
   }
-  std::vector<Run> proj_runs_[3], damp_runs_[3];  // scratch: this step's runs of stencils_[g]
   std::vector<StencilC> stencils_[3];  // scratch: this step's stencils by segment (pointers into the step's terms)
   std::vector<Vec3> x0_;            // scratch: positions at the step's start
   struct Anchor {
