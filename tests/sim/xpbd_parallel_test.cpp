@@ -45,10 +45,12 @@ class XpbdParallel : public ::testing::Test {
 };
 
 // The default scene (two limbs side by side, contacts between them from the first steps) with XPBD.
-std::shared_ptr<const sim::Scene> xpbd_scene(int threads) {
+std::shared_ptr<const sim::Scene> xpbd_scene(int threads, int iterations = 1, int substeps = 5) {
   sim::Scene sc = sim::load_scene(kSrc + "/sessions/side_to_side.json");
   sc.integrator.kind = sim::IntegratorKind::Xpbd;
   sc.integrator.threads = threads;
+  sc.integrator.iterations = iterations;
+  sc.integrator.substeps = substeps;
   return std::make_shared<const sim::Scene>(std::move(sc));
 }
 
@@ -173,6 +175,18 @@ TEST_F(XpbdParallel, WorldSameHashWithOneAndTwoThreads) {
     sim::run_steps(w1, nullptr, {}, lim);
     sim::run_steps(w2, nullptr, {}, lim);
     ASSERT_EQ(w1.step_count(), k);
+    ASSERT_EQ(w1.hash(), w2.hash()) << "step " << k;
+  }
+}
+
+// Several Gauss-Seidel iterations per substep (the multipliers' path: one fork per iteration).
+TEST_F(XpbdParallel, WorldSameHashWithOneAndTwoThreadsThreeIterations) {
+  sim::World w1(xpbd_scene(1, 3, 2)), w2(xpbd_scene(2, 3, 2));
+  for (int64_t k = 1; k <= 200; ++k) {
+    sim::RunLimits lim;
+    lim.end_step = k;
+    sim::run_steps(w1, nullptr, {}, lim);
+    sim::run_steps(w2, nullptr, {}, lim);
     ASSERT_EQ(w1.hash(), w2.hash()) << "step " << k;
   }
 }
