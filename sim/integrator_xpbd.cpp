@@ -58,7 +58,8 @@
 //    0 and 1 touch disjoint particles, so they run side by side (part 0 on the caller, part 1 on
 //    the worker) or one after the other with the same bits; segment 2 runs on the caller after
 //    both. Per substep: one fork for predict + segment 0/1 projections, one for velocities + 0/1
-//    dashpots; with no cross constraint at all, one fork for the whole step. This is the previous
+//    dashpots; with no cross constraint at all, one fork for the whole step. The per-link slots
+//    (constants from the cache, SoA copies) of segments 0 and 1 are filled in their parts too. This is the previous
 //    order (all links in colour order, anchors, stencils) with the two limbs' constraints moved
 //    apart, which commute (disjoint particles); it gives other bits only where a cross constraint
 //    now comes later than before: an anchor or a within-limb contact that used to follow it, a
@@ -226,14 +227,30 @@ class Xpbd final : public Integrator {
       cache_h_ = std::bit_cast<uint64_t>(h);
     }
     consts_.resize(order_.size());
-    cons_.resize(order_.size());
-    damp_.resize(order_.size());
-    cons_.end.clear();
-    damp_.end.clear();
-    size_t nc = 0, nd = 0;
-    for (size_t g = 0; g + 1 < colour_end_.size(); ++g) {
-      for (uint32_t r = colour_end_[g]; r < colour_end_[g + 1]; ++r) {
-        const Link& l = s.links[active_[order_[r]]];
+    // Where every group starts in cons_ / damp_ (a count pass), so that each segment's slots can
+    // be filled on its own: segment 2's here, segments 0 and 1 in their parts (fill_links).
+    const Link* links = s.links.data();
+    cons_.end.resize(colour_end_.size() - 1);
+    damp_.end.resize(colour_end_.size() - 1);
+    {
+      size_t nc = 0, nd = 0;
+      for (size_t g = 0; g + 1 < colour_end_.size(); ++g) {
+        for (uint32_t r = colour_end_[g]; r < colour_end_[g + 1]; ++r) {
+          const Link& l = links[active_[order_[r]]];
+          nc += l.stiffness > 0 ? 1 : 0;
+          nd += l.damping > 0 ? 1 : 0;
+        }
+        cons_.end[g] = static_cast<uint32_t>(nc);
+        damp_.end[g] = static_cast<uint32_t>(nd);
+      }
+      cons_.resize(nc);
+      damp_.resize(nd);
+    }
+    auto fill_links = [this, links, w, h, h2](int seg) {
+      const size_t g0 = size_t(seg) * kGroups;
+      size_t nc = group_begin(cons_, g0), nd = group_begin(damp_, g0);
+      for (uint32_t r = colour_end_[g0]; r < colour_end_[g0 + kGroups]; ++r) {
+        const Link& l = links[active_[order_[r]]];
         const double wa = w[l.a], wb = w[l.b];
         LinkConsts& lc = consts_[r];
         const uint64_t key[4] = {std::bit_cast<uint64_t>(l.stiffness), std::bit_cast<uint64_t>(l.damping),
@@ -270,11 +287,8 @@ class Xpbd final : public Integrator {
           ++nd;
         }
       }
-      cons_.end.push_back(static_cast<uint32_t>(nc));
-      damp_.end.push_back(static_cast<uint32_t>(nd));
-    }
-    cons_.resize(nc);
-    damp_.resize(nd);
+    };
+    fill_links(2);
     for (auto& v : anchors_) v.clear();
     for (const AnchorSpring& a : s.anchors) {
       const double wp = w[a.particle];
@@ -359,6 +373,7 @@ class Xpbd final : public Integrator {
       // Nothing couples the parts: each runs all its substeps in one fork (the same operations in
       // the same order as the loop below, whose cross passes would be empty).
       par.run([&](int p) {
+        fill_links(p);
         for (int sub = 0; sub < substeps_; ++sub) {
           for (int it = 0; it < iterations_; ++it) predict_project(p, it);
           velocities_damp(p);
@@ -368,7 +383,10 @@ class Xpbd final : public Integrator {
       for (int sub = 0; sub < substeps_; ++sub) {
         if (multipliers) std::fill(lambda_.begin() + group_begin(cons_, 2 * kGroups), lambda_.end(), 0.0);
         for (int it = 0; it < iterations_; ++it) {
-          par.run([&](int p) { predict_project(p, it); });
+          par.run([&](int p) {
+            if (sub == 0 && it == 0) fill_links(p);
+            predict_project(p, it);
+          });
           project_segment(2);
         }
         par.run(velocities_damp);
