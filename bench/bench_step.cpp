@@ -1,6 +1,6 @@
 // staplesim bench step: time per step of the default scene for every integrator, and the paper's
-// Table 1 grid sizes (two limbs of L x C particles each), single-threaded; implicit Euler also with
-// its two-thread step.
+// Table 1 grid sizes (two limbs of L x C particles each), single-threaded; implicit Euler and XPBD
+// also with their two-thread step.
 #include <chrono>
 #include <cstdio>
 #include <sstream>
@@ -21,12 +21,12 @@ struct Row {
   int particles;
   double contact_us = 0;  // of which tissue contact (broadphase and terms), same block
   double cg = 0;          // CG iterations per step (implicit), same block
-  double us_2t = -1;      // implicit Euler: the same with the two-thread step (us_per_step: one thread)
+  double us_2t = -1;      // implicit Euler, XPBD: the same with the two-thread step (us_per_step: one thread)
 };
 
 struct Timing {
   double us = -1, contact_us = 0, cg = 0;
-  int threads = 0;  // threads the step ran on (implicit Euler; STAPLESIM_THREADS overrides the scene)
+  int threads = 0;  // threads the step ran on (implicit Euler, XPBD; STAPLESIM_THREADS overrides the scene)
 };
 
 // Steady state: `warm` steps first (the limbs settle on the table in ~2 s), then the best of three
@@ -76,23 +76,24 @@ int run(const bench::Options& opt, nlohmann::json& j) {
         l.pinned_layers = {L - 1};
         l.antimesenteric = l.antimesenteric * C / 20;
       }
-      // Implicit Euler with one thread and with two (sim/parallel.hpp; the same bits), side by side.
-      const bool implicit = k == sim::IntegratorKind::ImplicitEuler;
-      if (implicit) sc.integrator.threads = 1;
+      // Implicit Euler and XPBD with one thread and with two (sim/parallel.hpp; the same bits), side
+      // by side.
+      const bool threaded = k != sim::IntegratorKind::SymplecticEuler;
+      if (threaded) sc.integrator.threads = 1;
       sim::Scene sc2 = sc;
       sc2.integrator.threads = 2;
       auto p = std::make_shared<const sim::Scene>(std::move(sc));
       const Timing t = time_steps(p, warm, steps);
       rows.push_back({L, C, sim::integrator_name(k), t.us, 2 * L * C, t.contact_us, t.cg});
       int ran2 = 0;
-      if (implicit) {
+      if (threaded) {
         const Timing t2 = time_steps(std::make_shared<const sim::Scene>(std::move(sc2)), warm, steps);
         rows.back().us_2t = t2.us;
         ran2 = t2.threads;
       }
       std::fprintf(stderr, "  %2d x %2d  %-16s %8.1f us/step (contact %.1f us, CG %.1f)", L, C,
                    rows.back().integrator.c_str(), rows.back().us_per_step, t.contact_us, t.cg);
-      if (implicit) std::fprintf(stderr, "; 2 threads %.1f us/step (ran on %d, 1 thread on %d)", rows.back().us_2t, ran2, t.threads);
+      if (threaded) std::fprintf(stderr, "; 2 threads %.1f us/step (ran on %d, 1 thread on %d)", rows.back().us_2t, ran2, t.threads);
       std::fprintf(stderr, "\n");
     }
   }
@@ -107,11 +108,11 @@ int run(const bench::Options& opt, nlohmann::json& j) {
         "step of implicit Euler in that block in the last table. "
         "Real-time factor = dt / time per step (target for the default 20 x 20 scene: >= 4 with every integrator).\n\n";
   md << "SIMD path: " << sim::simd::active_path_name() << " (sim/simd_path.hpp; STAPLESIM_SIMD=auto|sse2|avx2, the same bits on each).\n\n";
-  md << "Implicit Euler runs with one thread and again with the two-thread step (sim/parallel.hpp: the two "
-        "limbs side by side on a persistent worker, the same bits; STAPLESIM_THREADS in the environment "
-        "overrides both).\n\n";
-  md << "| L x C per limb | particles | symplectic Euler us | x RT | implicit Euler us | x RT | implicit Euler 2 threads us | x RT | XPBD us | x RT |\n";
-  md << "|---|---|---|---|---|---|---|---|---|---|\n";
+  md << "Implicit Euler and XPBD run with one thread and again with the two-thread step (sim/parallel.hpp: "
+        "the two limbs side by side on a persistent worker, the same bits; STAPLESIM_THREADS in the "
+        "environment overrides both).\n\n";
+  md << "| L x C per limb | particles | symplectic Euler us | x RT | implicit Euler us | x RT | implicit Euler 2 threads us | x RT | XPBD us | x RT | XPBD 2 threads us | x RT |\n";
+  md << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   nlohmann::json arr = nlohmann::json::array();
   auto cell = [&](const Row& r) {
     char c[64];
@@ -122,10 +123,11 @@ int run(const bench::Options& opt, nlohmann::json& j) {
   for (size_t i = 0; i < rows.size(); i += 3) {
     char head[64];
     std::snprintf(head, sizeof head, "| %d x %d | %d | ", rows[i].L, rows[i].C, rows[i].particles);
-    Row two = rows[i + 1];
+    Row two = rows[i + 1], xpbd_two = rows[i + 2];
     two.us_per_step = two.us_2t;
-    const std::string line =
-        head + cell(rows[i]) + "| " + cell(rows[i + 1]) + "| " + cell(two) + "| " + cell(rows[i + 2]) + "|\n";
+    xpbd_two.us_per_step = xpbd_two.us_2t;
+    const std::string line = head + cell(rows[i]) + "| " + cell(rows[i + 1]) + "| " + cell(two) + "| " +
+                             cell(rows[i + 2]) + "| " + cell(xpbd_two) + "|\n";
     md << line;
     std::printf("%s", line.c_str());
   }
@@ -138,7 +140,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
                    {"stable", r.us_per_step >= 0}, {"us_per_step", r.us_per_step}, {"contact_us", r.contact_us},
                    {"cg_iterations", r.cg},
                    {"realtime_factor", r.us_per_step > 0 ? dt_us / r.us_per_step : 0.0}});
-    if (r.integrator == "implicit_euler") {  // us_per_step is the one-thread step
+    if (r.integrator != "symplectic_euler") {  // us_per_step is the one-thread step
       arr.back()["us_per_step_2_threads"] = r.us_2t;
       arr.back()["realtime_factor_2_threads"] = r.us_2t > 0 ? dt_us / r.us_2t : 0.0;
     }
