@@ -543,7 +543,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
     md << "sessions/side_to_side.json (two 20 x 20 limbs on the table, tools idle, settling), World::step, 200 "
           "warm-up steps, then the best of "
        << blocks << " blocks of " << steps
-       << " steps, as thread CPU time (what the step costs when it has the core; robust to time slicing by the "
+       << " steps, one thread (STAPLESIM_THREADS overrides), as thread CPU time (what the step costs when it has the core; robust to time slicing by the "
           "other jobs on this machine) and as wall time. Same measurement as `staplesim bench step` (wall clock, "
           "best of 3 x 1000), which on a loaded machine reads higher.\n\n";
     md << "| integrator | CPU us/step | x real time (CPU) | wall us/step | x real time (wall) |\n|---|---|---|---|---|\n";
@@ -557,6 +557,7 @@ int run(const bench::Options& opt, nlohmann::json& j) {
                        K{IntegratorKind::Xpbd, sim::IntegratorParams{}.substeps}, K{IntegratorKind::Xpbd, 10}}) {
       sim::Scene sc = base;
       sc.integrator.kind = k.kind;
+      sc.integrator.threads = 1;  // thread CPU time would count only the caller's share of a two-thread step
       if (k.substeps > 0) sc.integrator.substeps = k.substeps;
       sim::World w(std::make_shared<const sim::Scene>(sc));
       bench::step_n(w, 200);
