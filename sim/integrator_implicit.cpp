@@ -66,18 +66,6 @@ namespace sim {
 namespace STAPLESIM_IMPLICIT_NS {
 namespace {
 
-// The first particle of the second limb: the lowest particle of the quads a limb >= 1 built (not
-// the join's seam quads, which span both limbs); n with one limb. A function of the state only.
-uint32_t limb_split(const State& s) {
-  uint32_t split = static_cast<uint32_t>(s.x.size());
-  constexpr uint8_t seam = kQuadSeamTop | kQuadSeamBottom;
-  for (const Quad& q : s.quads) {
-    if (q.limb == 0 || (q.flags & seam)) continue;
-    for (uint32_t p : q.p) split = std::min(split, p);
-  }
-  return split;
-}
-
 class ImplicitEuler final : public Integrator {
  public:
   explicit ImplicitEuler(const IntegratorParams& p)

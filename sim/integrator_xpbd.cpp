@@ -136,19 +136,6 @@ struct LinkView {
         inv_den(s.inv_den.data()), fac(s.fac.data()) {}
 };
 
-// The first particle of the second limb: the lowest particle of the quads a limb >= 1 built (not
-// the join's seam quads, which span both limbs); n with one limb. A function of the state only
-// (the same partition as sim/integrator_implicit.cpp's).
-uint32_t limb_split(const State& s) {
-  uint32_t split = static_cast<uint32_t>(s.x.size());
-  constexpr uint8_t seam = kQuadSeamTop | kQuadSeamBottom;
-  for (const Quad& q : s.quads) {
-    if (q.limb == 0 || (q.flags & seam)) continue;
-    for (uint32_t p : q.p) split = std::min(split, p);
-  }
-  return split;
-}
-
 constexpr int kColours = 64;
 constexpr int kGroups = kColours + 1;  // groups per segment: the colours, then the uncoloured rest
 

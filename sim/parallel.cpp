@@ -1,11 +1,24 @@
 #include "sim/parallel.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 
+#include "sim/state.hpp"
+
 namespace sim {
+
+uint32_t limb_split(const State& s) {
+  uint32_t split = static_cast<uint32_t>(s.x.size());
+  constexpr uint8_t seam = kQuadSeamTop | kQuadSeamBottom;
+  for (const Quad& q : s.quads) {
+    if (q.limb == 0 || (q.flags & seam)) continue;
+    for (uint32_t p : q.p) split = std::min(split, p);
+  }
+  return split;
+}
 
 int resolve_threads(int requested, bool two_parts, size_t particles) {
   if (const char* e = std::getenv("STAPLESIM_THREADS")) {

@@ -28,6 +28,8 @@
 
 namespace sim {
 
+struct State;
+
 class Parallel {
  public:
   explicit Parallel(int threads) : threads_(threads >= 2 ? 2 : 1) {
@@ -159,5 +161,10 @@ class Parallel {
 // = 800 particles 451-460 vs 269-277 us (1 vs 2 threads).
 constexpr size_t kParallelMinParticles = 400;
 int resolve_threads(int requested, bool two_parts, size_t particles);
+
+// The two parts' boundary (implicit Euler and XPBD): the first particle of the second limb, the
+// lowest particle of the quads a limb >= 1 built (not the join's seam quads, which span both
+// limbs); n with one limb. A function of the state only.
+uint32_t limb_split(const State& s);
 
 }  // namespace sim

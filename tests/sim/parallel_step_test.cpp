@@ -20,6 +20,7 @@
 #include <string>
 #include <thread>
 
+#include "threads_env_unset.hpp"
 #include "sim/bending.hpp"
 #include "sim/input_source.hpp"
 #include "sim/integrator.hpp"
@@ -32,19 +33,8 @@ namespace {
 
 const std::string kSrc = STAPLESIM_SOURCE_DIR;
 
-// STAPLESIM_THREADS (CI's override) would make both worlds one-threaded: unset for the test.
-class ParallelStep : public ::testing::Test {
- protected:
-  void SetUp() override {
-    if (const char* e = std::getenv("STAPLESIM_THREADS")) saved_ = e, had_ = true;
-    unsetenv("STAPLESIM_THREADS");
-  }
-  void TearDown() override {
-    if (had_) setenv("STAPLESIM_THREADS", saved_.c_str(), 1);
-  }
-  std::string saved_;
-  bool had_ = false;
-};
+// STAPLESIM_THREADS unset for the test (tests/sim/threads_env_unset.hpp).
+class ParallelStep : public ThreadsEnvUnset {};
 
 std::shared_ptr<const sim::Scene> scene_with_threads(int threads) {
   sim::Scene sc = sim::load_scene(kSrc + "/sessions/side_to_side.json");

@@ -15,6 +15,7 @@
 #include <memory>
 #include <string>
 
+#include "threads_env_unset.hpp"
 #include "sim/bending.hpp"
 #include "sim/integrator.hpp"
 #include "sim/parallel.hpp"
@@ -30,19 +31,8 @@ bool same_bits(const std::vector<sim::Vec3>& a, const std::vector<sim::Vec3>& b)
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(sim::Vec3)) == 0;
 }
 
-// STAPLESIM_THREADS (CI's override) would make both one-threaded: unset for the test.
-class XpbdParallel : public ::testing::Test {
- protected:
-  void SetUp() override {
-    if (const char* e = std::getenv("STAPLESIM_THREADS")) saved_ = e, had_ = true;
-    unsetenv("STAPLESIM_THREADS");
-  }
-  void TearDown() override {
-    if (had_) setenv("STAPLESIM_THREADS", saved_.c_str(), 1);
-  }
-  std::string saved_;
-  bool had_ = false;
-};
+// STAPLESIM_THREADS unset for the test (tests/sim/threads_env_unset.hpp).
+class XpbdParallel : public ThreadsEnvUnset {};
 
 // The default scene (two limbs side by side, contacts between them from the first steps) with XPBD.
 std::shared_ptr<const sim::Scene> xpbd_scene(int threads, int iterations = 1, int substeps = 5) {
